@@ -1,0 +1,19 @@
+"""Control laws and control allocators for the tilted hexarotor.
+
+Nothing here imports MuJoCo or the testbed: a controller maps a measured state and a reference to a desired
+body wrench W_des = [F; M] (body frame, N and N·m about the centre of mass) and an adaptation signal ξ; an
+allocator maps (W_des, ξ) to rotor thrust commands (N). See shared/design/control.md for the equations.
+"""
+
+from controllers.allocation import ALLOCATORS, AdaptiveAllocator, Allocator, NominalAllocator, OracleAllocator
+from controllers.backstepping import BacksteppingController, BacksteppingGains
+
+__all__ = [
+    "ALLOCATORS",
+    "AdaptiveAllocator",
+    "Allocator",
+    "BacksteppingController",
+    "BacksteppingGains",
+    "NominalAllocator",
+    "OracleAllocator",
+]

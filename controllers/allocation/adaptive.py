@@ -1,0 +1,100 @@
+"""Adaptive control allocation of the thesis (control.md): λ = (B⁻¹ + Θ̂) W_des, Θ̂̇ = δ Bᵀ ξ W_desᵀ, Θ̂(0) = 0.
+
+With the true effectiveness Λ, Θ* = (Λ⁻¹ − I)B⁻¹ and Θ̃ = Θ̂ − Θ*, V = V₀ + (1/2δ) tr(Θ̃ᵀΛΘ̃) is non-increasing
+for a constant fault. Read-out of the effectiveness: Λ̂ᵢ = 1 / ((B⁻¹ + Θ̂)B)ᵢᵢ.
+"""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def adaptive_allocate(
+    allocation_matrix: np.ndarray,
+    allocation_inverse: np.ndarray,
+    theta: np.ndarray,
+    wrench_desired: np.ndarray,
+    adaptation_signal: np.ndarray,
+    rate: float,
+    thrust_out: np.ndarray,
+    estimate_out: np.ndarray,
+) -> None:
+    """λ = (B⁻¹ + Θ̂)W_des and Λ̂ from the current Θ̂, then Θ̂ += rate · Bᵀξ W_desᵀ (rate = δ·dt, explicit Euler)."""
+    for i in range(6):
+        acc = 0.0
+        diagonal = 0.0
+        for j in range(6):
+            acc += (allocation_inverse[i, j] + theta[i, j]) * wrench_desired[j]
+            diagonal += (allocation_inverse[i, j] + theta[i, j]) * allocation_matrix[j, i]
+        thrust_out[i] = acc
+        estimate_out[i] = 1.0 / diagonal
+    for i in range(6):
+        b_xi = 0.0
+        for j in range(6):
+            b_xi += allocation_matrix[j, i] * adaptation_signal[j]
+        scaled = rate * b_xi
+        for j in range(6):
+            theta[i, j] += scaled * wrench_desired[j]
+
+
+@njit(cache=True)
+def parameter_error_energy(
+    theta: np.ndarray, allocation_inverse: np.ndarray, effectiveness: np.ndarray, gain: float
+) -> float:
+    """(1/2δ) tr(Θ̃ᵀΛΘ̃) with Θ̃ = Θ̂ − (Λ⁻¹ − I)B⁻¹: the adaptive part of the full Lyapunov function.
+
+    Needs the true Λ (known in simulation only); infinite when a rotor is lost (Λᵢ = 0).
+    """
+    total = 0.0
+    for i in range(6):
+        if effectiveness[i] <= 0.0:
+            return np.inf
+        scale = 1.0 / effectiveness[i] - 1.0
+        row = 0.0
+        for j in range(6):
+            row += (theta[i, j] - scale * allocation_inverse[i, j]) ** 2
+        total += effectiveness[i] * row
+    return total / (2.0 * gain)
+
+
+class AdaptiveAllocator:
+    """The thesis's adaptive allocation with gain δ > 0 (units: 1/(N² s) per unit of ξ; scales with |W_des|²)."""
+
+    name = "adaptive"
+    has_estimate = True
+
+    def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
+        if not (np.isfinite(gain) and gain > 0.0):
+            raise ValueError(f"adaptation gain must be positive, got {gain!r}")
+        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
+        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+        self.gain = float(gain)
+        self.theta = np.zeros((6, 6))
+        self._theta_view = self.theta.reshape(36)
+        self._theta_view.flags.writeable = False
+
+    def reset(self) -> None:
+        """Θ̂ = 0."""
+        self.theta[:] = 0.0
+
+    def allocate(
+        self,
+        wrench_desired: np.ndarray,
+        adaptation_signal: np.ndarray,
+        dt: float,
+        thrust_out: np.ndarray,
+        estimate_out: np.ndarray,
+    ) -> None:
+        """λ = (B⁻¹ + Θ̂)W_des with the Θ̂ of this instant; then Θ̂ advances by dt (s)."""
+        adaptive_allocate(
+            self.allocation_matrix, self.allocation_inverse, self.theta, wrench_desired, adaptation_signal,
+            self.gain * dt, thrust_out, estimate_out,
+        )
+
+    def internal_state(self) -> np.ndarray:
+        """Θ̂ flattened row-major (36 values)."""
+        return self._theta_view
+
+    def parameter_error_energy(self, effectiveness: np.ndarray) -> float:
+        """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the true effectiveness Λ."""
+        return parameter_error_energy(self.theta, self.allocation_inverse, effectiveness, self.gain)

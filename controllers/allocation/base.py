@@ -1,0 +1,34 @@
+"""The allocator interface shared by every allocation strategy."""
+
+from typing import Protocol
+
+import numpy as np
+
+
+class Allocator(Protocol):
+    """Maps (W_des, ξ) to rotor thrust commands and updates its own internal state.
+
+    W_des = [F; M]: body-frame force (N) and moment about the centre of mass (N·m). ξ: the adaptation signal
+    g(x)ᵀ∂V₀/∂x that the baseline controller supplies (for backstepping ξ = [Rᵀe₁; e₂]); allocators that do not
+    adapt ignore it. Any controller that supplies W_des and its own ξ can use any allocator unchanged.
+    """
+
+    name: str
+    #: True when `allocate` writes an effectiveness estimate Λ̂ (else it writes NaN).
+    has_estimate: bool
+
+    def reset(self) -> None:
+        """Return to the initial internal state (Θ̂ = 0 for the adaptive law)."""
+
+    def allocate(
+        self,
+        wrench_desired: np.ndarray,
+        adaptation_signal: np.ndarray,
+        dt: float,
+        thrust_out: np.ndarray,
+        estimate_out: np.ndarray,
+    ) -> None:
+        """Write λ (6, N) for this control period and Λ̂ (6), then advance the internal state by dt (s)."""
+
+    def internal_state(self) -> np.ndarray:
+        """A read-only view of the adaptive parameters (flattened; empty when there are none)."""

@@ -1,0 +1,47 @@
+"""Nominal allocation λ = B⁻¹ W_des: exact for a healthy vehicle, blind to faults."""
+
+import numpy as np
+from numba import njit
+
+_EMPTY = np.empty(0)
+_EMPTY.flags.writeable = False
+
+
+@njit(cache=True)
+def matrix_vector(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> None:
+    """out = matrix @ vector for small dense matrices (no allocation)."""
+    for i in range(matrix.shape[0]):
+        acc = 0.0
+        for j in range(matrix.shape[1]):
+            acc += matrix[i, j] * vector[j]
+        out[i] = acc
+
+
+class NominalAllocator:
+    """λ = B⁻¹ W_des with B the 6×6 allocation matrix (body wrench per newton of rotor thrust)."""
+
+    name = "nominal"
+    has_estimate = False
+
+    def __init__(self, allocation_matrix: np.ndarray) -> None:
+        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
+        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def allocate(
+        self,
+        wrench_desired: np.ndarray,
+        adaptation_signal: np.ndarray,
+        dt: float,
+        thrust_out: np.ndarray,
+        estimate_out: np.ndarray,
+    ) -> None:
+        """λ = B⁻¹ W_des; no estimate (NaN)."""
+        matrix_vector(self.allocation_inverse, wrench_desired, thrust_out)
+        estimate_out[:] = np.nan
+
+    def internal_state(self) -> np.ndarray:
+        """No adaptive parameters."""
+        return _EMPTY

@@ -1,0 +1,31 @@
+"""Thrust limits between the allocator and MuJoCo's `ctrl`."""
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def apply_thrust(
+    thrust_command: np.ndarray, thrust_min: np.ndarray, thrust_max: np.ndarray, actuator_ids: np.ndarray,
+    ctrl: np.ndarray, saturated_out: np.ndarray,
+) -> int:
+    """ctrl[rotor] = command clipped to [min, max] (N); flags clipped rotors. Returns a bit mask of the saturated
+    rotors (bit i for rotor i + 1), or −1 if a command is not finite (nothing is written then)."""
+    for i in range(6):
+        if not math.isfinite(thrust_command[i]):
+            return -1
+    mask = 0
+    for i in range(6):
+        value = thrust_command[i]
+        if value > thrust_max[i]:
+            value = thrust_max[i]
+        elif value < thrust_min[i]:
+            value = thrust_min[i]
+        clipped = value != thrust_command[i]
+        saturated_out[i] = 1.0 if clipped else 0.0
+        if clipped:
+            mask |= 1 << i
+        ctrl[actuator_ids[i]] = value
+    return mask

@@ -1,0 +1,115 @@
+"""Rotor faults as loss of effectiveness: rotor i delivers Λᵢ(t) · commanded thrust, 0 ≤ Λᵢ ≤ 1.
+
+Each fault acts on some rotors from `start` (s): abrupt (ramp = 0) or ramped linearly over `ramp` seconds to its
+effectiveness, held until `end` (s; the rotor then recovers at once) or forever. Overlapping faults multiply.
+Injected into MuJoCo through the actuator gain (`actuator_gainprm[i, 0]`), which scales thrust and drag torque.
+"""
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+ROTORS = 6
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Loss of effectiveness on `rotors` (1-based). `effectiveness` holds one value per listed rotor."""
+
+    rotors: tuple[int, ...]
+    effectiveness: tuple[float, ...]
+    start: float
+    ramp: float = 0.0
+    end: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not self.rotors or any(r < 1 or r > ROTORS for r in self.rotors):
+            raise ValueError(f"rotors must be numbers 1 to {ROTORS}, got {self.rotors}")
+        if len(self.effectiveness) != len(self.rotors):
+            raise ValueError("effectiveness needs one value per rotor")
+        if any(not 0.0 <= e <= 1.0 for e in self.effectiveness):
+            raise ValueError(f"effectiveness must be in [0, 1], got {self.effectiveness}")
+        if self.start < 0.0 or self.ramp < 0.0 or not self.end > self.start + self.ramp:
+            raise ValueError("need start ≥ 0, ramp ≥ 0 and end > start + ramp")
+
+
+@njit(cache=True)
+def effectiveness_at(
+    t: float, targets: np.ndarray, starts: np.ndarray, ramps: np.ndarray, ends: np.ndarray, out: np.ndarray
+) -> None:
+    """Λ(t) (6) from the fault table: targets (n×6, 1 where a fault leaves a rotor alone), starts/ramps/ends (n)."""
+    for i in range(ROTORS):
+        out[i] = 1.0
+    for k in range(starts.shape[0]):
+        if t < starts[k] or t >= ends[k]:
+            continue
+        progress = 1.0 if ramps[k] <= 0.0 else min((t - starts[k]) / ramps[k], 1.0)
+        for i in range(ROTORS):
+            out[i] *= 1.0 - (1.0 - targets[k, i]) * progress
+
+
+@njit(cache=True)
+def inject_effectiveness(
+    t: float, targets: np.ndarray, starts: np.ndarray, ramps: np.ndarray, ends: np.ndarray,
+    actuator_ids: np.ndarray, effectiveness_out: np.ndarray, actuator_gainprm: np.ndarray,
+) -> None:
+    """Λ(t) into `effectiveness_out` and into the MuJoCo actuator gains."""
+    effectiveness_at(t, targets, starts, ramps, ends, effectiveness_out)
+    for i in range(ROTORS):
+        actuator_gainprm[actuator_ids[i], 0] = effectiveness_out[i]
+
+
+@dataclass(frozen=True)
+class FaultSchedule:
+    """An ordered list of faults, compiled to flat arrays for the per-step kernel."""
+
+    faults: tuple[Fault, ...] = ()
+    _table: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        n = len(self.faults)
+        targets = np.ones((n, ROTORS))
+        for k, fault in enumerate(self.faults):
+            for rotor, value in zip(fault.rotors, fault.effectiveness, strict=True):
+                targets[k, rotor - 1] = value
+        starts = np.array([f.start for f in self.faults], dtype=np.float64)
+        ramps = np.array([f.ramp for f in self.faults], dtype=np.float64)
+        ends = np.array([f.end for f in self.faults], dtype=np.float64)
+        object.__setattr__(self, "_table", (targets, starts, ramps, ends))
+
+    @classmethod
+    def of(cls, faults: Sequence[Fault]) -> "FaultSchedule":
+        """Schedule from a sequence of faults."""
+        return cls(tuple(faults))
+
+    @property
+    def first_start(self) -> float | None:
+        """Start time (s) of the earliest fault, None without faults."""
+        return min((f.start for f in self.faults), default=None)
+
+    def effectiveness(self, t: float) -> np.ndarray:
+        """Λ(t), 6 values."""
+        out = np.empty(ROTORS)
+        effectiveness_at(t, *self._table, out)
+        return out
+
+    def inject(self, t: float, actuator_ids: np.ndarray, effectiveness_out: np.ndarray, gainprm: np.ndarray) -> None:
+        """Write Λ(t) into `effectiveness_out` and the model's actuator gains (per-step hot path)."""
+        inject_effectiveness(t, *self._table, actuator_ids, effectiveness_out, gainprm)
+
+    def events(self) -> list[tuple[float, str, str]]:
+        """(time_s, kind, message) for every fault start, ramp end and recovery, in time order."""
+        events = []
+        for fault in self.faults:
+            rotors = ", ".join(str(r) for r in fault.rotors)
+            values = ", ".join(f"{e:g}" for e in fault.effectiveness)
+            verb = "ramps to" if fault.ramp > 0 else "drops to"
+            events.append((fault.start, "fault_start", f"rotors {rotors}: effectiveness {verb} {values}"))
+            if fault.ramp > 0:
+                events.append((fault.start + fault.ramp, "fault_ramp_end", f"rotors {rotors}: ramp complete"))
+            if math.isfinite(fault.end):
+                events.append((fault.end, "fault_recovery", f"rotors {rotors}: effectiveness back to 1"))
+        return sorted(events, key=lambda e: e[0])

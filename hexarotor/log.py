@@ -1,0 +1,107 @@
+"""The per-control-step log: fixed-size chunks of one float64 row per step, with named columns.
+
+A run fills one preallocated chunk at a time and hands each full chunk to its sinks (metrics, recorder), so
+memory stays bounded however long the run. Column layout (all SI, radians, body frame for wrenches):
+"""
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: (name, width) of every logged quantity, in row order; `allocator_state` has the allocator's width.
+FIELDS: tuple[tuple[str, int], ...] = (
+    ("time", 1),  # s
+    ("position", 3),  # world, m
+    ("velocity", 3),  # world, m/s
+    ("attitude", 3),  # ZYX Euler (roll, pitch, yaw), rad
+    ("angular_velocity", 3),  # body, rad/s
+    ("reference_position", 3),
+    ("reference_velocity", 3),
+    ("reference_acceleration", 3),
+    ("reference_attitude", 3),
+    ("reference_attitude_rate", 3),
+    ("reference_attitude_acceleration", 3),
+    ("position_error", 3),  # e_x = X_d − X (controller's view)
+    ("velocity_error", 3),  # e₁ = u₁ − v
+    ("attitude_error", 3),  # e_η = η_d − η, yaw wrapped
+    ("angular_velocity_error", 3),  # e₂ = u₂ − ω
+    ("wrench_desired", 6),  # W_des = [F; M], N and N·m
+    ("wrench_delivered", 6),  # B · delivered thrust
+    ("thrust_command", 6),  # allocator output before limits, N
+    ("thrust_delivered", 6),  # what MuJoCo applies (effectiveness and motor lag included), N
+    ("effectiveness", 6),  # true Λ
+    ("effectiveness_estimate", 6),  # Λ̂ (NaN when the allocator has none)
+    ("saturated", 6),  # 1 where the command was clipped to the thrust range
+    ("lyapunov_baseline", 1),  # V₀
+    ("lyapunov", 1),  # V = V₀ + (1/2δ) tr(Θ̃ᵀΛΘ̃) with the true Λ (V₀ for non-adaptive allocators)
+    ("adaptation_norm", 1),  # ‖Θ̂‖_F
+)
+
+# Contiguous groups the control step writes in place (their order in FIELDS is relied on).
+STATE_FIELDS = ("position", "velocity", "attitude", "angular_velocity")
+REFERENCE_FIELDS = tuple(name for name, _ in FIELDS if name.startswith("reference_"))
+ERROR_FIELDS = ("position_error", "velocity_error", "attitude_error", "angular_velocity_error")
+
+
+@dataclass(frozen=True)
+class LogLayout:
+    """Column slices of a log row; `allocator_state_size` extra columns hold the allocator's parameters."""
+
+    allocator_state_size: int = 0
+    columns: dict[str, slice] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        columns, start = {}, 0
+        for name, width in (*FIELDS, ("allocator_state", self.allocator_state_size)):
+            columns[name] = slice(start, start + width)
+            start += width
+        object.__setattr__(self, "columns", columns)
+
+    @property
+    def width(self) -> int:
+        """Floats per row."""
+        return self.columns["allocator_state"].stop
+
+    def span(self, names: Iterable[str]) -> slice:
+        """The one slice covering consecutive fields `names`."""
+        names = tuple(names)
+        first, last = self.columns[names[0]], self.columns[names[-1]]
+        covered = sum(self.columns[n].stop - self.columns[n].start for n in names)
+        if covered != last.stop - first.start:
+            raise ValueError(f"fields {names} are not contiguous")
+        return slice(first.start, last.stop)
+
+
+class LogChunk:
+    """Up to `capacity` consecutive rows. Columns are read as attributes: `chunk.position` (rows × 3)."""
+
+    def __init__(self, layout: LogLayout, capacity: int) -> None:
+        self.layout = layout
+        self.data = np.zeros((capacity, layout.width))
+        self.rows = 0
+        self.index = 0  # sequence number of this chunk in the run
+
+    @property
+    def capacity(self) -> int:
+        """Rows the chunk can hold."""
+        return self.data.shape[0]
+
+    def column(self, name: str) -> np.ndarray:
+        """The filled rows of one field (rows × width; a view)."""
+        return self.data[: self.rows, self.layout.columns[name]]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name != "layout" and name in self.layout.columns:
+            values = self.column(name)
+            return values[:, 0] if values.shape[1] == 1 and name != "allocator_state" else values
+        raise AttributeError(name)
+
+
+def concatenate(chunks: Iterable[LogChunk]) -> LogChunk:
+    """One chunk holding the rows of several (for short runs and tests)."""
+    chunks = list(chunks)
+    merged = LogChunk(chunks[0].layout, sum(c.rows for c in chunks))
+    merged.data[:] = np.concatenate([c.data[: c.rows] for c in chunks])
+    merged.rows = merged.capacity
+    return merged

@@ -1,0 +1,65 @@
+"""Reading the vehicle state from MuJoCo: world position and velocity, ZYX Euler angles, body rates.
+
+MuJoCo free joint: qpos = [x, y, z, qw, qx, qy, qz], qvel = [world linear velocity, body angular velocity].
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from controllers.kinematics import rotation_from_euler
+
+#: |cos θ| below this is reported as passing the Euler singularity (θ = ±90°).
+SINGULARITY_COS_THETA = 1e-3
+
+
+@njit(cache=True)
+def euler_from_quaternion(quat: np.ndarray, out: np.ndarray) -> None:
+    """ZYX Euler angles (φ, θ, ψ) of a unit quaternion (w, x, y, z), θ in [−π/2, π/2]."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    r20 = 2.0 * (x * z - w * y)
+    r21 = 2.0 * (y * z + w * x)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    r10 = 2.0 * (x * y + w * z)
+    r00 = 1.0 - 2.0 * (y * y + z * z)
+    out[0] = math.atan2(r21, r22)
+    out[1] = math.asin(min(1.0, max(-1.0, -r20)))
+    out[2] = math.atan2(r10, r00)
+
+
+def quaternion_from_euler(eta: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ)."""
+    phi, theta, psi = (float(a) / 2.0 for a in eta)
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    ctheta, stheta = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    return np.array([
+        cpsi * ctheta * cphi + spsi * stheta * sphi,
+        cpsi * ctheta * sphi - spsi * stheta * cphi,
+        cpsi * stheta * cphi + spsi * ctheta * sphi,
+        spsi * ctheta * cphi - cpsi * stheta * sphi,
+    ])
+
+
+@njit(cache=True)
+def sense(
+    qpos: np.ndarray, qvel: np.ndarray, noise: np.ndarray, true_state: np.ndarray, measured_state: np.ndarray,
+    rotation: np.ndarray,
+) -> float:
+    """True state (12: position, world velocity, Euler angles, body rates) and measured = true + noise; R from
+    the measured angles. Returns |cos θ| of the true attitude, or −1 when the state is not finite."""
+    for i in range(3):
+        true_state[i] = qpos[i]
+        true_state[3 + i] = qvel[i]
+        true_state[9 + i] = qvel[3 + i]
+    euler_from_quaternion(qpos[3:7], true_state[6:9])
+    finite = True
+    for i in range(12):
+        measured_state[i] = true_state[i] + noise[i]
+        if not math.isfinite(true_state[i]):
+            finite = False
+    if not finite:
+        return -1.0
+    rotation_from_euler(measured_state[6:9], rotation)
+    return abs(math.cos(true_state[7]))

@@ -1,0 +1,105 @@
+"""What the controller knows about the vehicle, read from the compiled MuJoCo model (never typed twice)."""
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hexarotor.model import ROTOR_COUNT, VEHICLE_BODY, rotor_actuator, rotor_spin
+
+GRAVITY = 9.81  # m/s²
+
+
+@dataclass(frozen=True)
+class VehicleProperties:
+    """Mass (kg), inertia about the CoM (3×3, body frame, kg·m²), allocation matrix B (6×6: body force in N and
+    moment about the CoM in N·m per newton of rotor thrust), per-rotor thrust range (N; ±inf when unlimited),
+    motor time constant (s, 0 = none) and the actuator ids of rotors 1…6."""
+
+    mass: float
+    inertia: np.ndarray
+    allocation_matrix: np.ndarray
+    thrust_min: np.ndarray
+    thrust_max: np.ndarray
+    motor_time_constant: float
+    actuator_ids: np.ndarray
+
+    @property
+    def thrust_limited(self) -> bool:
+        """True when MuJoCo clamps the thrust commands."""
+        return bool(np.all(np.isfinite(self.thrust_max)))
+
+    def hover_thrust(self) -> np.ndarray:
+        """λ = B⁻¹ [0, 0, m g, 0, 0, 0] (N per rotor) at level hover."""
+        wrench = np.array([0.0, 0.0, self.mass * GRAVITY, 0.0, 0.0, 0.0])
+        return np.linalg.solve(self.allocation_matrix, wrench)
+
+    def effectiveness_floor(self) -> np.ndarray:
+        """Per rotor, the effectiveness below which a fault of that rotor alone cannot be compensated at hover:
+        (B⁻¹W_hover)ᵢ / T_max (0 when thrust is unlimited)."""
+        if not self.thrust_limited:
+            return np.zeros(ROTOR_COUNT)
+        return self.hover_thrust() / self.thrust_max
+
+
+def allocation_matrix(model: mujoco.MjModel) -> np.ndarray:
+    """B from the compiled model: for each rotor actuator, the wrench its site transmission applies per unit
+    force (gear × gain), expressed in the vehicle body frame about the vehicle's centre of mass."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    body = model.body(VEHICLE_BODY).id
+    body_rotation = data.xmat[body].reshape(3, 3)
+    com = data.xipos[body]
+    matrix = np.zeros((6, ROTOR_COUNT))
+    for column in range(ROTOR_COUNT):
+        actuator = model.actuator(rotor_actuator(column + 1))
+        if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_SITE:
+            raise ValueError(f"actuator {actuator.name} must drive a site")
+        site = actuator.trnid[0]
+        site_rotation = data.site_xmat[site].reshape(3, 3)
+        gain = actuator.gainprm[0]
+        force_world = site_rotation @ actuator.gear[:3] * gain
+        torque_world = site_rotation @ actuator.gear[3:] * gain
+        moment_world = np.cross(data.site_xpos[site] - com, force_world) + torque_world
+        matrix[:3, column] = body_rotation.T @ force_world
+        matrix[3:, column] = body_rotation.T @ moment_world
+    return matrix
+
+
+def allocation_matrix_formula(arm_length: float, tilt: float, drag_coefficient: float) -> np.ndarray:
+    """B from control.md: column i = [zᵢ; pᵢ × zᵢ − σᵢγzᵢ], zᵢ = cos α e₃ + σᵢ sin α tᵢ (tilt α in rad)."""
+    matrix = np.zeros((6, ROTOR_COUNT))
+    for column in range(ROTOR_COUNT):
+        psi = column * math.pi / 3.0
+        spin = rotor_spin(column + 1)
+        position = arm_length * np.array([math.cos(psi), math.sin(psi), 0.0])
+        tangent = np.array([-math.sin(psi), math.cos(psi), 0.0])
+        axis = math.cos(tilt) * np.array([0.0, 0.0, 1.0]) + spin * math.sin(tilt) * tangent
+        matrix[:3, column] = axis
+        matrix[3:, column] = np.cross(position, axis) - spin * drag_coefficient * axis
+    return matrix
+
+
+def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
+    """Everything a controller may know about the vehicle, from the compiled model."""
+    body = model.body(VEHICLE_BODY)
+    inertia_rotation = np.empty(9)
+    mujoco.mju_quat2Mat(inertia_rotation, body.iquat)
+    inertia_rotation = inertia_rotation.reshape(3, 3)
+    inertia = inertia_rotation @ np.diag(body.inertia) @ inertia_rotation.T
+    ids = np.array([model.actuator(rotor_actuator(i)).id for i in range(1, ROTOR_COUNT + 1)])
+    limited = model.actuator_ctrllimited[ids].astype(bool)
+    thrust_min = np.where(limited, model.actuator_ctrlrange[ids, 0], -np.inf)
+    thrust_max = np.where(limited, model.actuator_ctrlrange[ids, 1], np.inf)
+    lagged = model.actuator_dyntype[ids] != mujoco.mjtDyn.mjDYN_NONE
+    time_constant = float(model.actuator_dynprm[ids[0], 0]) if lagged[0] else 0.0
+    return VehicleProperties(
+        mass=float(body.mass[0]),
+        inertia=inertia,
+        allocation_matrix=allocation_matrix(model),
+        thrust_min=thrust_min,
+        thrust_max=thrust_max,
+        motor_time_constant=time_constant,
+        actuator_ids=ids,
+    )
