@@ -21,7 +21,7 @@ from hexarotor.faults import FaultSchedule
 from hexarotor.log import ERROR_FIELDS, REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import Metrics, MetricsAccumulator
 from hexarotor.references import Reference
-from hexarotor.state import SINGULARITY_COS_THETA, quaternion_from_euler, sense
+from hexarotor.state import SINGULARITY_COS_THETA, euler_from_quaternion, quaternion_from_euler, sense
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
 CHUNK_ROWS = 1000
@@ -255,6 +255,13 @@ class Simulation:
         report_every = max(1, self.steps // 20)
 
         emit(0.0, "run_start", f"{self.steps} control steps of {dt * 1e3:g} ms, {substeps} physics step(s) each")
+        read_back = np.empty(3)
+        euler_from_quaternion(qpos[3:7], read_back)
+        given = np.asarray(self.initial.attitude)
+        if np.max(np.abs(np.angle(np.exp(1j * (read_back - given))))) > 1e-6:
+            emit(0.0, "euler_reexpressed",
+                 "initial attitude ({:.1f}, {:.1f}, {:.1f}) deg has pitch beyond ±90°; ".format(*np.degrees(given))
+                 + "its ZYX angles read back as ({:.1f}, {:.1f}, {:.1f}) deg".format(*np.degrees(read_back)))
         wall_start = time.perf_counter()
         try:
             for k in range(self.steps):

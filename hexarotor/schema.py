@@ -1,0 +1,160 @@
+"""A small declarative validator for the TOML scenario files: every key typed, ranged and documented.
+
+Errors are raised as ScenarioError with one line naming the file, the key and what is allowed.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+REQUIRED = object()
+
+
+class ScenarioError(ValueError):
+    """Bad scenario input; str(error) is the one-line message for the user."""
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key. kind: number, integer, string, bool, vector (`length` numbers; `scalar_ok` broadcasts one),
+    numbers (a list of numbers), vectors (a list of `length`-vectors), rotors (1…6 or "all"),
+    number_or_numbers (one number or a list)."""
+
+    kind: str
+    default: Any = REQUIRED
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] = ()
+    length: int = 3
+    scalar_ok: bool = False
+    unit: str = ""
+    doc: str = ""
+
+    def describe(self) -> str:
+        """What is allowed, in words."""
+        if self.kind == "string" and self.choices:
+            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
+        base = {
+            "number": "a number",
+            "integer": "an integer",
+            "string": "a string",
+            "bool": "true or false",
+            "vector": f"a list of {self.length} numbers" + (" or one number" if self.scalar_ok else ""),
+            "numbers": "a list of numbers",
+            "vectors": f"a list of lists of {self.length} numbers",
+            "rotors": '"all" or a list of rotor numbers 1 to 6',
+            "number_or_numbers": "a number or a list of numbers",
+        }[self.kind]
+        return base + self._range_text()
+
+    def _range_text(self) -> str:
+        if self.low is None and self.high is None:
+            return ""
+        if self.high is None:
+            return f" {'>' if self.low_open else '≥'} {self.low:g}"
+        if self.low is None:
+            return f" {'<' if self.high_open else '≤'} {self.high:g}"
+        left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
+        return f" in {left}{self.low:g}, {self.high:g}{right}"
+
+
+class Validator:
+    """Checks tables against field specs; `where` is the file name used in messages."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+
+    def fail(self, key: str, message: str) -> None:
+        """Raise the one-line error for `key`."""
+        raise ScenarioError(f"{self.where}: {key}: {message}")
+
+    def table(self, value: Any, key: str) -> dict:
+        """A TOML table (or an empty one when missing)."""
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a table ([{key}]), got {type(value).__name__}")
+        return value
+
+    def section(self, table: dict, prefix: str, fields: dict[str, Field]) -> dict[str, Any]:
+        """Validate `table` against `fields`: unknown keys rejected, defaults filled in."""
+        for name in table:
+            if name not in fields:
+                allowed = ", ".join(fields) or "none"
+                self.fail(f"{prefix}{name}", f"unknown key (allowed here: {allowed})")
+        values = {}
+        for name, spec in fields.items():
+            key = f"{prefix}{name}"
+            if name not in table:
+                if spec.default is REQUIRED:
+                    self.fail(key, f"missing; must be {spec.describe()}")
+                values[name] = spec.default
+            else:
+                values[name] = self.value(table[name], key, spec)
+        return values
+
+    def _number(self, value: Any, key: str, spec: Field) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(key, f"must be {spec.describe()}, got {value!r}")
+        if not math.isfinite(value):
+            self.fail(key, f"must be a finite number, got {value!r}")
+        low_bad = spec.low is not None and (value <= spec.low if spec.low_open else value < spec.low)
+        high_bad = spec.high is not None and (value >= spec.high if spec.high_open else value > spec.high)
+        if low_bad or high_bad:
+            self.fail(key, f"{value!r} is out of range; must be {spec.describe()}")
+        return float(value)
+
+    def _list(self, value: Any, key: str, spec: Field, length: int | None = None) -> list:
+        if not isinstance(value, list) or (length is not None and len(value) != length):
+            self.fail(key, f"must be {spec.describe()}, got {value!r}")
+        return value
+
+    def value(self, value: Any, key: str, spec: Field) -> Any:
+        """One checked value, converted (numbers to float, vectors to tuples of floats)."""
+        kind = spec.kind
+        if kind == "number":
+            return self._number(value, key, spec)
+        if kind == "integer":
+            if isinstance(value, bool) or not isinstance(value, int):
+                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+            return int(self._number(value, key, spec))
+        if kind == "string":
+            if not isinstance(value, str) or (spec.choices and value not in spec.choices):
+                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+            return value
+        if kind == "bool":
+            if not isinstance(value, bool):
+                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+            return value
+        if kind == "vector":
+            if spec.scalar_ok and isinstance(value, int | float) and not isinstance(value, bool):
+                return (self._number(value, key, spec),) * spec.length
+            items = self._list(value, key, spec, spec.length)
+            return tuple(self._number(v, f"{key}[{i}]", spec) for i, v in enumerate(items))
+        if kind == "numbers":
+            items = self._list(value, key, spec)
+            return tuple(self._number(v, f"{key}[{i}]", spec) for i, v in enumerate(items))
+        if kind == "vectors":
+            items = self._list(value, key, spec)
+            vector = Field("vector", length=spec.length, low=spec.low, high=spec.high)
+            return tuple(self.value(v, f"{key}[{i}]", vector) for i, v in enumerate(items))
+        if kind == "number_or_numbers":
+            if isinstance(value, list):
+                return tuple(self._number(v, f"{key}[{i}]", spec) for i, v in enumerate(value))
+            return self._number(value, key, spec)
+        if kind == "rotors":
+            if value == "all":
+                return (1, 2, 3, 4, 5, 6)
+            if not isinstance(value, list) or not value:
+                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+            rotors = []
+            for i, rotor in enumerate(value):
+                if isinstance(rotor, bool) or not isinstance(rotor, int) or not 1 <= rotor <= 6:
+                    self.fail(f"{key}[{i}]", f"must be a rotor number 1 to 6, got {rotor!r}")
+                if rotor in rotors:
+                    self.fail(f"{key}[{i}]", f"rotor {rotor} is listed twice")
+                rotors.append(rotor)
+            return tuple(rotors)
+        raise AssertionError(kind)

@@ -1,0 +1,69 @@
+"""Assemble a runnable Simulation from a Scenario: model + controller + allocator + references + faults."""
+
+import mujoco
+import numpy as np
+
+from controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
+from controllers.allocation.base import Allocator
+from controllers.backstepping import BacksteppingController
+from hexarotor.model import build_model
+from hexarotor.scenario import Scenario
+from hexarotor.simulation import InitialState, Simulation, SimulationSettings, Workspace
+from hexarotor.vehicle import read_vehicle
+
+INTEGRATORS = {
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+def make_allocator(name: str, allocation_matrix: np.ndarray, effectiveness: np.ndarray, gain: float) -> Allocator:
+    """An allocator by name; `effectiveness` is the true Λ array (only the oracle reads it)."""
+    if name == "nominal":
+        return NominalAllocator(allocation_matrix)
+    if name == "adaptive":
+        return AdaptiveAllocator(allocation_matrix, gain)
+    if name == "oracle":
+        return OracleAllocator(allocation_matrix, effectiveness)
+    raise ValueError(f"unknown allocation {name!r}")
+
+
+def build_model_for(scenario: Scenario) -> mujoco.MjModel:
+    """The scenario's vehicle, compiled, with its timestep and integrator."""
+    model = build_model(scenario.vehicle)
+    model.opt.timestep = scenario.timestep
+    model.opt.integrator = INTEGRATORS[scenario.integrator]
+    return model
+
+
+def build_simulation(scenario: Scenario) -> Simulation:
+    """A fresh Simulation (own model and workspace) for one run of `scenario`."""
+    model = build_model_for(scenario)
+    vehicle = read_vehicle(model)
+    workspace = Workspace()
+    controller = BacksteppingController(vehicle.mass, vehicle.inertia, scenario.gains, scenario.thesis_cross_term)
+    allocator = make_allocator(
+        scenario.allocation, vehicle.allocation_matrix, workspace.effectiveness, scenario.adaptation_gain
+    )
+    return Simulation(
+        model=model,
+        controller=controller,
+        allocator=allocator,
+        position_reference=scenario.position_reference,
+        attitude_reference=scenario.attitude_reference,
+        faults=scenario.faults,
+        initial=InitialState(
+            scenario.initial_position, scenario.initial_velocity, scenario.initial_attitude,
+            scenario.initial_angular_velocity,
+        ),
+        settings=SimulationSettings(
+            duration=scenario.duration,
+            control_rate=scenario.control_rate,
+            divergence_limit=scenario.divergence_limit,
+            seed=scenario.seed,
+            sensor_noise=scenario.sensor_noise,
+        ),
+        workspace=workspace,
+        parameter_energy=getattr(allocator, "parameter_error_energy", None),
+    )

@@ -1,0 +1,38 @@
+"""The JSON summary of a run: what was flown, how it ended, its events and metrics."""
+
+import math
+from dataclasses import asdict
+
+from hexarotor.scenario import Scenario
+from hexarotor.simulation import RunResult
+
+SCHEMA_VERSION = 1
+
+
+def _finite_or_none(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
+def run_summary(scenario: Scenario, result: RunResult) -> dict:
+    """JSON-ready summary (non-finite numbers become null)."""
+    metrics = {k: _finite_or_none(v) for k, v in result.metrics.to_json().items()}
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "scenario": scenario.name,
+        "scenario_file": str(scenario.path) if scenario.path else None,
+        "allocation": scenario.allocation,
+        "adaptation_gain": scenario.adaptation_gain if scenario.allocation == "adaptive" else None,
+        "seed": scenario.seed,
+        "duration_s": scenario.duration,
+        "simulated_s": result.sim_time_s,
+        "steps": result.steps,
+        "wall_time_s": result.wall_time_s,
+        "status": result.status,
+        "diverged": result.diverged,
+        "events": [asdict(e) for e in result.events],
+        "metrics": metrics,
+    }
