@@ -1,9 +1,10 @@
 """Thrust limits between the allocator and MuJoCo's `ctrl`."""
 
-import math
-
 import numpy as np
 from numba import njit
+
+#: A thrust command beyond this (N) means the loop has diverged (MuJoCo itself rejects values above 1e10).
+ABSURD_THRUST = 1e9
 
 
 @njit(cache=True)
@@ -12,9 +13,9 @@ def apply_thrust(
     ctrl: np.ndarray, saturated_out: np.ndarray,
 ) -> int:
     """ctrl[rotor] = command clipped to [min, max] (N); flags clipped rotors. Returns a bit mask of the saturated
-    rotors (bit i for rotor i + 1), or −1 if a command is not finite (nothing is written then)."""
+    rotors (bit i for rotor i + 1), or −1 if a command is not finite or absurdly large (nothing is written then)."""
     for i in range(6):
-        if not math.isfinite(thrust_command[i]):
+        if not abs(thrust_command[i]) < ABSURD_THRUST:
             return -1
     mask = 0
     for i in range(6):

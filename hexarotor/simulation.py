@@ -291,7 +291,7 @@ class Simulation:
                 mask = apply_thrust(command, thrust_min, thrust_max, ids, ctrl, saturated)
                 if mask < 0:
                     status = "diverged"
-                    emit(t, "diverged", "thrust command is not finite")
+                    emit(t, "diverged", "thrust command is not finite (or beyond 1e9 N)")
                     break
                 if mask != saturation_mask:
                     for i in range(6):

@@ -41,24 +41,24 @@
       <inertial pos="0 0 0" mass="2.0" diaginertia="0.0217 0.0217 0.040"/>
       <geom name="hub" class="hub"/>
       <geom name="arm_1" class="arm" fromto="0 0 0  0.25 0 0"/>
-      <geom name="arm_2" class="arm" fromto="0 0 0  0.125 0.216506351 0"/>
-      <geom name="arm_3" class="arm" fromto="0 0 0  -0.125 0.216506351 0"/>
+      <geom name="arm_2" class="arm" fromto="0 0 0  0.125 0.21650635094610965 0"/>
+      <geom name="arm_3" class="arm" fromto="0 0 0  -0.125 0.21650635094610965 0"/>
       <geom name="arm_4" class="arm" fromto="0 0 0  -0.25 0 0"/>
-      <geom name="arm_5" class="arm" fromto="0 0 0  -0.125 -0.216506351 0"/>
-      <geom name="arm_6" class="arm" fromto="0 0 0  0.125 -0.216506351 0"/>
+      <geom name="arm_5" class="arm" fromto="0 0 0  -0.125 -0.21650635094610965 0"/>
+      <geom name="arm_6" class="arm" fromto="0 0 0  0.125 -0.21650635094610965 0"/>
       <!-- axisangle: the arm axis (cos psi, sin psi, 0) and the tilt -sigma*alpha. -->
       <site name="rotor_1" class="rotor" pos="0.25 0 0" axisangle="1 0 0 -47"/>
-      <site name="rotor_2" class="rotor" pos="0.125 0.216506351 0" axisangle="0.5 0.866025404 0 47"/>
-      <site name="rotor_3" class="rotor" pos="-0.125 0.216506351 0" axisangle="-0.5 0.866025404 0 -47"/>
+      <site name="rotor_2" class="rotor" pos="0.125 0.21650635094610965 0" axisangle="0.5 0.8660254037844386 0 47"/>
+      <site name="rotor_3" class="rotor" pos="-0.125 0.21650635094610965 0" axisangle="-0.5 0.8660254037844386 0 -47"/>
       <site name="rotor_4" class="rotor" pos="-0.25 0 0" axisangle="-1 0 0 47"/>
-      <site name="rotor_5" class="rotor" pos="-0.125 -0.216506351 0" axisangle="-0.5 -0.866025404 0 -47"/>
-      <site name="rotor_6" class="rotor" pos="0.125 -0.216506351 0" axisangle="0.5 -0.866025404 0 47"/>
+      <site name="rotor_5" class="rotor" pos="-0.125 -0.21650635094610965 0" axisangle="-0.5 -0.8660254037844386 0 -47"/>
+      <site name="rotor_6" class="rotor" pos="0.125 -0.21650635094610965 0" axisangle="0.5 -0.8660254037844386 0 47"/>
       <geom name="propeller_1" class="propeller_ccw" pos="0.25 0 0" axisangle="1 0 0 -47"/>
-      <geom name="propeller_2" class="propeller_cw" pos="0.125 0.216506351 0" axisangle="0.5 0.866025404 0 47"/>
-      <geom name="propeller_3" class="propeller_ccw" pos="-0.125 0.216506351 0" axisangle="-0.5 0.866025404 0 -47"/>
+      <geom name="propeller_2" class="propeller_cw" pos="0.125 0.21650635094610965 0" axisangle="0.5 0.8660254037844386 0 47"/>
+      <geom name="propeller_3" class="propeller_ccw" pos="-0.125 0.21650635094610965 0" axisangle="-0.5 0.8660254037844386 0 -47"/>
       <geom name="propeller_4" class="propeller_cw" pos="-0.25 0 0" axisangle="-1 0 0 47"/>
-      <geom name="propeller_5" class="propeller_ccw" pos="-0.125 -0.216506351 0" axisangle="-0.5 -0.866025404 0 -47"/>
-      <geom name="propeller_6" class="propeller_cw" pos="0.125 -0.216506351 0" axisangle="0.5 -0.866025404 0 47"/>
+      <geom name="propeller_5" class="propeller_ccw" pos="-0.125 -0.21650635094610965 0" axisangle="-0.5 -0.8660254037844386 0 -47"/>
+      <geom name="propeller_6" class="propeller_cw" pos="0.125 -0.21650635094610965 0" axisangle="0.5 -0.8660254037844386 0 47"/>
       <site name="imu" pos="0 0 0"/>
     </body>
   </worldbody>

@@ -1,0 +1,45 @@
+"""Shared helpers for the tests."""
+
+import copy
+import os
+from dataclasses import replace
+
+import pytest
+
+from hexarotor.log import LogChunk, concatenate
+from hexarotor.model import VehicleOverrides
+from hexarotor.scenario import Scenario, parse_scenario
+
+os.environ.setdefault("MUJOCO_GL", "disable")  # headless: no GLFW warning from dm_control
+
+IDEAL = VehicleOverrides(motor_time_constant=0.0, thrust_limits=False)
+
+
+class KeepLog:
+    """A sink that keeps a copy of every chunk and every event (for short runs)."""
+
+    def __init__(self) -> None:
+        self.chunks: list[LogChunk] = []
+        self.events = []
+
+    def add(self, chunk: LogChunk) -> None:
+        kept = copy.copy(chunk)
+        kept.data = chunk.data[: chunk.rows].copy()
+        self.chunks.append(kept)
+
+    def event(self, event) -> None:
+        self.events.append(event)
+
+    @property
+    def log(self) -> LogChunk:
+        return concatenate(self.chunks)
+
+
+def scenario_from(text: str, **changes) -> Scenario:
+    """A scenario from TOML text, optionally with fields replaced."""
+    return replace(parse_scenario(text, "test.toml"), **changes)
+
+
+@pytest.fixture
+def keep_log() -> KeepLog:
+    return KeepLog()

@@ -1,0 +1,138 @@
+"""The adaptive law's Lyapunov function V = V₀ + (1/2δ) tr(Θ̃ᵀΛΘ̃), computed here from the logged errors, Θ̂ and
+the true Λ, must not increase after a constant fault; the thesis's T e_η term or a flipped update law must fail."""
+
+from dataclasses import replace
+
+import numpy as np
+from conftest import KeepLog, scenario_from
+
+from controllers.allocation import AdaptiveAllocator
+from controllers.allocation.adaptive import adaptive_allocate
+from hexarotor.setup import build_simulation
+
+GAIN = 1.0
+# Ideal actuators (the proof's assumptions), a large initial attitude error and weak attitude gains: the
+# conditions under which control.md shows the T e_η erratum raising V (K₄ ≥ 0.05 keeps integration error small).
+SCENARIO = f"""
+duration = 4.0
+[vehicle]
+motor_time_constant = 0.0
+thrust_limits = false
+[initial]
+position = [0.0, 0.0, 1.0]
+attitude_deg = [28.6478897565, 68.7549354157, 0.0]   # (0.5, 1.2, 0) rad
+[reference]
+type = "circle"
+radius = 1.0
+period = 10.0
+altitude = 1.0
+[controller]
+k3 = 0.5
+k4 = 0.05
+[allocation]
+type = "adaptive"
+gain = {GAIN}
+[[faults]]
+rotors = "all"
+effectiveness = [0.7, 0.8, 0.65, 0.75, 0.85, 0.7]
+start = 0.0
+"""
+TOLERANCE = 1e-5  # largest allowed increase of V per step, relative to V(0)
+
+
+class FlippedAdaptive(AdaptiveAllocator):
+    """The adaptive law with the sign of Θ̂̇ flipped (a wrong law the test must catch)."""
+
+    def allocate(self, wrench_desired, adaptation_signal, dt, thrust_out, estimate_out) -> None:
+        adaptive_allocate(self.allocation_matrix, self.allocation_inverse, self.theta, wrench_desired,
+                          adaptation_signal, -self.gain * dt, thrust_out, estimate_out)
+
+
+def lyapunov_from_log(simulation, log) -> np.ndarray:
+    """V from the logged errors, Θ̂ and true Λ, with the vehicle's m, J, B (independent of the run's own V)."""
+    mass, inertia = simulation.vehicle.mass, simulation.vehicle.inertia
+    b_inverse = np.linalg.inv(simulation.vehicle.allocation_matrix)
+    e2 = log.angular_velocity_error
+    v0 = 0.5 * (
+        (log.position_error**2).sum(1) + mass * (log.velocity_error**2).sum(1) + (log.attitude_error**2).sum(1)
+        + np.einsum("ti,ij,tj->t", e2, inertia, e2)
+    )
+    theta = log.allocator_state.reshape(-1, 6, 6)
+    effectiveness = log.effectiveness
+    ideal = (1.0 / effectiveness - 1.0)[:, :, None] * b_inverse[None]
+    error = theta - ideal
+    return v0 + np.einsum("ti,tij,tij->t", effectiveness, error, error) / (2 * GAIN)
+
+
+def fly(scenario, allocator_class=AdaptiveAllocator, must_complete=True):
+    simulation = build_simulation(scenario)
+    if allocator_class is not AdaptiveAllocator:
+        allocator = allocator_class(simulation.vehicle.allocation_matrix, GAIN)
+        simulation = replace(simulation, allocator=allocator, parameter_energy=allocator.parameter_error_energy)
+    keep = KeepLog()
+    result = simulation.run([keep])
+    assert result.status == "completed" or not must_complete
+    return simulation, keep.log
+
+
+def worst_increase(simulation, log) -> float:
+    v = lyapunov_from_log(simulation, log)
+    return float(np.diff(v).max() / v[0])
+
+
+def test_lyapunov_function_never_increases_after_the_fault() -> None:
+    simulation, log = fly(scenario_from(SCENARIO))
+    v = lyapunov_from_log(simulation, log)
+    np.testing.assert_allclose(log.lyapunov, v, rtol=1e-9)  # the run's own V agrees with this computation
+    assert np.diff(v).max() <= TOLERANCE * v[0]
+    # Not vacuous: V really decreases, and the tracking part V₀ almost vanishes (Θ̃ need not: no persistent
+    # excitation).
+    assert v[-1] < 0.7 * v[0]
+    assert log.lyapunov_baseline[-1] < 0.05 * log.lyapunov_baseline[0]
+
+
+def test_the_thesis_cross_term_is_caught() -> None:
+    simulation, log = fly(scenario_from(SCENARIO.replace("k4 = 0.05", 'k4 = 0.05\nattitude_cross_term = "thesis"')))
+    assert worst_increase(simulation, log) > 2 * TOLERANCE
+
+
+def test_a_flipped_update_law_is_caught() -> None:
+    # So wrong that the run diverges within a fraction of a second; V over what was logged must show it.
+    simulation, log = fly(scenario_from(SCENARIO), FlippedAdaptive, must_complete=False)
+    assert worst_increase(simulation, log) > 2 * TOLERANCE
+
+
+def baseline_rate_mismatch(text: str) -> float:
+    """Largest gap between the measured dV₀/dt and the design's −e_xᵀK₁e_x − e₁ᵀK₂e₁ − e_ηᵀK₃e_η − e₂ᵀK₄e₂,
+    relative to the largest design rate (healthy vehicle, nominal allocation)."""
+    _, log = fly(scenario_from(text))
+    k1, k2, k3, k4 = 2.0, 8.0, 0.5, 0.05
+    rate = -(k1 * (log.position_error**2).sum(1) + k2 * (log.velocity_error**2).sum(1)
+             + k3 * (log.attitude_error**2).sum(1) + k4 * (log.angular_velocity_error**2).sum(1))
+    measured = np.diff(log.lyapunov_baseline) / np.diff(log.time)
+    return float(np.abs(measured - 0.5 * (rate[1:] + rate[:-1])).max() / np.abs(rate).max())
+
+
+HEALTHY = SCENARIO.replace('type = "adaptive"', 'type = "nominal"').split("[[faults]]")[0]
+
+
+def test_baseline_lyapunov_rate_matches_the_backstepping_design() -> None:
+    assert baseline_rate_mismatch(HEALTHY) < 1e-2  # measured 3e-3: zero-order hold at 1 kHz
+    thesis = HEALTHY.replace("k4 = 0.05", 'k4 = 0.05\nattitude_cross_term = "thesis"')
+    assert baseline_rate_mismatch(thesis) > 3e-2  # measured 7.5e-2
+
+
+def test_a_higher_gain_needs_a_faster_loop() -> None:
+    # δ = 2 with these weak gains: at 1 kHz the explicit update (δ|W|²dt ≈ 0.8) breaks the discrete-time
+    # property (measured +1.8e-4·V(0) in one step); at 2 kHz V is non-increasing again.
+    text = SCENARIO.replace(f"gain = {GAIN}", "gain = 2.0")
+    fast = text.replace("[initial]", "[simulation]\ntimestep = 0.0005\ncontrol_rate = 2000\n[initial]")
+    _, log = fly(scenario_from(fast))
+    assert np.diff(log.lyapunov).max() <= TOLERANCE * log.lyapunov[0]
+    _, log = fly(scenario_from(text))
+    assert np.diff(log.lyapunov).max() > TOLERANCE * log.lyapunov[0]
+
+
+def test_a_lower_gain_keeps_the_property() -> None:
+    _, log = fly(scenario_from(SCENARIO.replace(f"gain = {GAIN}", "gain = 0.5")))
+    assert np.diff(log.lyapunov).max() <= TOLERANCE * log.lyapunov[0]
