@@ -1,0 +1,7 @@
+"""`python -m hexarotor` is the `hexarotor` command."""
+
+import sys
+
+from hexarotor.cli import main
+
+sys.exit(main())

@@ -1,0 +1,127 @@
+"""The command line: exit codes, JSON summaries, one-line errors, nothing overwritten."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hexarotor.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+SUMMARY_KEYS = {"scenario", "allocation", "duration_s", "steps", "wall_time_s", "diverged", "events", "metrics"}
+METRIC_KEYS = {
+    "position_rms_m", "position_max_m", "attitude_rms_deg", "post_fault_position_rms_m", "post_fault_position_max_m",
+    "post_fault_axis_rms_m", "final_position_rms_m", "max_thrust_n", "saturated_fraction", "effectiveness_true",
+    "effectiveness_estimate",
+}
+
+
+def hexarotor(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "hexarotor", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_run_writes_a_summary_in_a_new_output_folder(tmp_path: Path) -> None:
+    done = hexarotor("run", "circle_fault", "--duration", "13", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    summaries = list((tmp_path / "runs").glob("*-circle_fault/summary.json"))
+    assert len(summaries) == 1 and str(summaries[0].relative_to(tmp_path)) in done.stdout
+    summary = json.loads(summaries[0].read_text())
+    assert SUMMARY_KEYS <= summary.keys() and METRIC_KEYS <= summary["metrics"].keys()
+    assert summary["steps"] == 13000 and summary["allocation"] == "adaptive" and summary["diverged"] is False
+    assert any(e["kind"] == "fault_start" and e["time_s"] == 12.0 for e in summary["events"])
+    # A second run gets its own folder: nothing is overwritten.
+    assert hexarotor("run", "circle_fault", "--duration", "1", cwd=tmp_path).returncode == 0
+    assert len(list((tmp_path / "runs").glob("*/summary.json"))) == 2
+
+
+def test_bad_scenario_exits_2_with_one_line_and_no_traceback(tmp_path: Path) -> None:
+    bad = write(tmp_path / "bad.toml", 'duration = 5\n[reference]\ntype = "hover"\n[[faults]]\nrotors = [9]\n'
+                'effectiveness = 0.5\nstart = 1\n')
+    done = hexarotor("run", str(bad), cwd=tmp_path)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert lines == [f"hexarotor: {bad}: faults[1].rotors[0]: must be a rotor number 1 to 6, got 9"]
+    assert not (tmp_path / "runs").exists()
+
+
+def test_missing_file_and_bad_options_exit_2(tmp_path: Path) -> None:
+    assert main(["run", str(tmp_path / "nope.toml")]) == 2
+    assert main(["run", "hover", "--allocation", "magic"]) == 2
+    assert main(["run", "hover", "--duration", "-1"]) == 2
+    assert main(["compare", "hover", "--allocations", "nominal,magic"]) == 2
+    assert main(["model", "--tilt-deg", "120"]) == 2
+
+
+def test_existing_summary_is_not_overwritten_without_force(tmp_path: Path) -> None:
+    target = write(tmp_path / "mine.json", "precious")
+    assert main(["run", "hover", "--duration", "0.1", "--summary", str(target)]) == 2
+    assert target.read_text() == "precious"
+    assert main(["run", "hover", "--duration", "0.1", "--summary", str(target), "--force"]) == 0
+    assert json.loads(target.read_text())["scenario"] == "hover"
+
+
+def test_divergence_exits_3_and_keeps_the_run(tmp_path: Path) -> None:
+    text = ('duration = 5\n[simulation]\ndivergence_limit = 0.5\n[initial]\nposition = [0, 0, 1]\n'
+            '[reference]\ntype = "hover"\nposition = [0, 0, 1]\n[allocation]\ntype = "nominal"\n'
+            '[[faults]]\nrotors = [1, 2]\neffectiveness = 0.0\nstart = 1.0\n')
+    scenario = write(tmp_path / "lose_two.toml", text)
+    summary_path = tmp_path / "s.json"
+    done = hexarotor("run", str(scenario), "--summary", str(summary_path), cwd=tmp_path)
+    assert done.returncode == 3, done.stderr
+    summary = json.loads(summary_path.read_text())
+    assert summary["diverged"] is True and summary["status"] == "diverged"
+    diverged = [e for e in summary["events"] if e["kind"] == "diverged"]
+    assert len(diverged) == 1 and "exceeds the limit of 0.5 m" in diverged[0]["message"]
+    assert 1.0 < diverged[0]["time_s"] < 5.0
+    assert summary["steps"] == round(diverged[0]["time_s"] * 1000) + 1  # logged up to and including that step
+
+
+def test_compare_writes_one_summary_per_allocation(tmp_path: Path) -> None:
+    path = tmp_path / "c.json"
+    assert main(["compare", "circle_fault", "--duration", "13", "--summary", str(path)]) == 0
+    document = json.loads(path.read_text())
+    assert [r["allocation"] for r in document["runs"]] == ["nominal", "adaptive", "oracle"]
+    assert all(SUMMARY_KEYS <= r.keys() for r in document["runs"])
+
+
+def test_model_json(capsys: pytest.CaptureFixture) -> None:
+    assert main(["model", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert len(report["B"]) == 6 and all(len(row) == 6 for row in report["B"])
+    assert report["hover_thrust_n"] == pytest.approx([4.7947] * 6, abs=1e-4)
+    assert report["condition_number"] > 1
+    assert report["effectiveness_floor"] == pytest.approx([0.47947] * 6, abs=1e-5)
+    assert main(["model", "--tilt-deg", "30", "--arm-length", "0.3"]) == 0
+    assert "condition number" in capsys.readouterr().out
+
+
+def test_model_rejects_an_underactuated_geometry() -> None:
+    assert main(["model", "--tilt-deg", "0"]) == 2
+
+
+def test_list_shows_every_shipped_scenario(capsys: pytest.CaptureFixture) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("hover", "circle", "gains_low", "gains_high", "attitude_recovery", "euler_singularity",
+                 "circle_fault", "circle_fault_ideal"):
+        assert name in out
+
+
+def test_bench_reports_the_three_numbers(capsys: pytest.CaptureFixture) -> None:
+    assert main(["bench", "--duration", "0.3", "--repeats", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["raw_step_us"] > 0 and report["closed_loop_step_us"] > 0
+    assert report["throughput_ratio"] == pytest.approx(report["raw_step_us"] / report["closed_loop_step_us"])
+
+
+def test_console_script_is_declared() -> None:
+    assert 'hexarotor = "hexarotor.cli:main"' in (ROOT / "pyproject.toml").read_text()

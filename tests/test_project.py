@@ -1,0 +1,44 @@
+"""Project hygiene: the README's quick start is what CI runs, every scenario key is documented, ruff is clean."""
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hexarotor import scenario as schema
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    command = next(line for line in ci.splitlines() if line.startswith('python3 -m venv "$VENV"'))
+    assert re.sub(r'"\$VENV([^"]*)"', r".venv\1", command) in readme
+
+
+def test_every_scenario_key_is_documented() -> None:
+    documented = (ROOT / "scenarios" / "README.md").read_text()
+    tables = [schema.TOP, schema.SIMULATION, schema.VEHICLE, schema.INITIAL, schema.CONTROLLER, schema.ALLOCATION,
+              schema.SENSORS, schema.FAULT, *schema.REFERENCE_TYPES.values(), *schema.ATTITUDE_TYPES.values()]
+    missing = [key for table in tables for key in table if f"`{key}`" not in documented]
+    assert not missing
+    for kind in (*schema.REFERENCE_TYPES, *schema.ATTITUDE_TYPES):
+        assert f'`"{kind}"`' in documented
+
+
+def test_controllers_do_not_import_the_simulator() -> None:
+    for path in (ROOT / "controllers").rglob("*.py"):
+        source = path.read_text()
+        assert not re.search(r"^\s*(import|from)\s+(mujoco|hexarotor|dm_control)\b", source, re.M), path
+
+
+def test_ruff_is_clean() -> None:
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    if not Path(ruff).exists():
+        pytest.skip("ruff is not installed (pip install -e '.[test]')")
+    done = subprocess.run([ruff, "check", str(ROOT)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout
