@@ -5,8 +5,10 @@ allocator, fault injection and logging cost nothing; higher is better.
 """
 
 import statistics
+import tempfile
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import mujoco
 
@@ -25,6 +27,9 @@ class BenchmarkResult:
     raw_step_us: float
     closed_loop_step_us: float
     throughput_ratio: float
+    recorded_step_us: float | None = None
+    recording_overhead: float | None = None
+    recording_mb_per_sim_minute: float | None = None
 
     def to_json(self) -> dict:
         """Plain dict."""
@@ -42,19 +47,49 @@ def _raw_step_us(scenario, steps: int) -> float:
     return (time.perf_counter() - start) / steps * 1e6
 
 
+def _recorded_run(scenario, folder: Path) -> tuple[float, float, int]:
+    """Wall time (s, run plus closing the file), file size (bytes) and physics steps of one recorded run."""
+    from hexarotor.recording import Recording
+
+    path = folder / f"bench-{time.perf_counter_ns()}.rrd"
+    start = time.perf_counter()
+    with Recording(scenario, [scenario.allocation], path=path) as recording:
+        simulation = build_simulation(scenario)
+        result = simulation.run([recording.run(scenario.allocation, simulation.model, scenario.control_rate)])
+    elapsed = time.perf_counter() - start
+    size = path.stat().st_size
+    path.unlink()
+    return elapsed, size, result.steps * simulation.substeps
+
+
 def benchmark(
-    scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float = 20.0, repeats: int = 3
+    scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float = 20.0, repeats: int = 3,
+    recording: bool = True,
 ) -> BenchmarkResult:
-    """Time `repeats` closed-loop runs of `duration` s and as many raw mj_step loops of the same length."""
+    """Time `repeats` closed-loop runs of `duration` s and as many raw mj_step loops of the same length,
+    interleaved; with `recording`, also as many runs recorded to a temporary .rrd file."""
     scenario = load_scenario(scenario_name).with_allocation(allocation).with_duration(duration)
     build_simulation(scenario.with_duration(0.5)).run()  # compile/load the numba kernels first
-    raw, closed = [], []
+    raw, closed, recorded, sizes = [], [], [], []
     steps = 0
-    for _ in range(repeats):
-        simulation = build_simulation(scenario)
-        result = simulation.run()
-        steps = result.steps * simulation.substeps
-        closed.append(result.wall_time_s / steps * 1e6)
-        raw.append(_raw_step_us(scenario, steps))
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(repeats):
+            start = time.perf_counter()
+            simulation = build_simulation(scenario)
+            result = simulation.run()
+            steps = result.steps * simulation.substeps
+            closed.append((time.perf_counter() - start) / steps * 1e6)
+            raw.append(_raw_step_us(scenario, steps))
+            if recording:
+                elapsed, size, _ = _recorded_run(scenario, Path(folder))
+                recorded.append(elapsed / steps * 1e6)
+                sizes.append(size)
     raw_us, closed_us = statistics.median(raw), statistics.median(closed)
-    return BenchmarkResult(scenario.name, allocation, steps, repeats, raw_us, closed_us, raw_us / closed_us)
+    result = BenchmarkResult(scenario.name, allocation, steps, repeats, raw_us, closed_us, raw_us / closed_us)
+    if not recording:
+        return result
+    recorded_us = statistics.median(recorded)
+    megabytes_per_minute = statistics.median(sizes) / 1e6 / (scenario.duration / 60.0)
+    return BenchmarkResult(**{**result.to_json(), "recorded_step_us": recorded_us,
+                              "recording_overhead": recorded_us / closed_us - 1.0,
+                              "recording_mb_per_sim_minute": megabytes_per_minute})

@@ -5,12 +5,15 @@ import json
 import math
 import sys
 import time
+from contextlib import nullcontext
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from controllers.allocation import ALLOCATORS
 from hexarotor.model import VehicleOverrides, build_model
+from hexarotor.recording import Recording
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
@@ -38,15 +41,44 @@ def _output_dir(name: str) -> Path:
     return candidate
 
 
-def _summary_path(requested: str | None, name: str, force: bool) -> Path:
-    if requested is None:
-        return _output_dir(name) / "summary.json"
-    path = Path(requested)
+@dataclass(frozen=True)
+class Outputs:
+    """Where a run writes: the JSON summary, and the recording (a file, a viewer, or nothing)."""
+
+    summary: Path
+    recording: Path | None
+    spawn: bool
+    connect: str | None
+
+    @property
+    def records(self) -> bool:
+        """True when a Rerun recording is written or streamed."""
+        return self.recording is not None or self.spawn or self.connect is not None
+
+
+def _fresh(path: Path, option: str, force: bool) -> Path:
     if path.exists() and not force:
-        raise UsageError(f"--summary: {path} already exists (choose another path or pass --force to replace it)")
+        raise UsageError(f"{option}: {path} already exists (choose another path or pass --force to replace it)")
     if not path.parent.is_dir():
-        raise UsageError(f"--summary: folder {path.parent} does not exist")
+        raise UsageError(f"{option}: folder {path.parent} does not exist")
     return path
+
+
+def _outputs(args: argparse.Namespace, name: str) -> Outputs:
+    """Resolve --summary/--rrd/--no-record/--spawn/--connect; never silently replace an existing file."""
+    if sum([args.no_record, args.spawn, args.connect is not None, args.rrd is not None]) > 1:
+        raise UsageError("choose one of --rrd, --no-record, --spawn and --connect")
+    summary = None if args.summary is None else _fresh(Path(args.summary), "--summary", args.force)
+    recording = None if args.rrd is None else _fresh(Path(args.rrd), "--rrd", args.force)
+    to_file = not (args.no_record or args.spawn or args.connect is not None)
+    if recording is None and to_file and summary is not None:
+        recording = _fresh(summary.with_suffix(".rrd"), "--rrd", args.force)
+    if summary is None or (to_file and recording is None):
+        folder = _output_dir(name)
+        summary = summary or folder / "summary.json"
+        if to_file and recording is None:
+            recording = folder / "recording.rrd"
+    return Outputs(summary, recording, args.spawn, args.connect)
 
 
 def _progress(label: str):
@@ -59,13 +91,31 @@ def _progress(label: str):
     return report
 
 
-def _fly(scenario: Scenario) -> RunResult:
+def _fly(scenario: Scenario, recording: Recording | None) -> tuple[RunResult, dict]:
+    """Run one scenario (recording it if asked) and return its result and JSON summary."""
     label = f"{scenario.name} / {scenario.allocation}"
     progress = _progress(label)
-    result = build_simulation(scenario).run(progress=progress)
-    if progress is not None:
-        print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
-    return result
+    simulation = build_simulation(scenario)
+    recorder = recording.run(scenario.allocation, simulation.model, scenario.control_rate) if recording else None
+    try:
+        result = simulation.run(sinks=[recorder] if recorder else [], progress=progress)
+    except BaseException as error:
+        if recorder is not None:
+            recorder.fail(error)
+        raise
+    finally:
+        if progress is not None:
+            print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
+    summary = run_summary(scenario, result)
+    if recorder is not None:
+        recorder.finish(summary)
+    return result, summary
+
+
+def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> Recording | None:
+    if not outputs.records:
+        return None
+    return Recording(scenario, allocations, path=outputs.recording, spawn=outputs.spawn, connect=outputs.connect)
 
 
 def _mm(value: float | None) -> str:
@@ -110,37 +160,46 @@ def _write_json(path: Path, document: object) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _prepare(args)
-    summary_path = _summary_path(args.summary, scenario.name, args.force)
-    result = _fly(scenario)
-    summary = run_summary(scenario, result)
-    _write_json(summary_path, summary)
+    outputs = _outputs(args, scenario.name)
+    with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
+        result, summary = _fly(scenario, recording)
+    _write_json(outputs.summary, summary)
     print(f"{scenario.name}: {scenario.description}".rstrip(": "))
     print(_table([summary]))
     events = _events_text(summary)
     if events:
         print("events:\n" + events)
-    print(f"summary: {summary_path}")
+    _print_outputs(outputs)
     return _exit_code([result])
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     names = [n.strip() for n in args.allocations.split(",") if n.strip()]
     unknown = [n for n in names if n not in ALLOCATORS]
-    if not names or unknown:
-        given = ", ".join(unknown) or "empty list"
+    if not names or unknown or len(set(names)) != len(names):
+        given = ", ".join(unknown) or "empty or repeated list"
         raise UsageError(f"--allocations: unknown {given} (allowed: {', '.join(ALLOCATORS)})")
     scenario = _prepare(args)
-    summary_path = _summary_path(args.summary, scenario.name + "-compare", args.force)
+    outputs = _outputs(args, scenario.name + "-compare")
     results, summaries = [], []
-    for name in names:
-        result = _fly(scenario.with_allocation(name))
-        results.append(result)
-        summaries.append(run_summary(scenario.with_allocation(name), result))
-    _write_json(summary_path, {"scenario": scenario.name, "runs": summaries})
+    with _recording(scenario, names, outputs) or nullcontext() as recording:
+        for name in names:
+            result, summary = _fly(scenario.with_allocation(name), recording)
+            results.append(result)
+            summaries.append(summary)
+            if result.status == "interrupted":
+                break
+    _write_json(outputs.summary, {"scenario": scenario.name, "runs": summaries})
     print(f"{scenario.name}: {scenario.description}".rstrip(": "))
     print(_table(summaries))
-    print(f"summary: {summary_path}")
+    _print_outputs(outputs)
     return _exit_code(results)
+
+
+def _print_outputs(outputs: Outputs) -> None:
+    print(f"summary: {outputs.summary}")
+    if outputs.recording is not None:
+        print(f"recording: {outputs.recording}  (open it with: rerun {outputs.recording})")
 
 
 def _prepare(args: argparse.Namespace) -> Scenario:
@@ -206,7 +265,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration: must be positive, got {args.duration:g}")
-    result = benchmark(args.scenario, args.allocation, args.duration, args.repeats)
+    result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record)
     if args.json:
         print(json.dumps(result.to_json(), indent=2))
     else:
@@ -215,7 +274,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"raw_step_us          {result.raw_step_us:.2f}")
         print(f"closed_loop_step_us  {result.closed_loop_step_us:.2f}")
         print(f"throughput_ratio     {result.throughput_ratio:.3f}")
+        if result.recording_overhead is not None:
+            print(f"recorded_step_us     {result.recorded_step_us:.2f}")
+            print(f"recording_overhead   {result.recording_overhead:.1%}")
+            print(f"recording size       {result.recording_mb_per_sim_minute:.1f} MB per simulated minute")
     return EXIT_OK
+
+
+def _recording_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--rrd", help="where to write the Rerun recording (default: beside the summary)")
+    parser.add_argument("--no-record", action="store_true", help="write no recording")
+    parser.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer instead of a file")
+    parser.add_argument("--connect", metavar="ADDR", help="stream to a running viewer (rerun+http://HOST:PORT/proxy)")
+    parser.add_argument("--force", action="store_true", help="replace existing --summary / --rrd files")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -227,7 +298,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--allocation", help=f"override the allocator ({', '.join(ALLOCATORS)})")
     run.add_argument("--duration", type=float, help="override the duration (s)")
     run.add_argument("--summary", help="where to write the JSON summary (default: a new folder under runs/)")
-    run.add_argument("--force", action="store_true", help="replace an existing --summary file")
+    _recording_options(run)
     run.set_defaults(handler=cmd_run)
 
     compare = commands.add_parser("compare", help="fly one scenario with several allocators")
@@ -235,7 +306,7 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--allocations", default=",".join(ALLOCATORS), help="comma-separated allocators")
     compare.add_argument("--duration", type=float, help="override the duration (s)")
     compare.add_argument("--summary", help="where to write the JSON summaries (default: a new folder under runs/)")
-    compare.add_argument("--force", action="store_true", help="replace an existing --summary file")
+    _recording_options(compare)
     compare.set_defaults(handler=cmd_compare)
 
     model = commands.add_parser("model", help="allocation matrix, hover thrust and fault floor of the vehicle")
@@ -252,6 +323,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS)
     bench.add_argument("--duration", type=float, default=20.0, help="simulated seconds per measurement")
     bench.add_argument("--repeats", type=int, default=3)
+    bench.add_argument("--no-record", action="store_true", help="skip the recording-overhead measurement")
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=cmd_bench)
     return parser

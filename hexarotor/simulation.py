@@ -5,6 +5,8 @@ straight into views of it) and copies it into the current log chunk; a full chun
 """
 
 import math
+import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,7 +26,7 @@ from hexarotor.references import Reference
 from hexarotor.state import SINGULARITY_COS_THETA, euler_from_quaternion, quaternion_from_euler, sense
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
-CHUNK_ROWS = 1000
+CHUNK_ROWS = 5000  # 5 s at 1 kHz, ≈5 MB: large enough to make streaming to Rerun cheap per row
 
 
 @dataclass(frozen=True)
@@ -147,6 +149,29 @@ def complete_row(
     return math.sqrt(error)
 
 
+class _StopRequest:
+    """Ctrl-C during a run asks the loop to stop at the next step boundary (so every sink sees whole chunks);
+    a second Ctrl-C interrupts at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def uninstall(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
 @dataclass
 class Simulation:
     """One closed-loop run of the vehicle in `model` (each run needs its own model: faults edit its gains)."""
@@ -254,6 +279,7 @@ class Simulation:
         steps_done = 0
         report_every = max(1, self.steps // 20)
 
+        stop = _StopRequest()
         emit(0.0, "run_start", f"{self.steps} control steps of {dt * 1e3:g} ms, {substeps} physics step(s) each")
         read_back = np.empty(3)
         euler_from_quaternion(qpos[3:7], read_back)
@@ -263,9 +289,14 @@ class Simulation:
                  "initial attitude ({:.1f}, {:.1f}, {:.1f}) deg has pitch beyond ±90°; ".format(*np.degrees(given))
                  + "its ZYX angles read back as ({:.1f}, {:.1f}, {:.1f}) deg".format(*np.degrees(read_back)))
         wall_start = time.perf_counter()
+        stop.install()
         try:
             for k in range(self.steps):
                 t = k * dt
+                if stop.requested:
+                    status = "interrupted"
+                    emit(t, "interrupted", "stopped by the user (Ctrl-C)")
+                    break
                 slot = chunk.rows
                 if noisy and slot == 0:
                     noise[:] = rng.standard_normal((settings.chunk_rows, 12)) * noise_std
@@ -320,6 +351,7 @@ class Simulation:
             status = "interrupted"
             emit(steps_done * dt, "interrupted", "stopped by the user (Ctrl-C)")
         finally:
+            stop.uninstall()
             if chunk.rows:
                 flush()
         wall_time = time.perf_counter() - wall_start

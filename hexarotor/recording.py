@@ -1,0 +1,306 @@
+"""Rerun recordings: every run streamed chunk by chunk from the log while it goes, with a stored blueprint.
+
+Entity layout (users query recordings by these paths; all time-varying data is on the `sim_time` timeline):
+
+    /scenario                            TextDocument: the scenario file's text (static)
+    /world/floor, /world/axes            the floor grid and world axes (static)
+    /world/reference_path                LineStrips3D: the whole reference path (static)
+    /runs/<allocation>/vehicle           Transform3D: the vehicle's pose (decimated to ≈50 Hz)
+    /runs/<allocation>/vehicle/geometry/<geom>   hub, arms, propellers from the model's own geoms (static)
+    /runs/<allocation>/vehicle/thrust    Arrows3D: one per rotor, length ∝ delivered thrust, green → red as the
+                                         effectiveness falls to 0 (≈50 Hz, body frame)
+    /runs/<allocation>/flown_path/<k>    LineStrips3D: the flown path, one strip per log chunk (≈50 Hz points)
+    /runs/<allocation>/plots/<name>      Scalars, one row per control step (see PLOTS for names and series)
+    /runs/<allocation>/events            TextLog: run start/end, faults, saturation, singularity, divergence
+    /runs/<allocation>/summary           TextDocument: the JSON summary (static, written when the run ends)
+"""
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from hexarotor.log import LogChunk
+from hexarotor.model import VEHICLE_BODY, rotor_site
+from hexarotor.scenario import Scenario
+from hexarotor.simulation import Event
+
+TIMELINE = "sim_time"
+POSE_RATE = 50.0  # Hz: the 3D stream's rate (time series keep the control rate)
+THRUST_ARROW_SCALE = 0.05  # m per N
+REFERENCE_PATH_POINTS = 20_000
+ROTORS = [f"rotor_{i}" for i in range(1, 7)]
+XYZ = ["x", "y", "z"]
+WRENCH = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"]
+
+
+def sim_time(seconds: np.ndarray | float) -> np.ndarray:
+    """Times (s) as exact nanosecond durations (Rerun truncates float seconds: 1.029 s → 1.028999999 s)."""
+    return np.round(np.asarray(seconds) * 1e9).astype("timedelta64[ns]")
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class Plot:
+    """A vector time-series entity: its values per chunk (rows × len(series)) and series names."""
+
+    name: str
+    series: tuple[str, ...]
+    values: Callable[[LogChunk], np.ndarray]
+
+
+# Each entity costs ≈0.3 µs per row to send whatever its width, so related signals share one entity.
+PLOTS: tuple[Plot, ...] = (
+    Plot("position", (*XYZ, "x_ref", "y_ref", "z_ref"), lambda c: np.hstack([c.position, c.reference_position])),
+    Plot("velocity", ("vx", "vy", "vz", "vx_ref", "vy_ref", "vz_ref"),
+         lambda c: np.hstack([c.velocity, c.reference_velocity])),
+    Plot("attitude_deg", ("roll", "pitch", "yaw", "roll_ref", "pitch_ref", "yaw_ref"),
+         lambda c: np.degrees(np.hstack([c.attitude, c.reference_attitude]))),
+    Plot("angular_velocity", ("p", "q", "r"), lambda c: c.angular_velocity),
+    Plot("tracking_error", ("position_error_m", "attitude_error_deg"), lambda c: np.column_stack([
+        np.linalg.norm(c.reference_position - c.position, axis=1),
+        np.degrees(np.linalg.norm(_wrap(c.reference_attitude - c.attitude), axis=1)),
+    ])),
+    Plot("wrench", tuple(f"{w}_desired" for w in WRENCH) + tuple(f"{w}_delivered" for w in WRENCH),
+         lambda c: np.hstack([c.wrench_desired, c.wrench_delivered])),
+    Plot("thrust", tuple(f"{r}_command" for r in ROTORS) + tuple(f"{r}_delivered" for r in ROTORS),
+         lambda c: np.hstack([c.thrust_command, c.thrust_delivered])),
+    Plot("effectiveness", tuple(f"{r}_true" for r in ROTORS) + tuple(f"{r}_estimate" for r in ROTORS),
+         lambda c: np.hstack([c.effectiveness, c.effectiveness_estimate])),
+    Plot("adaptation_norm", ("theta_hat_norm",), lambda c: c.adaptation_norm[:, None]),
+    Plot("lyapunov", ("V0", "V"), lambda c: np.column_stack([c.lyapunov_baseline, c.lyapunov])),
+    Plot("saturated", tuple(f"{r}_saturated" for r in ROTORS), lambda c: c.saturated),
+)
+
+RUN_COLORS = {"nominal": (230, 80, 60), "adaptive": (60, 140, 230), "oracle": (70, 190, 90)}
+EVENT_LEVELS = {
+    "diverged": rr.TextLogLevel.ERROR, "error": rr.TextLogLevel.ERROR, "interrupted": rr.TextLogLevel.WARN,
+    "euler_singularity": rr.TextLogLevel.WARN, "euler_reexpressed": rr.TextLogLevel.WARN,
+    "saturation_start": rr.TextLogLevel.WARN, "fault_start": rr.TextLogLevel.WARN,
+}
+
+
+def run_root(allocation: str) -> str:
+    """The entity subtree of one run."""
+    return f"/runs/{allocation}"
+
+
+def quaternion_xyzw(attitude: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles (n × 3, rad) → unit quaternions (n × 4) in Rerun's x, y, z, w order."""
+    half = attitude / 2.0
+    cr, sr = np.cos(half[:, 0]), np.sin(half[:, 0])
+    cp, sp = np.cos(half[:, 1]), np.sin(half[:, 1])
+    cy, sy = np.cos(half[:, 2]), np.sin(half[:, 2])
+    return np.column_stack([
+        cy * cp * sr - sy * sp * cr,
+        cy * sp * cr + sy * cp * sr,
+        sy * cp * cr - cy * sp * sr,
+        cy * cp * cr + sy * sp * sr,
+    ])
+
+
+def blueprint(allocations: Sequence[str]) -> rrb.Blueprint:
+    """3D view left; position, error, thrust and effectiveness right; events below; time panel on sim_time.
+    With several runs, each panel overlays all of them."""
+    roots = [run_root(a) for a in allocations]
+
+    def plots(*names: str) -> list[str]:
+        return [f"{root}/plots/{name}" for root in roots for name in names]
+
+    world = ["/world/**"] + [f"{root}/{part}/**" for root in roots for part in ("vehicle", "flown_path")]
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial3DView(name="vehicle", origin="/", contents=world),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(name="position and reference [m]", contents=plots("position")),
+                    rrb.TimeSeriesView(name="tracking error", contents=plots("tracking_error")),
+                    rrb.TimeSeriesView(name="rotor thrust, commanded and delivered [N]", contents=plots("thrust")),
+                    rrb.TimeSeriesView(name="effectiveness, true and estimated", contents=plots("effectiveness")),
+                ),
+                column_shares=[3, 2],
+            ),
+            rrb.TextLogView(name="events", contents=[f"{root}/events" for root in roots]),
+            row_shares=[4, 1],
+        ),
+        rrb.TimePanel(timeline=TIMELINE),
+        collapse_panels=False,
+    )
+
+
+class Recording:
+    """One Rerun recording (a file, a spawned viewer or a gRPC address) holding one or more runs.
+
+    Use as a context manager: the stream is closed (the file gets its footer) on every exit path.
+    """
+
+    def __init__(self, scenario: Scenario, allocations: Sequence[str], *, path: Path | None = None,
+                 spawn: bool = False, connect: str | None = None) -> None:
+        self.allocations = tuple(allocations)
+        self.stream = rr.RecordingStream("hexarotor", recording_id=f"{scenario.name}-{'-'.join(allocations)}")
+        default = blueprint(self.allocations)
+        if path is not None:
+            self.stream.save(path, default_blueprint=default)
+        elif spawn:
+            self.stream.spawn(default_blueprint=default)
+        elif connect is not None:
+            self.stream.connect_grpc(connect, default_blueprint=default)
+        else:
+            raise ValueError("a recording needs a path, spawn=True or a connect address")
+        self.path = path
+        self._closed = False
+        self.stream.log("/scenario", rr.TextDocument(scenario.text or scenario.name, media_type="text/plain"),
+                        static=True)
+        self._static_world(scenario)
+
+    def _static_world(self, scenario: Scenario) -> None:
+        log = self.stream.log
+        ticks = np.arange(-5.0, 5.01, 0.5)
+        lines = [[(x, -5.0, 0.0), (x, 5.0, 0.0)] for x in ticks] + [[(-5.0, y, 0.0), (5.0, y, 0.0)] for y in ticks]
+        log("/world/floor", rr.LineStrips3D(lines, colors=(90, 90, 100), radii=0.003), static=True)
+        log("/world/axes", rr.Arrows3D(vectors=np.eye(3) * 0.5, colors=[(230, 60, 60), (60, 200, 60), (60, 90, 230)]),
+            static=True)
+        count = int(min(REFERENCE_PATH_POINTS, max(2, scenario.duration * POSE_RATE + 1)))
+        points = np.empty((count, 3))
+        value = np.empty(9)
+        for i, t in enumerate(np.linspace(0.0, scenario.duration, count)):
+            scenario.position_reference.evaluate(float(t), value)
+            points[i] = value[:3]
+        log("/world/reference_path", rr.LineStrips3D([points], colors=(200, 200, 200), radii=0.004), static=True)
+
+    def run(self, allocation: str, model: mujoco.MjModel, control_rate: float) -> "RunRecorder":
+        """The log sink that records one run into its subtree."""
+        return RunRecorder(self, allocation, model, control_rate)
+
+    def close(self) -> None:
+        """Flush and close the stream (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            self.stream.flush()
+            self.stream.disconnect()
+
+    def __enter__(self) -> "Recording":
+        return self
+
+    def __exit__(self, kind, error, traceback) -> None:
+        self.close()
+
+
+class RunRecorder:
+    """A LogSink streaming one run: time series at the control rate, 3D at ≈POSE_RATE, events as text."""
+
+    def __init__(self, recording: Recording, allocation: str, model: mujoco.MjModel, control_rate: float) -> None:
+        self.stream = recording.stream
+        self.root = run_root(allocation)
+        self.label = allocation if len(recording.allocations) > 1 else ""
+        self.color = RUN_COLORS.get(allocation, (200, 200, 60))
+        self.stride = max(1, round(control_rate / POSE_RATE))
+        self._rows_seen = 0
+        self._last_point: np.ndarray | None = None
+        self._last_time = 0.0
+        self._rotor_positions, self._rotor_axes = self._rotor_frames(model)
+        self._static(model)
+
+    @staticmethod
+    def _rotor_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        positions, axes = np.empty((6, 3)), np.empty((6, 3))
+        for i in range(6):
+            site = model.site(rotor_site(i + 1))
+            rotation = np.empty(9)
+            mujoco.mju_quat2Mat(rotation, site.quat)
+            positions[i], axes[i] = site.pos, rotation.reshape(3, 3)[:, 2]
+        return positions, axes
+
+    def _static(self, model: mujoco.MjModel) -> None:
+        log = self.stream.log
+        body = model.body(VEHICLE_BODY).id
+        for geom_id in range(model.ngeom):
+            if model.geom_bodyid[geom_id] != body:
+                continue
+            geom = model.geom(geom_id)
+            quat = np.roll(geom.quat, -1)  # w, x, y, z → x, y, z, w
+            rgba = (np.asarray(geom.rgba) * 255).astype(np.uint8)
+            if self.label and geom.name == "hub":
+                rgba = np.array([*self.color, 255], dtype=np.uint8)
+            path = f"{self.root}/vehicle/geometry/{geom.name or geom_id}"
+            kind = geom.type[0]
+            if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                archetype = rr.Cylinders3D(lengths=[2 * geom.size[1]], radii=[geom.size[0]], centers=[geom.pos],
+                                           quaternions=[quat], colors=[rgba])
+            elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                # Rerun's capsule starts at its translation and extends along +z; MuJoCo's is centred.
+                start = geom.pos - np.array(_rotate(geom.quat, np.array([0.0, 0.0, geom.size[1]])))
+                archetype = rr.Capsules3D(lengths=[2 * geom.size[1]], radii=[geom.size[0]], translations=[start],
+                                          quaternions=[quat], colors=[rgba])
+            elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+                archetype = rr.Boxes3D(half_sizes=[geom.size], centers=[geom.pos], quaternions=[quat], colors=[rgba])
+            else:
+                continue
+            log(path, archetype, static=True)
+        for plot in PLOTS:
+            names = [f"{self.label}: {s}" if self.label else s for s in plot.series]
+            log(f"{self.root}/plots/{plot.name}", rr.SeriesLines(names=names), static=True)
+
+    def add(self, chunk: LogChunk) -> None:
+        """Stream one chunk (all of it; the 3D part decimated)."""
+        rows = chunk.rows
+        if rows == 0:
+            return
+        send = self.stream.send_columns
+        times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time))
+        for plot in PLOTS:
+            values = np.ascontiguousarray(plot.values(chunk), dtype=np.float64)
+            send(f"{self.root}/plots/{plot.name}", indexes=[times], columns=rr.Scalars.columns(scalars=values))
+        first = (-self._rows_seen) % self.stride
+        picked = np.arange(first, rows, self.stride)
+        self._rows_seen += rows
+        if picked.size == 0:
+            return
+        pose_times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[picked]))
+        position = chunk.position[picked]
+        send(f"{self.root}/vehicle", indexes=[pose_times],
+             columns=rr.Transform3D.columns(translation=position, quaternion=quaternion_xyzw(chunk.attitude[picked])))
+        thrust = chunk.thrust_delivered[picked]  # n × 6
+        vectors = (thrust[:, :, None] * THRUST_ARROW_SCALE * self._rotor_axes[None]).reshape(-1, 3)
+        origins = np.broadcast_to(self._rotor_positions, (picked.size, 6, 3)).reshape(-1, 3)
+        health = np.clip(chunk.effectiveness[picked], 0.0, 1.0).reshape(-1, 1)
+        colors = np.hstack([255 * (1 - health), 200 * health, np.full_like(health, 40), np.full_like(health, 255)])
+        send(f"{self.root}/vehicle/thrust", indexes=[pose_times],
+             columns=rr.Arrows3D.columns(vectors=vectors, origins=origins, colors=colors.astype(np.uint8))
+             .partition(np.full(picked.size, 6)))
+        strip = position if self._last_point is None else np.vstack([self._last_point, position])
+        self._last_point = position[-1].copy()
+        self.stream.set_time(TIMELINE, duration=sim_time(chunk.time[picked[0]]))
+        self.stream.log(f"{self.root}/flown_path/{chunk.index:06d}",
+                        rr.LineStrips3D([strip], colors=self.color, radii=0.006))
+        self._last_time = float(chunk.time[-1])
+
+    def event(self, event: Event) -> None:
+        """One event as a text log line at its time."""
+        self.stream.set_time(TIMELINE, duration=sim_time(event.time_s))
+        level = EVENT_LEVELS.get(event.kind, rr.TextLogLevel.INFO)
+        self.stream.log(f"{self.root}/events", rr.TextLog(f"{event.kind}: {event.message}", level=level))
+
+    def fail(self, error: BaseException) -> None:
+        """Record that the run raised (the recording is still closed cleanly by its owner)."""
+        self.event(Event(self._last_time, "error", f"{type(error).__name__}: {error}"))
+
+    def finish(self, summary: dict) -> None:
+        """Store the run's JSON summary."""
+        self.stream.log(f"{self.root}/summary", rr.TextDocument(json.dumps(summary, indent=2),
+                                                                 media_type="text/plain"), static=True)
+
+
+def _rotate(quat: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    out = np.empty(3)
+    mujoco.mju_rotVecQuat(out, vector, quat)
+    return out

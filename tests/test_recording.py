@@ -1,0 +1,229 @@
+"""Rerun recordings read back with rerun.chunk.RrdReader (no viewer): layout, row counts, values, events,
+blueprint, compare subtrees, and a valid closed file after Ctrl-C, divergence or an exception."""
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun as rr
+from conftest import KeepLog
+
+from hexarotor import cli
+from hexarotor.recording import PLOTS, POSE_RATE, Recording
+from hexarotor.scenario import load_scenario
+from hexarotor.setup import build_simulation
+from hexarotor.summary import run_summary
+
+RERUN = Path(sys.executable).with_name("rerun")
+
+
+class Recorded:
+    """A recording's chunks by entity path."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.reader = rr.chunk.RrdReader(str(path))
+        self.chunks: dict[str, list] = {}
+        for chunk in self.reader.stream().to_chunks():
+            self.chunks.setdefault(chunk.entity_path, []).append(chunk)
+
+    def rows(self, entity: str) -> int:
+        return sum(c.num_rows for c in self.chunks[entity] if not c.is_static)
+
+    def column(self, entity: str, component: str) -> tuple[np.ndarray, list]:
+        """sim_time (ns) and the component's values (a list per row), over all time-stamped chunks."""
+        times, values = [], []
+        for chunk in self.chunks[entity]:
+            if chunk.is_static:
+                continue
+            batch = chunk.to_record_batch()
+            if component not in batch.schema.names:
+                continue
+            times.extend(batch.column("sim_time").cast(pa.int64()).to_pylist())
+            values.extend(batch.column(component).to_pylist())
+        order = np.argsort(times, kind="stable")
+        return np.asarray(times)[order], [values[i] for i in order]
+
+    def static_text(self, entity: str) -> str:
+        (chunk,) = [c for c in self.chunks[entity] if c.is_static]
+        return chunk.to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+
+    def texts(self, entity: str) -> tuple[np.ndarray, list[str]]:
+        times, values = self.column(entity, "TextLog:text")
+        return times, [value[0] for value in values]
+
+    def events(self, root: str) -> list[str]:
+        return self.texts(f"{root}/events")[1]
+
+
+def assert_closed(path: Path) -> None:
+    assert path.read_bytes()[-16:].find(b"RRF2FOOT") >= 0, "the recording has no footer: it was not closed"
+    done = subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
+@pytest.fixture(scope="module")
+def single(tmp_path_factory) -> tuple[Recorded, KeepLog, dict]:
+    """circle_fault for 13 s (the fault at 12 s), recorded, with the in-memory log kept alongside."""
+    path = tmp_path_factory.mktemp("rec") / "run.rrd"
+    scenario = load_scenario("circle_fault").with_duration(13.0)
+    keep = KeepLog()
+    with Recording(scenario, ["adaptive"], path=path) as recording:
+        simulation = build_simulation(scenario)
+        recorder = recording.run("adaptive", simulation.model, scenario.control_rate)
+        result = simulation.run([recorder, keep])
+        summary = run_summary(scenario, result)
+        recorder.finish(summary)
+    assert_closed(path)
+    return Recorded(path), keep, summary
+
+
+def test_documented_entities_exist(single) -> None:
+    recorded, _, _ = single
+    root = "/runs/adaptive"
+    expected = ["/scenario", "/world/floor", "/world/axes", "/world/reference_path", f"{root}/vehicle",
+                f"{root}/vehicle/thrust", f"{root}/vehicle/geometry/hub", f"{root}/vehicle/geometry/propeller_1",
+                f"{root}/vehicle/geometry/arm_6", f"{root}/events", f"{root}/summary", f"{root}/flown_path/000000"]
+    expected += [f"{root}/plots/{plot.name}" for plot in PLOTS]
+    missing = [e for e in expected if e not in recorded.chunks]
+    assert not missing
+    # The module docstring (the documentation users query by) names every plot entity.
+    import hexarotor.recording as recording_module
+
+    assert "/runs/<allocation>/plots/<name>" in recording_module.__doc__
+
+
+def test_time_series_have_one_row_per_control_step(single) -> None:
+    recorded, _keep, summary = single
+    for plot in PLOTS:
+        assert recorded.rows(f"/runs/adaptive/plots/{plot.name}") == summary["steps"] == 13000, plot.name
+    stride = round(1000 / POSE_RATE)
+    assert recorded.rows("/runs/adaptive/vehicle") == math.ceil(13000 / stride)
+    assert recorded.rows("/runs/adaptive/vehicle/thrust") == math.ceil(13000 / stride)
+
+
+def test_values_read_back_equal_the_log(single) -> None:
+    recorded, keep, _ = single
+    log = keep.log
+    times, values = recorded.column("/runs/adaptive/plots/position", "Scalars:scalars")
+    np.testing.assert_array_equal(times, np.round(log.time * 1e9).astype(np.int64))
+    for row in (0, 6543, 12999):
+        np.testing.assert_array_equal(values[row][:3], log.position[row])
+        np.testing.assert_array_equal(values[row][3:], log.reference_position[row])
+    _pose_times, translations = recorded.column("/runs/adaptive/vehicle", "Transform3D:translation")
+    np.testing.assert_allclose(translations[10][0], log.position[10 * round(1000 / POSE_RATE)], rtol=1e-6)
+    _, thrust = recorded.column("/runs/adaptive/plots/thrust", "Scalars:scalars")
+    np.testing.assert_array_equal(thrust[12500][6:], log.thrust_delivered[12500])
+
+
+def test_fault_event_time_and_text(single) -> None:
+    recorded, _, _ = single
+    times, texts = recorded.texts("/runs/adaptive/events")
+    faults = [(int(t), text) for t, text in zip(times, texts, strict=True) if text.startswith("fault_start")]
+    assert faults == [(12_000_000_000, "fault_start: rotors 1, 2, 3, 4, 5, 6: effectiveness drops to "
+                                       "0.7, 0.8, 0.65, 0.75, 0.85, 0.7")]
+    assert texts[0].startswith("run_start") and texts[-1].startswith("run_end: completed")
+
+
+def test_recording_explains_itself(single) -> None:
+    recorded, _, summary = single
+    assert recorded.static_text("/scenario") == load_scenario("circle_fault").text
+    assert json.loads(recorded.static_text("/runs/adaptive/summary"))["metrics"] == summary["metrics"]
+    assert len(recorded.reader.blueprints()) == 1
+
+
+def test_compare_recording_holds_one_subtree_per_allocation(tmp_path: Path) -> None:
+    path = tmp_path / "compare.rrd"
+    code = cli.main(["compare", "circle_fault", "--duration", "2", "--rrd", str(path),
+                     "--summary", str(tmp_path / "c.json")])
+    assert code == 0
+    assert_closed(path)
+    recorded = Recorded(path)
+    for allocation in ("nominal", "adaptive", "oracle"):
+        assert recorded.rows(f"/runs/{allocation}/plots/tracking_error") == 2000
+        assert f"/runs/{allocation}/vehicle/geometry/hub" in recorded.chunks
+    assert len(recorded.reader.blueprints()) == 1
+
+
+def test_ctrl_c_leaves_a_closed_recording_with_the_data_so_far(tmp_path: Path) -> None:
+    rrd, summary_path = tmp_path / "long.rrd", tmp_path / "long.json"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hexarotor", "run", "circle_fault", "--duration", "3600", "--rrd", str(rrd),
+         "--summary", str(summary_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while (not rrd.exists() or rrd.stat().st_size < 2_000_000) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert process.poll() is None, process.communicate()
+    process.send_signal(signal.SIGINT)
+    _out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err
+    assert_closed(rrd)
+    summary = json.loads(summary_path.read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 3_600_000
+    recorded = Recorded(rrd)
+    assert recorded.rows("/runs/adaptive/plots/position") == summary["steps"]
+    events = recorded.events("/runs/adaptive")
+    assert events[-2].startswith("interrupted") and events[-1].startswith("run_end: interrupted")
+
+
+def test_divergence_leaves_a_closed_recording(tmp_path: Path) -> None:
+    scenario = tmp_path / "lose_two.toml"
+    scenario.write_text('duration = 5\n[simulation]\ndivergence_limit = 0.5\n[initial]\nposition = [0, 0, 1]\n'
+                        '[reference]\ntype = "hover"\nposition = [0, 0, 1]\n[allocation]\ntype = "nominal"\n'
+                        '[[faults]]\nrotors = [1, 2]\neffectiveness = 0.0\nstart = 1.0\n')
+    rrd = tmp_path / "d.rrd"
+    assert cli.main(["run", str(scenario), "--rrd", str(rrd), "--summary", str(tmp_path / "d.json")]) == 3
+    assert_closed(rrd)
+    summary = json.loads((tmp_path / "d.json").read_text())
+    recorded = Recorded(rrd)
+    assert recorded.rows("/runs/nominal/plots/position") == summary["steps"]
+    events = recorded.events("/runs/nominal")
+    assert events[-2].startswith("diverged: position error") and events[-1].startswith("run_end: diverged")
+
+
+def test_an_exception_leaves_a_closed_recording(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    real = cli.build_simulation
+
+    def failing(scenario):
+        simulation = real(scenario)
+        allocate, calls = simulation.allocator.allocate, [0]
+
+        def allocate_then_fail(*args) -> None:
+            calls[0] += 1
+            if calls[0] > 7500:
+                raise RuntimeError("allocator broke")
+            allocate(*args)
+
+        simulation.allocator.allocate = allocate_then_fail
+        return simulation
+
+    monkeypatch.setattr(cli, "build_simulation", failing)
+    rrd = tmp_path / "e.rrd"
+    with pytest.raises(RuntimeError, match="allocator broke"):
+        cli.main(["run", "hover", "--rrd", str(rrd), "--summary", str(tmp_path / "e.json")])
+    assert_closed(rrd)
+    recorded = Recorded(rrd)
+    assert recorded.rows("/runs/nominal/plots/position") == 7500
+    assert recorded.events("/runs/nominal")[-1] == "error: RuntimeError: allocator broke"
+
+
+def test_no_record_writes_no_recording(tmp_path: Path) -> None:
+    assert cli.main(["run", "hover", "--duration", "0.5", "--no-record", "--summary", str(tmp_path / "s.json")]) == 0
+    assert not list(tmp_path.glob("*.rrd"))
+    assert cli.main(["run", "hover", "--no-record", "--spawn"]) == 2
+
+
+def test_an_existing_recording_is_not_overwritten(tmp_path: Path) -> None:
+    rrd = tmp_path / "mine.rrd"
+    rrd.write_bytes(b"precious")
+    assert cli.main(["run", "hover", "--duration", "0.5", "--rrd", str(rrd), "--summary",
+                     str(tmp_path / "s.json")]) == 2
+    assert rrd.read_bytes() == b"precious"
