@@ -32,3 +32,23 @@ class Allocator(Protocol):
 
     def internal_state(self) -> np.ndarray:
         """A read-only view of the adaptive parameters (flattened; empty when there are none)."""
+
+
+class StatelessAllocator:
+    """Shared part of allocators without adaptive parameters: B, B⁻¹, a no-op reset and an empty state."""
+
+    name = "stateless"
+    has_estimate = False
+    _EMPTY = np.empty(0)
+    _EMPTY.flags.writeable = False
+
+    def __init__(self, allocation_matrix: np.ndarray) -> None:
+        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
+        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def internal_state(self) -> np.ndarray:
+        """No adaptive parameters."""
+        return self._EMPTY

@@ -3,8 +3,7 @@
 import numpy as np
 from numba import njit
 
-_EMPTY = np.empty(0)
-_EMPTY.flags.writeable = False
+from controllers.allocation.base import StatelessAllocator
 
 
 @njit(cache=True)
@@ -17,18 +16,11 @@ def matrix_vector(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> No
         out[i] = acc
 
 
-class NominalAllocator:
+class NominalAllocator(StatelessAllocator):
     """λ = B⁻¹ W_des with B the 6×6 allocation matrix (body wrench per newton of rotor thrust)."""
 
     name = "nominal"
     has_estimate = False
-
-    def __init__(self, allocation_matrix: np.ndarray) -> None:
-        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
-        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
-
-    def reset(self) -> None:
-        """Nothing to reset."""
 
     def allocate(
         self,
@@ -41,7 +33,3 @@ class NominalAllocator:
         """λ = B⁻¹ W_des; no estimate (NaN)."""
         matrix_vector(self.allocation_inverse, wrench_desired, thrust_out)
         estimate_out[:] = np.nan
-
-    def internal_state(self) -> np.ndarray:
-        """No adaptive parameters."""
-        return _EMPTY

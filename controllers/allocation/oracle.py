@@ -3,7 +3,7 @@
 import numpy as np
 from numba import njit
 
-from controllers.allocation.nominal import _EMPTY
+from controllers.allocation.base import StatelessAllocator
 
 #: Effectiveness below which a rotor is treated as this small (a lost rotor cannot be inverted).
 EFFECTIVENESS_FLOOR = 1e-6
@@ -21,21 +21,17 @@ def oracle_thrust(
         thrust_out[i] = acc / max(effectiveness[i], EFFECTIVENESS_FLOOR)
 
 
-class OracleAllocator:
+class OracleAllocator(StatelessAllocator):
     """Knows the true effectiveness: reads `effectiveness` (6, shared with whoever injects the faults) each call."""
 
     name = "oracle"
     has_estimate = True
 
     def __init__(self, allocation_matrix: np.ndarray, effectiveness: np.ndarray) -> None:
-        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
-        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+        super().__init__(allocation_matrix)
         if effectiveness.shape != (6,) or effectiveness.dtype != np.float64:
             raise ValueError("effectiveness must be a float64 array of 6 values")
         self.effectiveness = effectiveness
-
-    def reset(self) -> None:
-        """Nothing to reset."""
 
     def allocate(
         self,
@@ -48,7 +44,3 @@ class OracleAllocator:
         """λ = Λ⁻¹ B⁻¹ W_des; the estimate is the truth."""
         oracle_thrust(self.allocation_inverse, self.effectiveness, wrench_desired, thrust_out)
         estimate_out[:] = self.effectiveness
-
-    def internal_state(self) -> np.ndarray:
-        """No adaptive parameters."""
-        return _EMPTY
