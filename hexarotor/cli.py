@@ -13,7 +13,7 @@ import numpy as np
 
 from controllers.allocation import ALLOCATORS
 from hexarotor.model import VehicleOverrides, build_model
-from hexarotor.recording import Recording
+from hexarotor.recording import Recording, RecordingError
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
@@ -161,15 +161,17 @@ def _write_json(path: Path, document: object) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _prepare(args)
     outputs = _outputs(args, scenario.name)
+    # The summary is written and shown before the recording closes: a viewer that cannot be reached must not
+    # cost the user the run.
     with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
         result, summary = _fly(scenario, recording)
-    _write_json(outputs.summary, summary)
-    print(f"{scenario.name}: {scenario.description}".rstrip(": "))
-    print(_table([summary]))
-    events = _events_text(summary)
-    if events:
-        print("events:\n" + events)
-    _print_outputs(outputs)
+        _write_json(outputs.summary, summary)
+        print(f"{scenario.name}: {scenario.description}".rstrip(": "))
+        print(_table([summary]))
+        events = _events_text(summary)
+        if events:
+            print("events:\n" + events)
+        _print_outputs(outputs)
     return _exit_code([result])
 
 
@@ -189,10 +191,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
             summaries.append(summary)
             if result.status == "interrupted":
                 break
-    _write_json(outputs.summary, {"scenario": scenario.name, "runs": summaries})
-    print(f"{scenario.name}: {scenario.description}".rstrip(": "))
-    print(_table(summaries))
-    _print_outputs(outputs)
+        _write_json(outputs.summary, {"scenario": scenario.name, "runs": summaries})
+        print(f"{scenario.name}: {scenario.description}".rstrip(": "))
+        print(_table(summaries))
+        _print_outputs(outputs)
     return _exit_code(results)
 
 
@@ -334,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return args.handler(args)
-    except (ScenarioError, UsageError) as error:
+    except (ScenarioError, UsageError, RecordingError) as error:
         print(f"hexarotor: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -17,6 +17,8 @@ Entity layout (users query recordings by these paths; all time-varying data is o
 
 import json
 import math
+import shutil
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,10 +68,10 @@ PLOTS: tuple[Plot, ...] = (
     Plot("attitude_deg", ("roll", "pitch", "yaw", "roll_ref", "pitch_ref", "yaw_ref"),
          lambda c: np.degrees(np.hstack([c.attitude, c.reference_attitude]))),
     Plot("angular_velocity", ("p", "q", "r"), lambda c: c.angular_velocity),
-    Plot("tracking_error", ("position_error_m", "attitude_error_deg"), lambda c: np.column_stack([
-        np.linalg.norm(c.reference_position - c.position, axis=1),
-        np.degrees(np.linalg.norm(_wrap(c.reference_attitude - c.attitude), axis=1)),
-    ])),
+    Plot("position_error", ("position_error_m",),
+         lambda c: np.linalg.norm(c.reference_position - c.position, axis=1)[:, None]),
+    Plot("attitude_error", ("attitude_error_deg",),
+         lambda c: np.degrees(np.linalg.norm(_wrap(c.reference_attitude - c.attitude), axis=1))[:, None]),
     Plot("wrench", tuple(f"{w}_desired" for w in WRENCH) + tuple(f"{w}_delivered" for w in WRENCH),
          lambda c: np.hstack([c.wrench_desired, c.wrench_delivered])),
     Plot("thrust", tuple(f"{r}_command" for r in ROTORS) + tuple(f"{r}_delivered" for r in ROTORS),
@@ -109,32 +111,49 @@ def quaternion_xyzw(attitude: np.ndarray) -> np.ndarray:
 
 
 def blueprint(allocations: Sequence[str]) -> rrb.Blueprint:
-    """3D view left; position, error, thrust and effectiveness right; events below; time panel on sim_time.
-    With several runs, each panel overlays all of them."""
+    """3D view left; position, error, thrust and effectiveness right; events below; time panel on sim_time
+    (following the newest data). With several runs, each panel overlays all of them."""
     roots = [run_root(a) for a in allocations]
+    crowded = rrb.PlotLegend(visible=len(roots) == 1)
 
-    def plots(*names: str) -> list[str]:
-        return [f"{root}/plots/{name}" for root in roots for name in names]
+    def plots(name: str) -> list[str]:
+        return [f"{root}/plots/{name}" for root in roots]
 
     world = ["/world/**"] + [f"{root}/{part}/**" for root in roots for part in ("vehicle", "flown_path")]
+    eye = rrb.EyeControls3D(position=(3.2, -3.2, 2.6), look_target=(0.0, 0.0, 0.6), eye_up=(0.0, 0.0, 1.0))
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(
-                rrb.Spatial3DView(name="vehicle", origin="/", contents=world),
+                rrb.Spatial3DView(name="vehicle", origin="/", contents=world, eye_controls=eye),
                 rrb.Vertical(
-                    rrb.TimeSeriesView(name="position and reference [m]", contents=plots("position")),
-                    rrb.TimeSeriesView(name="tracking error", contents=plots("tracking_error")),
-                    rrb.TimeSeriesView(name="rotor thrust, commanded and delivered [N]", contents=plots("thrust")),
-                    rrb.TimeSeriesView(name="effectiveness, true and estimated", contents=plots("effectiveness")),
+                    rrb.TimeSeriesView(name="position and reference [m]", contents=plots("position"),
+                                       plot_legend=crowded),
+                    rrb.TimeSeriesView(name="position error [m]", contents=plots("position_error"),
+                                       plot_legend=rrb.PlotLegend(corner="RightTop")),
+                    rrb.TimeSeriesView(name="rotor thrust, commanded and delivered [N]", contents=plots("thrust"),
+                                       plot_legend=crowded),
+                    rrb.TimeSeriesView(name="effectiveness, true and estimated", contents=plots("effectiveness"),
+                                       plot_legend=crowded),
                 ),
                 column_shares=[3, 2],
             ),
             rrb.TextLogView(name="events", contents=[f"{root}/events" for root in roots]),
             row_shares=[4, 1],
         ),
-        rrb.TimePanel(timeline=TIMELINE),
-        collapse_panels=False,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
     )
+
+
+class RecordingError(RuntimeError):
+    """The recording could not be started or delivered (str(error) is a one-line message)."""
+
+
+def viewer_executable() -> str | None:
+    """The `rerun` viewer installed beside this Python (a virtual environment's bin/ need not be on PATH)."""
+    beside = Path(sys.executable).with_name("rerun")
+    return str(beside) if beside.exists() else shutil.which("rerun")
 
 
 class Recording:
@@ -151,12 +170,19 @@ class Recording:
         if path is not None:
             self.stream.save(path, default_blueprint=default)
         elif spawn:
-            self.stream.spawn(default_blueprint=default)
+            try:
+                rr.spawn(executable_path=viewer_executable(), default_blueprint=default, recording=self.stream)
+            except RuntimeError as error:
+                raise RecordingError(f"--spawn: cannot start the Rerun viewer ({str(error).splitlines()[0]})") from None
         elif connect is not None:
-            self.stream.connect_grpc(connect, default_blueprint=default)
+            try:
+                self.stream.connect_grpc(connect, default_blueprint=default)
+            except (RuntimeError, ValueError) as error:
+                raise RecordingError(f"--connect: {connect}: {str(error).splitlines()[0]}") from None
         else:
             raise ValueError("a recording needs a path, spawn=True or a connect address")
         self.path = path
+        self.destination = str(path) if path is not None else ("the spawned viewer" if spawn else connect)
         self._closed = False
         self.stream.log("/scenario", rr.TextDocument(scenario.text or scenario.name, media_type="text/plain"),
                         static=True)
@@ -182,10 +208,16 @@ class Recording:
         return RunRecorder(self, allocation, model, control_rate)
 
     def close(self) -> None:
-        """Flush and close the stream (idempotent)."""
-        if not self._closed:
-            self._closed = True
-            self.stream.flush()
+        """Flush and close the stream (idempotent). Raises RecordingError if a viewer could not be reached."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.stream.flush(timeout_sec=30.0)
+        except RuntimeError as error:
+            raise RecordingError(f"the recording could not be delivered to {self.destination}: "
+                                 f"{str(error).splitlines()[0]}") from None
+        finally:
             self.stream.disconnect()
 
     def __enter__(self) -> "Recording":

@@ -147,7 +147,7 @@ def test_compare_recording_holds_one_subtree_per_allocation(tmp_path: Path) -> N
     assert_closed(path)
     recorded = Recorded(path)
     for allocation in ("nominal", "adaptive", "oracle"):
-        assert recorded.rows(f"/runs/{allocation}/plots/tracking_error") == 2000
+        assert recorded.rows(f"/runs/{allocation}/plots/position_error") == 2000
         assert f"/runs/{allocation}/vehicle/geometry/hub" in recorded.chunks
     assert len(recorded.reader.blueprints()) == 1
 
