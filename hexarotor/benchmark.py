@@ -1,7 +1,9 @@
 """Closed-loop speed as a ratio to raw MuJoCo stepping, both measured in the same process on the same model.
 
 throughput_ratio = raw_step_us / closed_loop_step_us (per physics step): 1.0 would mean the controller,
-allocator, fault injection and logging cost nothing; higher is better.
+allocator, fault injection and logging cost nothing; higher is better. recording_overhead = recorded /
+closed-loop wall time − 1. Each figure is the best of `repeats` interleaved measurements (as timeit does): on a
+shared 2-core machine the same run's wall time varies by tens of percent, and noise only ever adds time.
 """
 
 import statistics
@@ -18,7 +20,7 @@ from hexarotor.setup import build_model_for, build_simulation
 
 @dataclass(frozen=True)
 class BenchmarkResult:
-    """Medians over `repeats` alternating measurements (µs per physics step)."""
+    """Best of `repeats` interleaved measurements (µs per physics step)."""
 
     scenario: str
     allocation: str
@@ -84,11 +86,11 @@ def benchmark(
                 elapsed, size, _ = _recorded_run(scenario, Path(folder))
                 recorded.append(elapsed / steps * 1e6)
                 sizes.append(size)
-    raw_us, closed_us = statistics.median(raw), statistics.median(closed)
+    raw_us, closed_us = min(raw), min(closed)
     result = BenchmarkResult(scenario.name, allocation, steps, repeats, raw_us, closed_us, raw_us / closed_us)
     if not recording:
         return result
-    recorded_us = statistics.median(recorded)
+    recorded_us = min(recorded)
     megabytes_per_minute = statistics.median(sizes) / 1e6 / (scenario.duration / 60.0)
     return BenchmarkResult(**{**result.to_json(), "recorded_step_us": recorded_us,
                               "recording_overhead": recorded_us / closed_us - 1.0,

@@ -272,7 +272,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(result.to_json(), indent=2))
     else:
         print(f"scenario {result.scenario} ({result.allocation}), {result.physics_steps} physics steps, "
-              f"median of {result.repeats}")
+              f"best of {result.repeats}")
         print(f"raw_step_us          {result.raw_step_us:.2f}")
         print(f"closed_loop_step_us  {result.closed_loop_step_us:.2f}")
         print(f"throughput_ratio     {result.throughput_ratio:.3f}")

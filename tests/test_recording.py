@@ -227,3 +227,15 @@ def test_an_existing_recording_is_not_overwritten(tmp_path: Path) -> None:
     assert cli.main(["run", "hover", "--duration", "0.5", "--rrd", str(rrd), "--summary",
                      str(tmp_path / "s.json")]) == 2
     assert rrd.read_bytes() == b"precious"
+
+
+def test_an_unreachable_viewer_is_one_line_and_the_summary_is_kept(tmp_path: Path) -> None:
+    summary = tmp_path / "s.json"
+    done = subprocess.run([sys.executable, "-m", "hexarotor", "run", "hover", "--duration", "0.5", "--connect",
+                           "rerun+http://127.0.0.1:9/proxy", "--summary", str(summary)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    ours = [line for line in done.stderr.splitlines() if line.startswith("hexarotor:")]
+    assert len(ours) == 1 and "could not be delivered to rerun+http://127.0.0.1:9/proxy" in ours[0]
+    assert json.loads(summary.read_text())["status"] == "completed"
