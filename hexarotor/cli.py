@@ -232,6 +232,7 @@ def cmd_model(args: argparse.Namespace) -> int:
     report = {
         "B": matrix.tolist(),
         "condition_number": condition,
+        "condition_number_normalized": vehicle.normalised_condition_number(),
         "hover_thrust_n": vehicle.hover_thrust().tolist(),
         "effectiveness_floor": vehicle.effectiveness_floor().tolist(),
         "mass_kg": vehicle.mass,
@@ -243,7 +244,8 @@ def cmd_model(args: argparse.Namespace) -> int:
     with np.printoptions(precision=5, suppress=True, linewidth=120):
         print("allocation matrix B (rows Fx Fy Fz Mx My Mz, body frame; columns rotors 1-6; N and N·m per N):")
         print(matrix)
-    print(f"condition number: {condition:.4f}")
+    print(f"condition number: {condition:.4f} (with moments per arm length: "
+          f"{report['condition_number_normalized']:.4f})")
     print("hover thrust [N]: " + " ".join(f"{v:.4f}" for v in report["hover_thrust_n"]))
     print("effectiveness floor (single-rotor fault, hover): "
           + " ".join(f"{v:.3f}" for v in report["effectiveness_floor"]))

@@ -29,9 +29,10 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from hexarotor.log import LogChunk
-from hexarotor.model import VEHICLE_BODY, rotor_site
+from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario
 from hexarotor.simulation import Event
+from hexarotor.vehicle import rotor_frames
 
 TIMELINE = "sim_time"
 POSE_RATE = 50.0  # Hz: the 3D stream's rate (time series keep the control rate)
@@ -239,18 +240,8 @@ class RunRecorder:
         self._rows_seen = 0
         self._last_point: np.ndarray | None = None
         self._last_time = 0.0
-        self._rotor_positions, self._rotor_axes = self._rotor_frames(model)
+        self._rotor_positions, self._rotor_axes = rotor_frames(model)
         self._static(model)
-
-    @staticmethod
-    def _rotor_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-        positions, axes = np.empty((6, 3)), np.empty((6, 3))
-        for i in range(6):
-            site = model.site(rotor_site(i + 1))
-            rotation = np.empty(9)
-            mujoco.mju_quat2Mat(rotation, site.quat)
-            positions[i], axes[i] = site.pos, rotation.reshape(3, 3)[:, 2]
-        return positions, axes
 
     def _static(self, model: mujoco.MjModel) -> None:
         log = self.stream.log

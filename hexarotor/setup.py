@@ -66,4 +66,5 @@ def build_simulation(scenario: Scenario) -> Simulation:
         ),
         workspace=workspace,
         parameter_energy=getattr(allocator, "parameter_error_energy", None),
+        name=scenario.name,
     )

@@ -186,6 +186,7 @@ class Simulation:
     settings: SimulationSettings
     workspace: Workspace = field(default_factory=Workspace)
     parameter_energy: Callable[[np.ndarray], float] | None = None
+    name: str = "run"
 
     def __post_init__(self) -> None:
         self.vehicle: VehicleProperties = read_vehicle(self.model)
@@ -280,7 +281,8 @@ class Simulation:
         report_every = max(1, self.steps // 20)
 
         stop = _StopRequest()
-        emit(0.0, "run_start", f"{self.steps} control steps of {dt * 1e3:g} ms, {substeps} physics step(s) each")
+        emit(0.0, "run_start", f"{self.name} with {self.allocator.name} allocation: {self.steps} control steps of "
+                               f"{dt * 1e3:g} ms, {substeps} physics step(s) each")
         read_back = np.empty(3)
         euler_from_quaternion(qpos[3:7], read_back)
         given = np.asarray(self.initial.attitude)
@@ -356,8 +358,11 @@ class Simulation:
                 flush()
         wall_time = time.perf_counter() - wall_start
         result_metrics = metrics.result()
+        post_fault = result_metrics.post_fault_position_rms_m
         emit(
             steps_done * dt, "run_end",
-            f"{status} after {steps_done * dt:.3f} s: position RMS {result_metrics.position_rms_m:.4g} m",
+            f"{status} after {steps_done * dt:.3f} s: position RMS {result_metrics.position_rms_m:.4g} m, "
+            + (f"post-fault RMS {post_fault:.4g} m, " if post_fault is not None else "")
+            + f"last 5 s RMS {result_metrics.final_position_rms_m:.4g} m",
         )
         return RunResult(status, steps_done, steps_done * dt, wall_time, tuple(events), result_metrics)

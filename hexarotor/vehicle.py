@@ -15,7 +15,8 @@ GRAVITY = 9.81  # m/s²
 class VehicleProperties:
     """Mass (kg), inertia about the CoM (3×3, body frame, kg·m²), allocation matrix B (6×6: body force in N and
     moment about the CoM in N·m per newton of rotor thrust), per-rotor thrust range (N; ±inf when unlimited),
-    motor time constant (s, 0 = none) and the actuator ids of rotors 1…6."""
+    motor time constant (s, 0 = none), the actuator ids of rotors 1…6, and each rotor's position relative to the
+    CoM (m) and unit thrust axis, both in the body frame (6×3)."""
 
     mass: float
     inertia: np.ndarray
@@ -24,6 +25,8 @@ class VehicleProperties:
     thrust_max: np.ndarray
     motor_time_constant: float
     actuator_ids: np.ndarray
+    rotor_positions: np.ndarray
+    rotor_axes: np.ndarray
 
     @property
     def thrust_limited(self) -> bool:
@@ -35,12 +38,35 @@ class VehicleProperties:
         wrench = np.array([0.0, 0.0, self.mass * GRAVITY, 0.0, 0.0, 0.0])
         return np.linalg.solve(self.allocation_matrix, wrench)
 
+    def arm_length(self) -> float:
+        """Mean distance (m) from the centre of mass to the rotors."""
+        return float(np.mean(np.linalg.norm(self.rotor_positions, axis=1)))
+
+    def normalised_condition_number(self) -> float:
+        """cond(diag(1, 1, 1, 1/l, 1/l, 1/l) B): B with moments per arm length, so forces and moments compare."""
+        scale = np.array([1.0, 1.0, 1.0, *([1.0 / self.arm_length()] * 3)])
+        return float(np.linalg.cond(scale[:, None] * self.allocation_matrix))
+
     def effectiveness_floor(self) -> np.ndarray:
         """Per rotor, the effectiveness below which a fault of that rotor alone cannot be compensated at hover:
         (B⁻¹W_hover)ᵢ / T_max (0 when thrust is unlimited)."""
         if not self.thrust_limited:
             return np.zeros(ROTOR_COUNT)
         return self.hover_thrust() / self.thrust_max
+
+
+def rotor_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor positions relative to the CoM (m) and unit thrust axes (site z), body frame, 6×3 each."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    body = model.body(VEHICLE_BODY).id
+    body_rotation = data.xmat[body].reshape(3, 3)
+    positions, axes = np.zeros((ROTOR_COUNT, 3)), np.zeros((ROTOR_COUNT, 3))
+    for i in range(ROTOR_COUNT):
+        site = model.actuator(rotor_actuator(i + 1)).trnid[0]
+        positions[i] = body_rotation.T @ (data.site_xpos[site] - data.xipos[body])
+        axes[i] = body_rotation.T @ data.site_xmat[site].reshape(3, 3)[:, 2]
+    return positions, axes
 
 
 def allocation_matrix(model: mujoco.MjModel) -> np.ndarray:
@@ -94,6 +120,7 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
     thrust_max = np.where(limited, model.actuator_ctrlrange[ids, 1], np.inf)
     lagged = model.actuator_dyntype[ids] != mujoco.mjtDyn.mjDYN_NONE
     time_constant = float(model.actuator_dynprm[ids[0], 0]) if lagged[0] else 0.0
+    positions, axes = rotor_frames(model)
     return VehicleProperties(
         mass=float(body.mass[0]),
         inertia=inertia,
@@ -102,4 +129,6 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
         thrust_max=thrust_max,
         motor_time_constant=time_constant,
         actuator_ids=ids,
+        rotor_positions=positions,
+        rotor_axes=axes,
     )

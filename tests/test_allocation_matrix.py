@@ -56,6 +56,21 @@ def test_b_has_full_rank_and_the_documented_conditioning() -> None:
     # control.md: at 47 deg the length-normalised B is best conditioned, cond ≈ 1.33.
     normalised = np.diag([1, 1, 1, 1 / 0.25, 1 / 0.25, 1 / 0.25]) @ matrix
     assert np.linalg.cond(normalised) == pytest.approx(1.33, abs=0.01)
+    vehicle = read_vehicle(build_model())
+    assert vehicle.arm_length() == pytest.approx(0.25, abs=1e-12)
+    assert vehicle.normalised_condition_number() == pytest.approx(np.linalg.cond(normalised), rel=1e-12)
+
+
+def test_rotor_frames_match_the_documented_geometry() -> None:
+    vehicle = read_vehicle(build_model())
+    for i in range(6):
+        psi, spin = i * math.pi / 3, 1 if i % 2 == 0 else -1
+        np.testing.assert_allclose(vehicle.rotor_positions[i], [0.25 * math.cos(psi), 0.25 * math.sin(psi), 0],
+                                   atol=1e-15)
+        tangent = np.array([-math.sin(psi), math.cos(psi), 0.0])
+        alpha = math.radians(47)
+        np.testing.assert_allclose(vehicle.rotor_axes[i], math.cos(alpha) * np.array([0, 0, 1.0])
+                                   + spin * math.sin(alpha) * tangent, atol=1e-12)
 
 
 def test_hover_thrust_is_mg_over_6_cos_alpha_and_holds_the_vehicle() -> None:

@@ -129,7 +129,9 @@ def test_fault_event_time_and_text(single) -> None:
     faults = [(int(t), text) for t, text in zip(times, texts, strict=True) if text.startswith("fault_start")]
     assert faults == [(12_000_000_000, "fault_start: rotors 1, 2, 3, 4, 5, 6: effectiveness drops to "
                                        "0.7, 0.8, 0.65, 0.75, 0.85, 0.7")]
-    assert texts[0].startswith("run_start") and texts[-1].startswith("run_end: completed")
+    assert texts[0].startswith("run_start: circle_fault with adaptive allocation: 13000 control steps")
+    assert texts[-1].startswith("run_end: completed after 13.000 s: position RMS")
+    assert "post-fault RMS" in texts[-1] and "last 5 s RMS" in texts[-1]
 
 
 def test_recording_explains_itself(single) -> None:
