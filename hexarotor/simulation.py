@@ -219,6 +219,16 @@ class Simulation:
         mujoco.mj_forward(model, data)
         self.allocator.reset()
 
+    def _reexpressed_initial_attitude(self) -> str | None:
+        """A message when the initial attitude has no unique ZYX angles as given (pitch beyond ±90°)."""
+        read_back = np.empty(3)
+        euler_from_quaternion(self.data.qpos[3:7], read_back)
+        given = np.asarray(self.initial.attitude)
+        if np.max(np.abs(np.angle(np.exp(1j * (read_back - given))))) <= 1e-6:
+            return None
+        return ("initial attitude ({:.1f}, {:.1f}, {:.1f}) deg has pitch beyond ±90°; ".format(*np.degrees(given))
+                + "its ZYX angles read back as ({:.1f}, {:.1f}, {:.1f}) deg".format(*np.degrees(read_back)))
+
     def run(self, sinks: Sequence[LogSink] = (), progress: Callable[[float], None] | None = None) -> RunResult:
         """Run to the end (or divergence, or Ctrl-C) and stream the log to `sinks`. Returns the result."""
         self._reset()
@@ -236,10 +246,12 @@ class Simulation:
         chunk = LogChunk(self.layout, settings.chunk_rows)
 
         def flush() -> None:
-            for sink in sinks:
-                sink.add(chunk)
-            chunk.index += 1
-            chunk.rows = 0
+            try:
+                for sink in sinks:
+                    sink.add(chunk)
+            finally:  # a sink that raises must not be handed the same rows again
+                chunk.index += 1
+                chunk.rows = 0
 
         rng = np.random.default_rng(settings.seed)
         noise_std = np.asarray(settings.sensor_noise, dtype=np.float64)
@@ -283,13 +295,9 @@ class Simulation:
         stop = _StopRequest()
         emit(0.0, "run_start", f"{self.name} with {self.allocator.name} allocation: {self.steps} control steps of "
                                f"{dt * 1e3:g} ms, {substeps} physics step(s) each")
-        read_back = np.empty(3)
-        euler_from_quaternion(qpos[3:7], read_back)
-        given = np.asarray(self.initial.attitude)
-        if np.max(np.abs(np.angle(np.exp(1j * (read_back - given))))) > 1e-6:
-            emit(0.0, "euler_reexpressed",
-                 "initial attitude ({:.1f}, {:.1f}, {:.1f}) deg has pitch beyond ±90°; ".format(*np.degrees(given))
-                 + "its ZYX angles read back as ({:.1f}, {:.1f}, {:.1f}) deg".format(*np.degrees(read_back)))
+        reexpressed = self._reexpressed_initial_attitude()
+        if reexpressed:
+            emit(0.0, "euler_reexpressed", reexpressed)
         wall_start = time.perf_counter()
         stop.install()
         try:
