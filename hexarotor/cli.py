@@ -1,4 +1,7 @@
-"""Command line: `hexarotor run|compare|model|list|bench`. Exit codes: 0 ok, 2 bad input, 3 diverged."""
+"""Command line: `hexarotor run|compare|model|list|bench`.
+
+Exit codes: 0 ok, 2 bad input, 3 diverged, 130 interrupted.
+"""
 
 import argparse
 import json
