@@ -65,12 +65,14 @@ def _recorded_run(scenario, folder: Path) -> tuple[float, float, int]:
 
 
 def benchmark(
-    scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float = 20.0, repeats: int = 3,
-    recording: bool = True,
+    scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float | None = None,
+    repeats: int = 3, recording: bool = True,
 ) -> BenchmarkResult:
-    """Time `repeats` closed-loop runs of `duration` s and as many raw mj_step loops of the same length,
-    interleaved; with `recording`, also as many runs recorded to a temporary .rrd file."""
-    scenario = load_scenario(scenario_name).with_allocation(allocation).with_duration(duration)
+    """Time `repeats` closed-loop runs (of `duration` s, default the scenario's) and as many raw mj_step loops of
+    the same length, interleaved; with `recording`, also as many runs recorded to a temporary .rrd file."""
+    scenario = load_scenario(scenario_name).with_allocation(allocation)
+    if duration is not None:
+        scenario = scenario.with_duration(duration)
     build_simulation(scenario.with_duration(0.5)).run()  # compile/load the numba kernels first
     raw, closed, recorded, sizes = [], [], [], []
     steps = 0

@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.allocation import ALLOCATORS
 from hexarotor.model import VehicleOverrides, build_model
-from hexarotor.recording import Recording, RecordingError
+from hexarotor.recording import Recording, RecordingError, viewer_executable
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
@@ -204,7 +204,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def _print_outputs(outputs: Outputs) -> None:
     print(f"summary: {outputs.summary}")
     if outputs.recording is not None:
-        print(f"recording: {outputs.recording}  (open it with: rerun {outputs.recording})")
+        viewer = viewer_executable() or "rerun"
+        print(f"recording: {outputs.recording}  (open it with: {viewer} {outputs.recording})")
 
 
 def _prepare(args: argparse.Namespace) -> Scenario:
@@ -270,8 +271,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from hexarotor.benchmark import benchmark
 
-    if not (math.isfinite(args.duration) and args.duration > 0):
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration: must be positive, got {args.duration:g}")
+    if args.repeats < 1:
+        raise UsageError(f"--repeats: must be at least 1, got {args.repeats}")
     result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record)
     if args.json:
         print(json.dumps(result.to_json(), indent=2))
@@ -328,8 +331,8 @@ def _parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="closed-loop cost as a ratio to raw mj_step")
     bench.add_argument("--scenario", default="circle_fault")
     bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS)
-    bench.add_argument("--duration", type=float, default=20.0, help="simulated seconds per measurement")
-    bench.add_argument("--repeats", type=int, default=3)
+    bench.add_argument("--duration", type=float, help="simulated seconds per measurement (default: the scenario's)")
+    bench.add_argument("--repeats", type=int, default=5, help="measurements of each kind; the best is reported")
     bench.add_argument("--no-record", action="store_true", help="skip the recording-overhead measurement")
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=cmd_bench)

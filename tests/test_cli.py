@@ -59,6 +59,7 @@ def test_missing_file_and_bad_options_exit_2(tmp_path: Path) -> None:
     assert main(["run", "hover", "--duration", "-1"]) == 2
     assert main(["compare", "hover", "--allocations", "nominal,magic"]) == 2
     assert main(["model", "--tilt-deg", "120"]) == 2
+    assert main(["bench", "--repeats", "0"]) == 2
 
 
 def test_existing_summary_is_not_overwritten_without_force(tmp_path: Path) -> None:
