@@ -55,41 +55,40 @@ class VehicleProperties:
         return self.hover_thrust() / self.thrust_max
 
 
-def rotor_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Rotor positions relative to the CoM (m) and unit thrust axes (site z), body frame, 6×3 each."""
+def _site_frames(model: mujoco.MjModel) -> list[tuple[object, np.ndarray, np.ndarray]]:
+    """Per rotor 1…6: its actuator, its site's position relative to the CoM (m) and its site→body rotation,
+    both in the vehicle body frame (read at the model's reference pose)."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     body = model.body(VEHICLE_BODY).id
     body_rotation = data.xmat[body].reshape(3, 3)
-    positions, axes = np.zeros((ROTOR_COUNT, 3)), np.zeros((ROTOR_COUNT, 3))
+    frames = []
     for i in range(ROTOR_COUNT):
-        site = model.actuator(rotor_actuator(i + 1)).trnid[0]
-        positions[i] = body_rotation.T @ (data.site_xpos[site] - data.xipos[body])
-        axes[i] = body_rotation.T @ data.site_xmat[site].reshape(3, 3)[:, 2]
-    return positions, axes
+        actuator = model.actuator(rotor_actuator(i + 1))
+        if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_SITE:
+            raise ValueError(f"actuator {actuator.name} must drive a site")
+        site = actuator.trnid[0]
+        position = body_rotation.T @ (data.site_xpos[site] - data.xipos[body])
+        rotation = body_rotation.T @ data.site_xmat[site].reshape(3, 3)
+        frames.append((actuator, position, rotation))
+    return frames
+
+
+def rotor_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor positions relative to the CoM (m) and unit thrust axes (site z), body frame, 6×3 each."""
+    frames = _site_frames(model)
+    return np.array([p for _, p, _ in frames]), np.array([r[:, 2] for _, _, r in frames])
 
 
 def allocation_matrix(model: mujoco.MjModel) -> np.ndarray:
     """B from the compiled model: for each rotor actuator, the wrench its site transmission applies per unit
     force (gear × gain), expressed in the vehicle body frame about the vehicle's centre of mass."""
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    body = model.body(VEHICLE_BODY).id
-    body_rotation = data.xmat[body].reshape(3, 3)
-    com = data.xipos[body]
     matrix = np.zeros((6, ROTOR_COUNT))
-    for column in range(ROTOR_COUNT):
-        actuator = model.actuator(rotor_actuator(column + 1))
-        if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_SITE:
-            raise ValueError(f"actuator {actuator.name} must drive a site")
-        site = actuator.trnid[0]
-        site_rotation = data.site_xmat[site].reshape(3, 3)
+    for column, (actuator, position, rotation) in enumerate(_site_frames(model)):
         gain = actuator.gainprm[0]
-        force_world = site_rotation @ actuator.gear[:3] * gain
-        torque_world = site_rotation @ actuator.gear[3:] * gain
-        moment_world = np.cross(data.site_xpos[site] - com, force_world) + torque_world
-        matrix[:3, column] = body_rotation.T @ force_world
-        matrix[3:, column] = body_rotation.T @ moment_world
+        force = rotation @ actuator.gear[:3] * gain
+        matrix[:3, column] = force
+        matrix[3:, column] = np.cross(position, force) + rotation @ actuator.gear[3:] * gain
     return matrix
 
 
