@@ -37,7 +37,8 @@ class Metrics:
         return asdict(self)
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
+def wrap_angles(angle: np.ndarray) -> np.ndarray:
+    """Angles (rad) wrapped to [−π, π)."""
     return np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
 
 
@@ -67,7 +68,7 @@ class MetricsAccumulator:
             return
         position_error = chunk.reference_position - chunk.position
         position_sq = np.einsum("ij,ij->i", position_error, position_error)
-        attitude_error = _wrap(chunk.reference_attitude - chunk.attitude)
+        attitude_error = wrap_angles(chunk.reference_attitude - chunk.attitude)
         attitude_sq = np.einsum("ij,ij->i", attitude_error, attitude_error)
         self._steps += chunk.rows
         self._position_sq += float(position_sq.sum())

@@ -16,7 +16,6 @@ Entity layout (users query recordings by these paths; all time-varying data is o
 """
 
 import json
-import math
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -29,6 +28,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from hexarotor.log import LogChunk
+from hexarotor.metrics import wrap_angles
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario
 from hexarotor.simulation import Event
@@ -46,10 +46,6 @@ WRENCH = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"]
 def sim_time(seconds: np.ndarray | float) -> np.ndarray:
     """Times (s) as exact nanosecond durations (Rerun truncates float seconds: 1.029 s → 1.028999999 s)."""
     return np.round(np.asarray(seconds) * 1e9).astype("timedelta64[ns]")
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -72,7 +68,7 @@ PLOTS: tuple[Plot, ...] = (
     Plot("position_error", ("position_error_m",),
          lambda c: np.linalg.norm(c.reference_position - c.position, axis=1)[:, None]),
     Plot("attitude_error", ("attitude_error_deg",),
-         lambda c: np.degrees(np.linalg.norm(_wrap(c.reference_attitude - c.attitude), axis=1))[:, None]),
+         lambda c: np.degrees(np.linalg.norm(wrap_angles(c.reference_attitude - c.attitude), axis=1))[:, None]),
     Plot("wrench", tuple(f"{w}_desired" for w in WRENCH) + tuple(f"{w}_delivered" for w in WRENCH),
          lambda c: np.hstack([c.wrench_desired, c.wrench_delivered])),
     Plot("thrust", tuple(f"{r}_command" for r in ROTORS) + tuple(f"{r}_delivered" for r in ROTORS),
