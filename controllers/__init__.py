@@ -5,8 +5,8 @@ body wrench W_des = [F; M] (body frame, N and N·m about the centre of mass) and
 allocator maps (W_des, ξ) to rotor thrust commands (N). See shared/design/control.md for the equations.
 """
 
-from controllers.allocation import ALLOCATORS, AdaptiveAllocator, Allocator, NominalAllocator, OracleAllocator
-from controllers.backstepping import BacksteppingController, BacksteppingGains
+from .allocation import ALLOCATORS, AdaptiveAllocator, Allocator, NominalAllocator, OracleAllocator
+from .backstepping import BacksteppingController, BacksteppingGains
 
 __all__ = [
     "ALLOCATORS",

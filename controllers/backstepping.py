@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from controllers.kinematics import (
+from .kinematics import (
     body_rate_matrix,
     body_rate_matrix_derivative,
     euler_rate_matrix,

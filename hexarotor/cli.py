@@ -1,6 +1,7 @@
 """Command line: `hexarotor run|compare|model|list|bench`.
 
-Exit codes: 0 ok, 2 bad input, 3 diverged, 130 interrupted.
+Exit codes: 0 ok; 2 bad input, an unusable output path, or a result that could not be written (it is printed
+instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (summary and recording kept).
 """
 
 import argparse
@@ -9,79 +10,26 @@ import math
 import sys
 import time
 from contextlib import nullcontext
-from dataclasses import dataclass
-from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.allocation import ALLOCATORS
-from hexarotor.model import VehicleOverrides, build_model
-from hexarotor.recording import Recording, RecordingError, viewer_executable
+from hexarotor.controllers.allocation import ALLOCATORS
+from hexarotor.errors import OutputWriteError, RecordingError, UsageError
+from hexarotor.model import VehicleError, VehicleOverrides, build_model
+from hexarotor.outputs import Outputs, plan_outputs, write_json
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
 from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_simulation
+from hexarotor.setup import build_model_for, build_simulation, checked_vehicle
 from hexarotor.simulation import RunResult
+from hexarotor.stopping import STOP
 from hexarotor.summary import run_summary
-from hexarotor.vehicle import read_vehicle
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
-RUNS_DIR = Path("runs")
+if TYPE_CHECKING:
+    from hexarotor.recording import Recording
 
-
-class UsageError(Exception):
-    """Bad command-line input (exit code 2)."""
-
-
-def _output_dir(name: str) -> Path:
-    """A new folder runs/<time>-<name>[-n] that does not exist yet."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = RUNS_DIR / f"{stamp}-{name}"
-    candidate, n = base, 1
-    while candidate.exists():
-        n += 1
-        candidate = base.with_name(f"{base.name}-{n}")
-    candidate.mkdir(parents=True)
-    return candidate
-
-
-@dataclass(frozen=True)
-class Outputs:
-    """Where a run writes: the JSON summary, and the recording (a file, a viewer, or nothing)."""
-
-    summary: Path
-    recording: Path | None
-    spawn: bool
-    connect: str | None
-
-    @property
-    def records(self) -> bool:
-        """True when a Rerun recording is written or streamed."""
-        return self.recording is not None or self.spawn or self.connect is not None
-
-
-def _fresh(path: Path, option: str, force: bool) -> Path:
-    if path.exists() and not force:
-        raise UsageError(f"{option}: {path} already exists (choose another path or pass --force to replace it)")
-    if not path.parent.is_dir():
-        raise UsageError(f"{option}: folder {path.parent} does not exist")
-    return path
-
-
-def _outputs(args: argparse.Namespace, name: str) -> Outputs:
-    """Resolve --summary/--rrd/--no-record/--spawn/--connect; never silently replace an existing file."""
-    if sum([args.no_record, args.spawn, args.connect is not None, args.rrd is not None]) > 1:
-        raise UsageError("choose one of --rrd, --no-record, --spawn and --connect")
-    summary = None if args.summary is None else _fresh(Path(args.summary), "--summary", args.force)
-    recording = None if args.rrd is None else _fresh(Path(args.rrd), "--rrd", args.force)
-    to_file = not (args.no_record or args.spawn or args.connect is not None)
-    if recording is None and to_file and summary is not None:
-        recording = _fresh(summary.with_suffix(".rrd"), "--rrd", args.force)
-    if summary is None or (to_file and recording is None):
-        folder = _output_dir(name)
-        summary = summary or folder / "summary.json"
-        if to_file and recording is None:
-            recording = folder / "recording.rrd"
-    return Outputs(summary, recording, args.spawn, args.connect)
+EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
+STOPPED = ("interrupted", "terminated")
 
 
 def _progress(label: str):
@@ -94,7 +42,7 @@ def _progress(label: str):
     return report
 
 
-def _fly(scenario: Scenario, recording: Recording | None) -> tuple[RunResult, dict]:
+def _fly(scenario: Scenario, recording: "Recording | None") -> tuple[RunResult, dict]:
     """Run one scenario (recording it if asked) and return its result and JSON summary."""
     label = f"{scenario.name} / {scenario.allocation}"
     progress = _progress(label)
@@ -115,9 +63,11 @@ def _fly(scenario: Scenario, recording: Recording | None) -> tuple[RunResult, di
     return result, summary
 
 
-def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> Recording | None:
+def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> "Recording | None":
     if not outputs.records:
         return None
+    from hexarotor.recording import Recording  # rerun costs ≈0.5 s to import: only when recording
+
     return Recording(scenario, allocations, path=outputs.recording, spawn=outputs.spawn, connect=outputs.connect)
 
 
@@ -154,28 +104,70 @@ def _table(summaries: list[dict]) -> str:
 
 def _events_text(summary: dict) -> str:
     shown = [e for e in summary["events"] if e["kind"] not in ("run_start", "run_end")]
-    return "\n".join(f"  t = {e['time_s']:8.3f} s  {e['kind']}: {e['message']}" for e in shown[:20])
+    lines = [f"  t = {e['time_s']:8.3f} s  {e['kind']}: {e['message']}" for e in shown[:20]]
+    hidden = len(shown) - len(lines) + sum(summary.get("events_omitted", {}).values())
+    if hidden:
+        lines.append(f"  … and {hidden} more (every event is in the recording; the summary keeps the first "
+                     "of each kind)")
+    return "\n".join(lines)
 
 
-def _write_json(path: Path, document: object) -> None:
-    path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+def _warm_up(scenarios: list[Scenario]) -> float:
+    """Compile (or load from the cache) the numba kernels of every allocator about to fly, by flying each for two
+    control steps, so that the wall times reported afterwards are the flights' own. Returns seconds taken."""
+    start = time.perf_counter()
+    for scenario in scenarios:
+        build_simulation(scenario.with_duration(2.0 / scenario.control_rate)).run()
+    return time.perf_counter() - start
+
+
+def _flight_plan(args: argparse.Namespace, scenarios: list[Scenario], folder_name: str) -> tuple[Outputs, float]:
+    """Everything checked before a flight: the vehicle, the output paths, the kernels. Returns the outputs (the run
+    folder is created here, once nothing can fail any more) and the start-up time."""
+    build_model_for(scenarios[0])  # a vehicle MuJoCo refuses or that is not fully actuated: exit 2, no folder
+    plan = plan_outputs(summary=args.summary, rrd=args.rrd, no_record=args.no_record, spawn=args.spawn,
+                        connect=args.connect, force=args.force, name=folder_name)
+    startup = _warm_up(scenarios)
+    if STOP.requested:
+        raise KeyboardInterrupt
+    return plan.create(), startup
+
+
+def _report(outputs: Outputs, document: dict, scenario: Scenario, table: str, startup: float, events: str) -> int:
+    """Write the summary, then print the result; if the summary cannot be written, print it instead.
+    Returns EXIT_BAD_INPUT when the summary could not be written, else EXIT_OK."""
+    failure = None
+    try:
+        write_json(outputs.summary, document)
+    except OutputWriteError as error:
+        failure = error
+    print(f"{scenario.name}: {scenario.description}".rstrip(": "))
+    print(table)
+    if events:
+        print("events:\n" + events)
+    print(f"start-up (numba kernels compiled or loaded): {startup:.2f} s, not included in the wall times")
+    if failure is not None:
+        print(f"hexarotor: {failure}; the summary follows on standard output", file=sys.stderr)
+        print(json.dumps(document, indent=2))
+    else:
+        print(f"summary: {outputs.summary}")
+    if outputs.recording is not None:
+        from hexarotor.recording import viewer_executable
+
+        viewer = viewer_executable() or "rerun"
+        print(f"recording: {outputs.recording}  (open it with: {viewer} {outputs.recording})")
+    return EXIT_OK if failure is None else EXIT_BAD_INPUT
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _prepare(args)
-    outputs = _outputs(args, scenario.name)
+    outputs, startup = _flight_plan(args, [scenario], scenario.name)
     # The summary is written and shown before the recording closes: a viewer that cannot be reached must not
     # cost the user the run.
     with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
         result, summary = _fly(scenario, recording)
-        _write_json(outputs.summary, summary)
-        print(f"{scenario.name}: {scenario.description}".rstrip(": "))
-        print(_table([summary]))
-        events = _events_text(summary)
-        if events:
-            print("events:\n" + events)
-        _print_outputs(outputs)
-    return _exit_code([result])
+        written = _report(outputs, summary, scenario, _table([summary]), startup, _events_text(summary))
+    return _exit_code([result]) or written
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -185,54 +177,48 @@ def cmd_compare(args: argparse.Namespace) -> int:
         given = ", ".join(unknown) or "empty or repeated list"
         raise UsageError(f"--allocations: unknown {given} (allowed: {', '.join(ALLOCATORS)})")
     scenario = _prepare(args)
-    outputs = _outputs(args, scenario.name + "-compare")
+    variants = [scenario.with_allocation(name) for name in names]
+    outputs, startup = _flight_plan(args, variants, scenario.name + "-compare")
     results, summaries = [], []
     with _recording(scenario, names, outputs) or nullcontext() as recording:
-        for name in names:
-            result, summary = _fly(scenario.with_allocation(name), recording)
+        for variant in variants:
+            if STOP.requested:  # stopped between two flights: the next one is not started
+                break
+            result, summary = _fly(variant, recording)
             results.append(result)
             summaries.append(summary)
-            if result.status == "interrupted":
+            if result.status in STOPPED:
                 break
-        _write_json(outputs.summary, {"scenario": scenario.name, "runs": summaries})
-        print(f"{scenario.name}: {scenario.description}".rstrip(": "))
-        print(_table(summaries))
-        _print_outputs(outputs)
-    return _exit_code(results)
-
-
-def _print_outputs(outputs: Outputs) -> None:
-    print(f"summary: {outputs.summary}")
-    if outputs.recording is not None:
-        viewer = viewer_executable() or "rerun"
-        print(f"recording: {outputs.recording}  (open it with: {viewer} {outputs.recording})")
+        written = _report(outputs, {"scenario": scenario.name, "runs": summaries}, scenario, _table(summaries),
+                          startup, "")
+    return _exit_code(results) or written
 
 
 def _prepare(args: argparse.Namespace) -> Scenario:
-    scenario = load_scenario(args.scenario)
-    if getattr(args, "allocation", None):
-        scenario = scenario.with_allocation(args.allocation)
-    if args.duration is not None:
-        scenario = scenario.with_duration(args.duration)
+    scenario = load_scenario(args.scenario, duration=args.duration)
+    allocation = getattr(args, "allocation", None)
+    if allocation is not None:
+        scenario = scenario.with_allocation(allocation)
     return scenario
 
 
 def _exit_code(results: list[RunResult]) -> int:
-    if any(r.status == "interrupted" for r in results):
-        return EXIT_INTERRUPTED
+    if STOP.requested or any(r.status in STOPPED for r in results):
+        return STOP.exit_code
     return EXIT_DIVERGED if any(r.diverged for r in results) else EXIT_OK
 
 
+MODEL_OPTIONS = {"tilt_deg": "--tilt-deg", "arm_length": "--arm-length"}
+
+
 def cmd_model(args: argparse.Namespace) -> int:
-    if args.tilt_deg is not None and not 0.0 <= args.tilt_deg < 90.0:
-        raise UsageError(f"--tilt-deg: must be in [0, 90), got {args.tilt_deg:g}")
-    if args.arm_length is not None and not args.arm_length > 0.0:
-        raise UsageError(f"--arm-length: must be positive (m), got {args.arm_length:g}")
-    vehicle = read_vehicle(build_model(VehicleOverrides(tilt_deg=args.tilt_deg, arm_length=args.arm_length)))
+    try:
+        overrides = VehicleOverrides(tilt_deg=args.tilt_deg, arm_length=args.arm_length)
+        vehicle = checked_vehicle(build_model(overrides), overrides)
+    except VehicleError as error:
+        raise UsageError(f"{MODEL_OPTIONS.get(error.key, 'vehicle')}: {error.reason}") from None
     matrix = vehicle.allocation_matrix
     condition = float(np.linalg.cond(matrix))
-    if not condition < 1e12:
-        raise UsageError("the allocation matrix is singular for this geometry: the vehicle is not fully actuated")
     report = {
         "B": matrix.tolist(),
         "condition_number": condition,
@@ -272,7 +258,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from hexarotor.benchmark import benchmark
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise UsageError(f"--duration: must be positive, got {args.duration:g}")
+        raise UsageError(f"--duration: must be a positive number of seconds, got {args.duration:g}")
     if args.repeats < 1:
         raise UsageError(f"--repeats: must be at least 1, got {args.repeats}")
     result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record)
@@ -340,16 +326,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit code."""
-    args = _parser().parse_args(argv)
-    try:
-        return args.handler(args)
-    except (ScenarioError, UsageError, RecordingError) as error:
-        print(f"hexarotor: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("hexarotor: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    """Entry point; returns the exit code. Ctrl-C, SIGTERM and SIGHUP stop a flight at the next step boundary
+    (summary and recording kept) for the whole command, not only inside the loop."""
+    with STOP:
+        try:
+            args = _parser().parse_args(argv)
+            return args.handler(args)
+        except (ScenarioError, UsageError, RecordingError) as error:
+            print(f"hexarotor: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            print(f"hexarotor: {STOP.reason}", file=sys.stderr)
+            return STOP.exit_code
 
 
 if __name__ == "__main__":

@@ -6,15 +6,29 @@ everything the controller needs (m, J, B) is read back from the compiled model (
 
 import math
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+#: The shipped MJCF files (the repository's models/, installed as the package data `hexarotor.models`).
+MODELS_DIR = Path(str(files("hexarotor.models")))
 SCENE_PATH = MODELS_DIR / "scene.xml"
 ROTOR_COUNT = 6
 VEHICLE_BODY = "hexarotor"
+#: Shortest arm (m) the model accepts: below it the arms and rotors collapse into the hub.
+MIN_ARM_LENGTH = 0.01
+
+
+class VehicleError(ValueError):
+    """A vehicle parameter the model cannot take: `key` names it (a VehicleOverrides field, or "" for the
+    vehicle as a whole) and `reason` says why and what is allowed."""
+
+    def __init__(self, key: str, reason: str) -> None:
+        super().__init__(f"{key}: {reason}" if key else reason)
+        self.key = key
+        self.reason = reason
 
 
 def rotor_site(i: int) -> str:
@@ -45,6 +59,36 @@ class VehicleOverrides:
     max_thrust: float | None = None
     thrust_limits: bool | None = None
     motor_time_constant: float | None = None
+
+    def __post_init__(self) -> None:
+        def number(key: str, value: float | None, ok: bool, allowed: str) -> None:
+            if value is not None and not (isinstance(value, int | float) and math.isfinite(value) and ok):
+                raise VehicleError(key, f"must be {allowed}, got {value!r}")
+
+        number("tilt_deg", self.tilt_deg, self.tilt_deg is not None and 0.0 <= self.tilt_deg < 90.0,
+               "a number in [0, 90) deg")
+        number("arm_length", self.arm_length, self.arm_length is not None and self.arm_length >= MIN_ARM_LENGTH,
+               f"a number ≥ {MIN_ARM_LENGTH:g} m")
+        number("mass", self.mass, self.mass is not None and self.mass > 0.0, "a number > 0 kg")
+        number("drag_coefficient", self.drag_coefficient,
+               self.drag_coefficient is not None and self.drag_coefficient >= 0.0, "a number ≥ 0 m")
+        number("max_thrust", self.max_thrust, self.max_thrust is not None and self.max_thrust > 0.0,
+               "a number > 0 N")
+        number("motor_time_constant", self.motor_time_constant,
+               self.motor_time_constant is not None and self.motor_time_constant >= 0.0, "a number ≥ 0 s")
+        if self.inertia is not None:
+            moments = tuple(self.inertia)
+            if len(moments) != 3 or not all(isinstance(v, int | float) and math.isfinite(v) and v > 0.0
+                                            for v in moments):
+                raise VehicleError("inertia", f"must be three numbers > 0 kg·m², got {self.inertia!r}")
+            for i, moment in enumerate(moments):
+                others = sum(moments) - moment
+                if moment > others * (1.0 + 1e-12):
+                    raise VehicleError(
+                        "inertia",
+                        f"{list(moments)} is not a physical body: each principal moment must be at most the sum of "
+                        f"the other two (moment {i + 1} is {moment:g} > {others:g})",
+                    )
 
 
 def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -132,5 +176,11 @@ def build_spec(overrides: VehicleOverrides = VehicleOverrides(), scene: Path = S
 
 
 def build_model(overrides: VehicleOverrides = VehicleOverrides(), scene: Path = SCENE_PATH) -> mujoco.MjModel:
-    """Compile the scene with the overrides applied. Each call returns a fresh, independent MjModel."""
-    return build_spec(overrides, scene).compile()
+    """Compile the scene with the overrides applied. Each call returns a fresh, independent MjModel.
+
+    Raises VehicleError when MuJoCo refuses the result (the overrides' own checks should make that rare)."""
+    try:
+        return build_spec(overrides, scene).compile()
+    except ValueError as error:
+        first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise VehicleError("", f"MuJoCo cannot compile this vehicle: {first_line}") from None

@@ -27,11 +27,12 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from hexarotor.errors import RecordingError
+from hexarotor.events import Event
 from hexarotor.log import LogChunk
 from hexarotor.metrics import wrap_angles
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario
-from hexarotor.simulation import Event
 from hexarotor.vehicle import rotor_frames
 
 TIMELINE = "sim_time"
@@ -83,6 +84,7 @@ PLOTS: tuple[Plot, ...] = (
 RUN_COLORS = {"nominal": (230, 80, 60), "adaptive": (60, 140, 230), "oracle": (70, 190, 90)}
 EVENT_LEVELS = {
     "diverged": rr.TextLogLevel.ERROR, "error": rr.TextLogLevel.ERROR, "interrupted": rr.TextLogLevel.WARN,
+    "terminated": rr.TextLogLevel.WARN,
     "euler_singularity": rr.TextLogLevel.WARN, "euler_reexpressed": rr.TextLogLevel.WARN,
     "saturation_start": rr.TextLogLevel.WARN, "fault_start": rr.TextLogLevel.WARN,
 }
@@ -141,10 +143,6 @@ def blueprint(allocations: Sequence[str]) -> rrb.Blueprint:
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
     )
-
-
-class RecordingError(RuntimeError):
-    """The recording could not be started or delivered (str(error) is a one-line message)."""
 
 
 def viewer_executable() -> str | None:

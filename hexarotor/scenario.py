@@ -6,16 +6,18 @@ The schema (every key, unit and default) is the tables below and is documented i
 import math
 import tomllib
 from dataclasses import dataclass, replace
+from importlib.resources import files
 from pathlib import Path
 
-from controllers.allocation import ALLOCATORS
-from controllers.backstepping import BacksteppingGains
+from hexarotor.controllers.allocation import ALLOCATORS
+from hexarotor.controllers.backstepping import BacksteppingGains
 from hexarotor.faults import Fault, FaultSchedule
-from hexarotor.model import VehicleOverrides
+from hexarotor.model import MIN_ARM_LENGTH, VehicleError, VehicleOverrides
 from hexarotor.references import Reference, Sinusoid, Steps, circle, hover
 from hexarotor.schema import Field, ScenarioError, Validator
 
-SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+#: The shipped scenarios (the repository's scenarios/, installed as the package data `hexarotor.scenarios`).
+SCENARIOS_DIR = Path(str(files("hexarotor.scenarios")))
 
 VECTOR = Field("vector")
 
@@ -33,7 +35,7 @@ SIMULATION = {
 }
 VEHICLE = {
     "tilt_deg": Field("number", default=None, low=0.0, high=90.0, high_open=True, unit="deg"),
-    "arm_length": Field("number", default=None, low=0.0, low_open=True, unit="m"),
+    "arm_length": Field("number", default=None, low=MIN_ARM_LENGTH, unit="m"),
     "mass": Field("number", default=None, low=0.0, low_open=True, unit="kg"),
     "inertia": Field("vector", default=None, low=0.0, low_open=True, unit="kg m^2"),
     "drag_coefficient": Field("number", default=None, low=0.0, unit="m"),
@@ -100,7 +102,7 @@ FAULT = {
     "effectiveness": Field("number_or_numbers", low=0.0, high=1.0),
     "start": Field("number", low=0.0, unit="s"),
     "ramp": Field("number", default=0.0, low=0.0, unit="s"),
-    "end": Field("number", default=math.inf, low=0.0, unit="s"),
+    "end": Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True, doc="inf = never"),
 }
 SECTIONS = ("simulation", "vehicle", "initial", "reference", "attitude", "controller", "allocation", "sensors")
 
@@ -140,10 +142,26 @@ class Scenario:
         return replace(self, allocation=allocation)
 
     def with_duration(self, duration: float) -> "Scenario":
-        """The same scenario with another duration (s)."""
+        """The same scenario with another duration (s), at least one control period."""
         if not (math.isfinite(duration) and duration > 0.0):
             raise ScenarioError(f"--duration: must be a positive number of seconds, got {duration!r}")
+        problem = _too_short(duration, self.control_rate)
+        if problem:
+            raise ScenarioError(f"--duration: {problem}")
         return replace(self, duration=duration)
+
+    @property
+    def source(self) -> str:
+        """Where the scenario came from, for messages: its file, or its name."""
+        return str(self.path) if self.path is not None else self.name
+
+
+def _too_short(duration: float, control_rate: float) -> str | None:
+    """Why a flight of `duration` s at `control_rate` Hz would have no control step, or None."""
+    if duration * control_rate + 1e-9 >= 1.0:
+        return None
+    return (f"{duration:g} s is shorter than one control period ({1.0 / control_rate:g} s at {control_rate:g} Hz): "
+            "the flight would have no control step")
 
 
 def _radians(values: tuple[float, ...]) -> tuple[float, ...]:
@@ -205,15 +223,22 @@ def _faults(check: Validator, entries: object) -> FaultSchedule:
     return FaultSchedule.of(faults)
 
 
-def parse_scenario(text: str, where: str, default_name: str = "scenario") -> Scenario:
-    """Validate scenario TOML `text`; `where` names it in error messages."""
+def parse_scenario(
+    text: str, where: str, default_name: str = "scenario", duration: float | None = None
+) -> Scenario:
+    """Validate scenario TOML `text`; `where` names it in error messages. `duration` (s), when given, replaces
+    the file's (which may then be missing), as `--duration` does."""
     check = Validator(where)
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark, as some editors write
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{where}: not valid TOML: {error}") from None
     top = {k: v for k, v in document.items() if k not in (*SECTIONS, "faults")}
-    v = check.section(top, "", TOP)
+    top_fields = TOP if duration is None else {**TOP, "duration": replace(TOP["duration"], default=duration)}
+    v = check.section(top, "", top_fields, tables=(*SECTIONS, "[faults]"))
+    if duration is not None:
+        v["duration"] = check.value(duration, "--duration", TOP["duration"])
     sim = check.section(check.table(document.get("simulation"), "simulation"), "simulation.", SIMULATION)
     physics_rate = 1.0 / sim["timestep"]
     substeps = physics_rate / sim["control_rate"]
@@ -222,7 +247,14 @@ def parse_scenario(text: str, where: str, default_name: str = "scenario") -> Sce
             "simulation.control_rate",
             f"{sim['control_rate']:g} Hz must divide the physics rate 1/timestep = {physics_rate:g} Hz",
         )
+    too_short = _too_short(v["duration"], sim["control_rate"])
+    if too_short:
+        check.fail("duration" if duration is None else "--duration", too_short)
     veh = check.section(check.table(document.get("vehicle"), "vehicle"), "vehicle.", VEHICLE)
+    try:
+        vehicle = VehicleOverrides(**veh)
+    except VehicleError as error:
+        check.fail(f"vehicle.{error.key}" if error.key else "vehicle", error.reason)
     init = check.section(check.table(document.get("initial"), "initial"), "initial.", INITIAL)
     ctrl = check.section(check.table(document.get("controller"), "controller"), "controller.", CONTROLLER)
     alloc = check.section(check.table(document.get("allocation"), "allocation"), "allocation.", ALLOCATION)
@@ -244,7 +276,7 @@ def parse_scenario(text: str, where: str, default_name: str = "scenario") -> Sce
         seed=sim["seed"],
         integrator=sim["integrator"],
         divergence_limit=sim["divergence_limit"],
-        vehicle=VehicleOverrides(**veh),
+        vehicle=vehicle,
         initial_position=init["position"],
         initial_velocity=init["velocity"],
         initial_attitude=_radians(init["attitude_deg"]),
@@ -279,11 +311,11 @@ def resolve(name_or_path: str) -> Path:
     raise ScenarioError(f"{name_or_path}: no such scenario file or shipped scenario (shipped: {', '.join(shipped)})")
 
 
-def load_scenario(name_or_path: str) -> Scenario:
-    """Read and validate a scenario from a path or a shipped name."""
+def load_scenario(name_or_path: str, duration: float | None = None) -> Scenario:
+    """Read and validate a scenario from a path or a shipped name; `duration` (s) replaces the file's."""
     path = resolve(name_or_path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot read: {error}") from None
-    return replace(parse_scenario(text, str(path), path.stem), path=path)
+    return replace(parse_scenario(text, str(path), path.stem, duration), path=path)

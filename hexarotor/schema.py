@@ -31,6 +31,8 @@ class Field:
     scalar_ok: bool = False
     unit: str = ""
     doc: str = ""
+    #: True where +inf is a meaningful value (e.g. a fault's `end`: never); NaN and −inf are always refused.
+    allow_inf: bool = False
 
     def describe(self) -> str:
         """What is allowed, in words."""
@@ -78,11 +80,16 @@ class Validator:
             self.fail(key, f"must be a table ([{key}]), got {type(value).__name__}")
         return value
 
-    def section(self, table: dict, prefix: str, fields: dict[str, Field]) -> dict[str, Any]:
-        """Validate `table` against `fields`: unknown keys rejected, defaults filled in."""
+    def section(
+        self, table: dict, prefix: str, fields: dict[str, Field], tables: tuple[str, ...] = ()
+    ) -> dict[str, Any]:
+        """Validate `table` against `fields`: unknown keys rejected (naming the allowed keys and `tables`),
+        defaults filled in."""
         for name in table:
             if name not in fields:
                 allowed = ", ".join(fields) or "none"
+                if tables:
+                    allowed += "; tables: " + ", ".join(f"[{t}]" for t in tables)
                 self.fail(f"{prefix}{name}", f"unknown key (allowed here: {allowed})")
         values = {}
         for name, spec in fields.items():
@@ -98,8 +105,8 @@ class Validator:
     def _number(self, value: Any, key: str, spec: Field) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.fail(key, f"must be {spec.describe()}, got {value!r}")
-        if not math.isfinite(value):
-            self.fail(key, f"must be a finite number, got {value!r}")
+        if not math.isfinite(value) and not (spec.allow_inf and value == math.inf):
+            self.fail(key, f"must be a finite number{' or inf' if spec.allow_inf else ''}, got {value!r}")
         low_bad = spec.low is not None and (value <= spec.low if spec.low_open else value < spec.low)
         high_bad = spec.high is not None and (value >= spec.high if spec.high_open else value > spec.high)
         if low_bad or high_bad:

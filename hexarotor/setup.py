@@ -3,13 +3,14 @@
 import mujoco
 import numpy as np
 
-from controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
-from controllers.allocation.base import Allocator
-from controllers.backstepping import BacksteppingController
-from hexarotor.model import build_model
+from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
+from hexarotor.controllers.allocation.base import Allocator
+from hexarotor.controllers.backstepping import BacksteppingController
+from hexarotor.model import VehicleError, VehicleOverrides, build_model
 from hexarotor.scenario import Scenario
+from hexarotor.schema import ScenarioError
 from hexarotor.simulation import InitialState, Simulation, SimulationSettings, Workspace
-from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle import VehicleProperties, read_vehicle
 
 INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -29,9 +30,26 @@ def make_allocator(name: str, allocation_matrix: np.ndarray, effectiveness: np.n
     raise ValueError(f"unknown allocation {name!r}")
 
 
+def checked_vehicle(model: mujoco.MjModel, overrides: VehicleOverrides) -> VehicleProperties:
+    """The vehicle of `model`, if its allocation matrix allows full 6-DoF allocation; else VehicleError naming
+    the overridden geometry key that made it so (tilt, arm length or drag coefficient)."""
+    vehicle = read_vehicle(model)
+    problem = vehicle.actuation_problem()
+    if problem:
+        changed = [k for k in ("tilt_deg", "arm_length", "drag_coefficient") if getattr(overrides, k) is not None]
+        raise VehicleError(changed[0] if len(changed) == 1 else "", problem)
+    return vehicle
+
+
 def build_model_for(scenario: Scenario) -> mujoco.MjModel:
-    """The scenario's vehicle, compiled, with its timestep and integrator."""
-    model = build_model(scenario.vehicle)
+    """The scenario's vehicle, compiled, with its timestep and integrator. Raises ScenarioError (naming the
+    scenario and the vehicle key) for a vehicle MuJoCo refuses or that is not fully actuated."""
+    try:
+        model = build_model(scenario.vehicle)
+        checked_vehicle(model, scenario.vehicle)
+    except VehicleError as error:
+        key = f"vehicle.{error.key}" if error.key else "vehicle"
+        raise ScenarioError(f"{scenario.source}: {key}: {error.reason}") from None
     model.opt.timestep = scenario.timestep
     model.opt.integrator = INTEGRATORS[scenario.integrator]
     return model

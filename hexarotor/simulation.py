@@ -5,8 +5,6 @@ straight into views of it) and copies it into the current log chunk; a full chun
 """
 
 import math
-import signal
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -16,26 +14,19 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from controllers.allocation.base import Allocator
-from controllers.backstepping import BacksteppingController
 from hexarotor.actuation import apply_thrust
+from hexarotor.controllers.allocation.base import Allocator
+from hexarotor.controllers.backstepping import BacksteppingController
+from hexarotor.events import Event, EventRecord
 from hexarotor.faults import FaultSchedule
 from hexarotor.log import ERROR_FIELDS, REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import Metrics, MetricsAccumulator
 from hexarotor.references import Reference
 from hexarotor.state import SINGULARITY_COS_THETA, euler_from_quaternion, quaternion_from_euler, sense
+from hexarotor.stopping import STOP
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
 CHUNK_ROWS = 5000  # 5 s at 1 kHz, ≈5 MB: large enough to make streaming to Rerun cheap per row
-
-
-@dataclass(frozen=True)
-class Event:
-    """Something that happened during a run, at sim time `time_s` (s)."""
-
-    time_s: float
-    kind: str
-    message: str
 
 
 @dataclass(frozen=True)
@@ -63,7 +54,8 @@ class SimulationSettings:
 
 @dataclass(frozen=True)
 class RunResult:
-    """How a run ended (`completed`, `diverged` or `interrupted`), what happened and its metrics."""
+    """How a run ended (`completed`, `diverged`, `interrupted` by Ctrl-C or `terminated` by SIGTERM/SIGHUP), what
+    happened (the first events of each kind, and per kind how many more were left out) and its metrics."""
 
     status: str
     steps: int
@@ -71,6 +63,7 @@ class RunResult:
     wall_time_s: float
     events: tuple[Event, ...]
     metrics: Metrics
+    events_omitted: dict[str, int] = field(default_factory=dict)
 
     @property
     def diverged(self) -> bool:
@@ -149,29 +142,6 @@ def complete_row(
     return math.sqrt(error)
 
 
-class _StopRequest:
-    """Ctrl-C during a run asks the loop to stop at the next step boundary (so every sink sees whole chunks);
-    a second Ctrl-C interrupts at once."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous = None
-
-    def _handle(self, signum, frame) -> None:
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-
-    def install(self) -> None:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-
-    def uninstall(self) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
-
-
 @dataclass
 class Simulation:
     """One closed-loop run of the vehicle in `model` (each run needs its own model: faults edit its gains)."""
@@ -199,6 +169,11 @@ class Simulation:
         self.substeps = round(substeps)
         self.control_period = 1.0 / self.settings.control_rate
         self.steps = math.floor(self.settings.duration * self.settings.control_rate + 1e-9)
+        if self.steps < 1:
+            raise ValueError(
+                f"duration {self.settings.duration:g} s is shorter than one control period "
+                f"({self.control_period:g} s at {self.settings.control_rate:g} Hz)"
+            )
         self.layout = LogLayout(self.allocator.internal_state().size)
         # NaNs propagate to our divergence check instead of MuJoCo silently resetting the state.
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
@@ -235,11 +210,11 @@ class Simulation:
         settings, vehicle, ws = self.settings, self.vehicle, self.workspace
         metrics = MetricsAccumulator(settings.control_rate, self.faults.first_start)
         sinks = (metrics, *sinks)
-        events: list[Event] = []
+        events = EventRecord()
 
         def emit(t: float, kind: str, message: str) -> None:
             event = Event(round(t, 9), kind, message)
-            events.append(event)
+            events.add(event)
             for sink in sinks[1:]:
                 sink.event(event)
 
@@ -292,7 +267,8 @@ class Simulation:
         steps_done = 0
         report_every = max(1, self.steps // 20)
 
-        stop = _StopRequest()
+        stop = STOP
+        stopped = False
         emit(0.0, "run_start", f"{self.name} with {self.allocator.name} allocation: {self.steps} control steps of "
                                f"{dt * 1e3:g} ms, {substeps} physics step(s) each")
         reexpressed = self._reexpressed_initial_attitude()
@@ -304,8 +280,8 @@ class Simulation:
             for k in range(self.steps):
                 t = k * dt
                 if stop.requested:
-                    status = "interrupted"
-                    emit(t, "interrupted", "stopped by the user (Ctrl-C)")
+                    status, stopped = stop.status, True
+                    emit(t, status, stop.reason)
                     break
                 slot = chunk.rows
                 if noisy and slot == 0:
@@ -358,8 +334,9 @@ class Simulation:
                 if progress is not None and steps_done % report_every == 0:
                     progress(steps_done / self.steps)
         except KeyboardInterrupt:
-            status = "interrupted"
-            emit(steps_done * dt, "interrupted", "stopped by the user (Ctrl-C)")
+            status = stop.status
+            if not stopped:  # a second signal while the first one's event is already written adds nothing
+                emit(steps_done * dt, status, stop.reason)
         finally:
             stop.uninstall()
             if chunk.rows:
@@ -373,4 +350,5 @@ class Simulation:
             + (f"post-fault RMS {post_fault:.4g} m, " if post_fault is not None else "")
             + f"last 5 s RMS {result_metrics.final_position_rms_m:.4g} m",
         )
-        return RunResult(status, steps_done, steps_done * dt, wall_time, tuple(events), result_metrics)
+        return RunResult(status, steps_done, steps_done * dt, wall_time, tuple(events.kept), result_metrics,
+                         dict(events.omitted))

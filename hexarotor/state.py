@@ -8,7 +8,7 @@ import math
 import numpy as np
 from numba import njit
 
-from controllers.kinematics import rotation_from_euler
+from hexarotor.controllers.kinematics import rotation_from_euler
 
 #: |cos θ| below this is reported as passing the Euler singularity (θ = ±90°).
 SINGULARITY_COS_THETA = 1e-3

@@ -34,5 +34,6 @@ def run_summary(scenario: Scenario, result: RunResult) -> dict:
         "status": result.status,
         "diverged": result.diverged,
         "events": [asdict(e) for e in result.events],
+        "events_omitted": dict(sorted(result.events_omitted.items())),
         "metrics": metrics,
     }

@@ -9,6 +9,9 @@ import numpy as np
 from hexarotor.model import ROTOR_COUNT, VEHICLE_BODY, rotor_actuator, rotor_spin
 
 GRAVITY = 9.81  # m/s²
+#: Largest condition number of the length-normalised B (see `normalised_condition_number`) the testbed flies: the
+#: default vehicle has 1.33; at zero tilt B has rank 4 (not fully actuated); at 1° the number is already ≈ 80.
+MAX_CONDITION_NUMBER = 100.0
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,17 @@ class VehicleProperties:
         """cond(diag(1, 1, 1, 1/l, 1/l, 1/l) B): B with moments per arm length, so forces and moments compare."""
         scale = np.array([1.0, 1.0, 1.0, *([1.0 / self.arm_length()] * 3)])
         return float(np.linalg.cond(scale[:, None] * self.allocation_matrix))
+
+    def actuation_problem(self) -> str | None:
+        """Why B cannot be used for full 6-DoF allocation (rank-deficient or badly conditioned), or None."""
+        rank = int(np.linalg.matrix_rank(self.allocation_matrix))
+        if rank < 6:
+            return f"the allocation matrix has rank {rank} < 6: the vehicle is not fully actuated"
+        condition = self.normalised_condition_number()
+        if not condition <= MAX_CONDITION_NUMBER:
+            return (f"the allocation matrix is badly conditioned (length-normalised condition number {condition:.3g} "
+                    f"> {MAX_CONDITION_NUMBER:g}): the vehicle is barely fully actuated")
+        return None
 
     def effectiveness_floor(self) -> np.ndarray:
         """Per rotor, the effectiveness below which a fault of that rotor alone cannot be compensated at hover:

@@ -43,3 +43,10 @@ def scenario_from(text: str, **changes) -> Scenario:
 @pytest.fixture
 def keep_log() -> KeepLog:
     return KeepLog()
+
+
+@pytest.fixture(autouse=True)
+def _work_in_a_temporary_folder(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every test runs in a fresh folder, so nothing it writes (runs/, MuJoCo's MUJOCO_LOG.TXT) lands in the
+    repository."""
+    monkeypatch.chdir(tmp_path_factory.mktemp("cwd"))

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
-from controllers.allocation.adaptive import parameter_error_energy
+from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
+from hexarotor.controllers.allocation.adaptive import parameter_error_energy
 from hexarotor.model import build_model
 from hexarotor.vehicle import read_vehicle
 

@@ -122,7 +122,3 @@ def test_bench_reports_the_three_numbers(capsys: pytest.CaptureFixture) -> None:
     report = json.loads(capsys.readouterr().out)
     assert report["raw_step_us"] > 0 and report["closed_loop_step_us"] > 0
     assert report["throughput_ratio"] == pytest.approx(report["raw_step_us"] / report["closed_loop_step_us"])
-
-
-def test_console_script_is_declared() -> None:
-    assert 'hexarotor = "hexarotor.cli:main"' in (ROOT / "pyproject.toml").read_text()

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.backstepping import attitude_virtual_control
-from controllers.kinematics import (
+from hexarotor.controllers.backstepping import attitude_virtual_control
+from hexarotor.controllers.kinematics import (
     body_rate_matrix,
     body_rate_matrix_derivative,
     euler_rate_matrix,

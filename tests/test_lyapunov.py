@@ -6,8 +6,8 @@ from dataclasses import replace
 import numpy as np
 from conftest import KeepLog, scenario_from
 
-from controllers.allocation import AdaptiveAllocator
-from controllers.allocation.adaptive import adaptive_allocate
+from hexarotor.controllers.allocation import AdaptiveAllocator
+from hexarotor.controllers.allocation.adaptive import adaptive_allocate
 from hexarotor.setup import build_simulation
 
 GAIN = 1.0

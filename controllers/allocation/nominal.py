@@ -3,7 +3,7 @@
 import numpy as np
 from numba import njit
 
-from controllers.allocation.base import StatelessAllocator
+from .base import StatelessAllocator
 
 
 @njit(cache=True)

@@ -3,7 +3,7 @@
 import numpy as np
 from numba import njit
 
-from controllers.allocation.base import StatelessAllocator
+from .base import StatelessAllocator
 
 #: Effectiveness below which a rotor is treated as this small (a lost rotor cannot be inverted).
 EFFECTIVENESS_FLOOR = 1e-6

@@ -1,0 +1,175 @@
+"""Where a command's results go, checked before the flight, and written so that nothing is lost or corrupted.
+
+- Every output path is checked before any simulation: an existing file is replaced only with `--force`, a folder,
+  a device or an unwritable place is refused, and two outputs that are the same file are refused.
+- Without an explicit `--summary`, results go to a new folder `runs/<date>-<time>-<name>/`, created only when the
+  flight starts, with `<name>` made safe for a file system (no path separators, no leading dots, bounded length).
+- The JSON summary is written to a temporary file beside its target and renamed over it, so a failed write (a
+  full disk) never leaves a half-written file or destroys the file it was to replace.
+"""
+
+import json
+import os
+import re
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hexarotor.errors import OutputWriteError, UsageError
+
+#: The folder (relative to the working directory) that receives one new sub-folder per command.
+RUNS_DIR = Path("runs")
+#: Longest folder name derived from a scenario name (file systems allow 255 bytes; the time stamp needs some).
+MAX_NAME_LENGTH = 80
+
+
+def safe_folder_name(name: str) -> str:
+    """`name` as one harmless path component: letters, digits, `.`, `_` and `-` only (others become `_`), no
+    leading dot, at most MAX_NAME_LENGTH characters; `scenario` if nothing is left."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).lstrip("._")[:MAX_NAME_LENGTH].rstrip("._")
+    return cleaned or "scenario"
+
+
+def _probe_writable(folder: Path, option: str) -> None:
+    """Create and delete a temporary file in `folder`: the only reliable test (as root, os.access says yes to
+    /sys; a read-only mount or a full quota shows only on writing)."""
+    try:
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=".hexarotor-probe-")
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as error:
+        raise UsageError(f"{option}: cannot write in {folder}: {error.strerror or error}") from None
+
+
+def check_output_file(path: Path, option: str, force: bool) -> Path:
+    """`path` if a result may be written there: a new file in a writable folder, or (with `force`) an existing
+    regular file. Otherwise UsageError naming `option`."""
+    if path.is_dir():
+        raise UsageError(f"{option}: {path} is a folder; give a file name")
+    if path.exists() or path.is_symlink():
+        if not path.is_file():
+            raise UsageError(f"{option}: {path} is not a regular file (a device, socket or broken link)")
+        if not force:
+            raise UsageError(f"{option}: {path} already exists (choose another path or pass --force to replace it)")
+    parent = path.parent
+    if not parent.is_dir():
+        raise UsageError(f"{option}: folder {parent} does not exist")
+    _probe_writable(parent, option)
+    return path
+
+
+def check_runs_folder() -> None:
+    """RUNS_DIR can hold a new run folder: it is a writable folder, or absent in a writable working directory."""
+    if RUNS_DIR.exists() and not RUNS_DIR.is_dir():
+        raise UsageError(f"output folder: {RUNS_DIR.resolve()} exists and is not a folder "
+                         "(rename it, or choose where to write with --summary)")
+    _probe_writable(RUNS_DIR if RUNS_DIR.is_dir() else Path.cwd(), "output folder")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    if a.exists() and b.exists():
+        return os.path.samefile(a, b)
+    return a.resolve() == b.resolve()
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """Where a run writes: the JSON summary, and the recording (a file, a viewer, or nothing)."""
+
+    summary: Path
+    recording: Path | None
+    spawn: bool
+    connect: str | None
+
+    @property
+    def records(self) -> bool:
+        """True when a Rerun recording is written or streamed."""
+        return self.recording is not None or self.spawn or self.connect is not None
+
+
+@dataclass(frozen=True)
+class OutputPlan:
+    """Checked output choices; `create()` makes the run folder (if one is needed) and returns the Outputs."""
+
+    summary: Path | None
+    recording: Path | None
+    to_file: bool
+    spawn: bool
+    connect: str | None
+    folder_name: str
+
+    def create(self) -> Outputs:
+        """Create runs/<time>-<name>[-n]/ when the summary or the recording goes there (a folder that did not
+        exist: nothing is overwritten). Call it when the flight is about to start."""
+        summary, recording = self.summary, self.recording
+        if summary is None or (self.to_file and recording is None):
+            folder = _new_run_folder(self.folder_name)
+            summary = summary or folder / "summary.json"
+            if self.to_file and recording is None:
+                recording = folder / "recording.rrd"
+        return Outputs(summary, recording, self.spawn, self.connect)
+
+
+def _new_run_folder(name: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = RUNS_DIR / f"{stamp}-{name}"
+    candidate, n = base, 1
+    while True:
+        try:
+            candidate.mkdir(parents=True)
+            return candidate
+        except FileExistsError:
+            n += 1
+            candidate = base.with_name(f"{base.name}-{n}")
+        except OSError as error:
+            raise UsageError(f"output folder: cannot create {candidate}: {error.strerror or error}") from None
+
+
+def plan_outputs(
+    *, summary: str | None, rrd: str | None, no_record: bool, spawn: bool, connect: str | None, force: bool,
+    name: str,
+) -> OutputPlan:
+    """Check the output options of `run`/`compare` (all before any simulation). `name` names the run folder."""
+    if sum([no_record, spawn, connect is not None, rrd is not None]) > 1:
+        raise UsageError("choose one of --rrd, --no-record, --spawn and --connect")
+    for option, value in (("--summary", summary), ("--rrd", rrd)):
+        if value is not None and not value.strip():
+            raise UsageError(f"{option}: empty path")
+    to_file = not (no_record or spawn or connect is not None)
+    summary_path = None if summary is None else check_output_file(Path(summary), "--summary", force)
+    recording = None if rrd is None else check_output_file(Path(rrd), "--rrd", force)
+    if recording is None and to_file and summary_path is not None:
+        beside = summary_path.with_suffix(".rrd")
+        if _same_file(beside, summary_path):
+            raise UsageError(f"--summary: {summary_path} ends in .rrd, where the recording would go beside it; "
+                             "give the summary a .json name or choose the recording's path with --rrd")
+        recording = check_output_file(beside, "--rrd (beside --summary)", force)
+    if summary_path is not None and recording is not None and _same_file(summary_path, recording):
+        raise UsageError(f"--summary and --rrd are the same file ({summary_path}); give each its own path")
+    if summary_path is None or (to_file and recording is None):
+        check_runs_folder()
+    return OutputPlan(summary_path, recording, to_file, spawn, connect, safe_folder_name(name))
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, then rename it over `path` (atomic on one file system)."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: Path, document: object) -> None:
+    """Write `document` as indented JSON to `path`, atomically; OutputWriteError (one line) if that fails."""
+    data = (json.dumps(document, indent=2) + "\n").encode("utf-8")
+    try:
+        _write_bytes(path, data)
+    except OSError as error:
+        raise OutputWriteError(f"could not write the summary to {path}: {error.strerror or error}") from None
