@@ -1,34 +1,58 @@
 """`python -m hexarotor` and the `hexarotor` command.
 
-The command line module imports numpy, MuJoCo and numba, which takes a second: a Ctrl-C, SIGTERM or SIGHUP in that
-time ends the command with one line and exit code 128 + the signal number instead of a traceback.
+Importing the command line (numpy, MuJoCo, numba) takes about a second. A Ctrl-C, SIGTERM or SIGHUP in that time
+ends the command after the imports, with one line and exit code 128 + the signal number, instead of a traceback
+(a second signal ends it at once). An interrupt raised inside an extension module's initialisation reaches Python
+as an ImportError caused by the interrupt, so the cause chain is what is checked.
 """
 
 import signal
 import sys
 from types import FrameType
 
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+_received: list[int] = []
+
 
 class _StartupStop(KeyboardInterrupt):
-    """A stop signal that arrived while the command was still starting."""
+    """A second stop signal while the command was still starting."""
 
 
 def _stop_during_startup(signum: int, frame: FrameType | None) -> None:
-    raise _StartupStop(signum)
+    _received.append(signum)
+    if len(_received) > 1:
+        raise _StartupStop(signum)
+
+
+def _caused_by_a_stop(error: BaseException | None) -> bool:
+    while error is not None:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        error = error.__cause__ or error.__context__
+    return False
+
+
+def _stopped() -> int:
+    signum = _received[0] if _received else signal.SIGINT
+    print(f"hexarotor: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr)
+    return 128 + signum
 
 
 def main() -> int:
     """Start the command line; returns the exit code."""
-    signums = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-    previous = {signum: signal.signal(signum, _stop_during_startup) for signum in signums}
+    previous = {signum: signal.signal(signum, _stop_during_startup) for signum in _STOP_SIGNALS}
     try:
-        from hexarotor.cli import main as cli_main
-
+        try:
+            from hexarotor.cli import main as cli_main
+        except BaseException as error:
+            if _caused_by_a_stop(error):
+                return _stopped()
+            raise
+        if _received:
+            return _stopped()
         return cli_main()  # installs its own handlers at once, and puts these back when it returns
-    except KeyboardInterrupt as stop:
-        signum = stop.args[0] if isinstance(stop, _StartupStop) else signal.SIGINT
-        print(f"hexarotor: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr)
-        return 128 + signum
+    except KeyboardInterrupt:  # only in the instant between the import and cli_main's own handlers
+        return _stopped()
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -24,7 +24,7 @@ class Event:
 class EventRecord:
     """The kept events (time order) and, per kind, how many were left out."""
 
-    limit: int = MAX_PER_KIND
+    limit: int = field(default_factory=lambda: MAX_PER_KIND)
     kept: list[Event] = field(default_factory=list)
     omitted: Counter = field(default_factory=Counter)
     _counts: Counter = field(default_factory=Counter)

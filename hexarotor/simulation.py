@@ -276,6 +276,7 @@ class Simulation:
             emit(0.0, "euler_reexpressed", reexpressed)
         wall_start = time.perf_counter()
         stop.install()
+        stop.finishing = False
         try:
             for k in range(self.steps):
                 t = k * dt
@@ -338,6 +339,7 @@ class Simulation:
             if not stopped:  # a second signal while the first one's event is already written adds nothing
                 emit(steps_done * dt, status, stop.reason)
         finally:
+            stop.finishing = True  # from here on a further signal must not cost the results being written
             stop.uninstall()
             if chunk.rows:
                 flush()

@@ -1,7 +1,9 @@
 """Stop requests from signals: Ctrl-C (SIGINT), SIGTERM and SIGHUP ask the running flight to stop at the next
 control-step boundary, so every sink sees whole chunks and the summary and recording are closed properly.
 
-The first signal only sets a flag that the simulation loop polls; a second one raises KeyboardInterrupt at once.
+The first signal only sets a flag that the simulation loop polls. A second one raises KeyboardInterrupt at once
+while that can help (during start-up, compilation or a flight step that does not return), but not once a flight
+loop has ended and its results are being written: then it is ignored, so the summary is never lost.
 The exit code of a stopped command is 128 + the signal number (130, 143, 129), as shells report it.
 """
 
@@ -17,6 +19,8 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.signum: int | None = None
+        #: True while results are being finished (set by the flight loop when it ends, cleared when one starts).
+        self.finishing = False
         self._previous: dict[int, object] = {}
         self._depth = 0
 
@@ -43,9 +47,10 @@ class StopRequest:
         return 128 + (self.signum or signal.SIGINT)
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None:
+        if self.signum is None:
+            self.signum = signum
+        elif not self.finishing:
             raise KeyboardInterrupt
-        self.signum = signum
 
     def install(self) -> None:
         """Catch the stop signals (nested calls are counted; only the main thread can install handlers)."""
@@ -53,6 +58,7 @@ class StopRequest:
         if self._depth > 1 or threading.current_thread() is not threading.main_thread():
             return
         self.signum = None
+        self.finishing = False
         for signum in STOP_SIGNALS:
             self._previous[signum] = signal.signal(signum, self._handle)
 

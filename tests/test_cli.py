@@ -122,3 +122,53 @@ def test_bench_reports_the_three_numbers(capsys: pytest.CaptureFixture) -> None:
     report = json.loads(capsys.readouterr().out)
     assert report["raw_step_us"] > 0 and report["closed_loop_step_us"] > 0
     assert report["throughput_ratio"] == pytest.approx(report["raw_step_us"] / report["closed_loop_step_us"])
+
+
+def test_commands_refuse_vehicles_and_durations_they_cannot_fly(tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture) -> None:
+    flat = write(tmp_path / "flat.toml", 'duration = 1\n[reference]\ntype = "hover"\n[vehicle]\ntilt_deg = 0.0\n')
+    cases = {
+        ("run", str(flat)): "flat.toml: vehicle.tilt_deg: the allocation matrix has rank 4 < 6",
+        ("model", "--arm-length", "inf"): "--arm-length: must be a number ≥ 0.01 m, got inf",
+        ("model", "--tilt-deg", "0.1"): "--tilt-deg: the allocation matrix is badly conditioned",
+        ("bench", "--duration", "0.0001"): "--duration: 0.0001 s is shorter than one control period",
+        ("run", "hover", "--allocation", ""): "--allocation: unknown allocation ''",
+        ("run", "hover", "--duration", "0.0005"): "--duration: 0.0005 s is shorter than one control period",
+    }
+    for args, expected in cases.items():
+        assert main(list(args)) == 2, args
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and expected in err[0], (args, err)
+    assert not Path("runs").exists()
+
+
+def test_an_inertia_on_the_triangle_boundary_flies(tmp_path: Path) -> None:
+    thin = write(tmp_path / "thin.toml", 'duration = 0.05\n[reference]\ntype = "hover"\n[vehicle]\n'
+                 'inertia = [0.01, 0.01, 0.02]\n')
+    assert main(["run", str(thin), "--no-record", "--summary", str(tmp_path / "s.json")]) == 0
+
+
+def test_summary_keeps_the_first_events_of_each_kind_and_counts_the_rest(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from conftest import KeepLog
+
+    from hexarotor import events
+    from hexarotor.scenario import load_scenario
+    from hexarotor.setup import build_simulation
+    from hexarotor.summary import run_summary
+
+    monkeypatch.setattr(events, "MAX_PER_KIND", 3)
+    # Long arms make the allocation saturate on and off all the time.
+    scenario = write(tmp_path / "long_arms.toml", 'duration = 3\n[vehicle]\narm_length = 100.0\n'
+                     '[reference]\ntype = "circle"\n')
+    keep = KeepLog()
+    flown = load_scenario(str(scenario))
+    result = build_simulation(flown).run([keep])
+    summary = run_summary(flown, result)
+    kinds = [e["kind"] for e in summary["events"]]
+    every = [e.kind for e in keep.events]  # what the recording receives: everything
+    assert every.count("saturation_start") > 3
+    for kind in set(every):
+        assert kinds.count(kind) == min(3, every.count(kind))
+        assert summary["events_omitted"].get(kind, 0) == every.count(kind) - kinds.count(kind)
+    assert kinds[-1] == "run_end"

@@ -147,3 +147,65 @@ def test_missing_file(tmp_path) -> None:
 def test_degrees_at_the_interface_radians_inside() -> None:
     scenario = parse_scenario(GOOD + "[initial]\nattitude_deg = [90.0, 0.0, 180.0]\n", "a.toml")
     assert scenario.initial_attitude == pytest.approx((1.5707963, 0.0, 3.1415926), abs=1e-6)
+
+
+def test_a_misspelled_table_is_told_the_tables() -> None:
+    message = error_for(GOOD + "[vehical]\ntilt_deg = 40\n")
+    assert "vehical: unknown key" in message
+    assert "tables: [simulation], [vehicle]" in message and "[[faults]]" in message
+
+
+def test_a_byte_order_mark_is_accepted(tmp_path) -> None:
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + GOOD.encode())
+    assert load_scenario(str(path)).duration == 5.0
+
+
+def test_duration_on_the_command_line_stands_in_for_a_missing_one(tmp_path) -> None:
+    path = tmp_path / "no_duration.toml"
+    path.write_text(GOOD.replace("duration = 5.0", ""))
+    with pytest.raises(ScenarioError, match="duration: missing"):
+        load_scenario(str(path))
+    assert load_scenario(str(path), duration=2.5).duration == 2.5
+    with pytest.raises(ScenarioError, match=r"--duration: .* out of range"):
+        load_scenario(str(path), duration=-1.0)
+
+
+def test_an_explicit_end_of_inf_means_never() -> None:
+    fault = "[[faults]]\nrotors = [1]\neffectiveness = 0.5\nstart = 1.0\nend = inf\n"
+    scenario = parse_scenario(GOOD + fault, "a.toml")
+    assert scenario.faults.faults[0].end == float("inf")
+    assert "faults[1].end: must be a finite number or inf, got nan" in error_for(GOOD + fault.replace("inf", "nan"))
+    assert "finite number or inf, got -inf" in error_for(GOOD + fault.replace("inf", "-inf"))
+    assert "duration: must be a finite number, got inf" in error_for(GOOD.replace("5.0", "inf"))
+
+
+@pytest.mark.parametrize(("text", "control"), [
+    (GOOD.replace("5.0", "0.0005"), "0.001 s at 1000 Hz"),
+    (GOOD.replace("5.0", "1e-6"), "0.001 s at 1000 Hz"),
+    (GOOD.replace("5.0", "5") + "[simulation]\ntimestep = 0.1\ncontrol_rate = 0.1\n", "10 s at 0.1 Hz"),
+])
+def test_a_flight_shorter_than_one_control_period_is_refused(text: str, control: str) -> None:
+    message = error_for(text)
+    assert "duration:" in message and "shorter than one control period" in message and control in message
+
+
+def test_a_duration_override_shorter_than_one_control_period_is_refused() -> None:
+    scenario = parse_scenario(GOOD, "a.toml")
+    with pytest.raises(ScenarioError, match=r"--duration: 0\.0005 s is shorter than one control period"):
+        scenario.with_duration(0.0005)
+    assert scenario.with_duration(0.001).duration == 0.001
+
+
+@pytest.mark.parametrize(("vehicle", "expected"), [
+    ("inertia = [0.01, 0.01, 1.0]", "vehicle.inertia: [0.01, 0.01, 1.0] is not a physical body"),
+    ("arm_length = 1e-9", "vehicle.arm_length: 1e-09 is out of range; must be a number ≥ 0.01"),
+    ("inertia = [0.0, 0.01, 0.01]", "vehicle.inertia[0]: 0.0 is out of range"),
+])
+def test_vehicles_the_model_cannot_take_are_named(vehicle: str, expected: str) -> None:
+    assert expected in error_for(GOOD + f"[vehicle]\n{vehicle}\n")
+
+
+def test_an_empty_allocation_override_is_refused() -> None:
+    with pytest.raises(ScenarioError, match="--allocation: unknown allocation ''"):
+        parse_scenario(GOOD, "a.toml").with_allocation("")

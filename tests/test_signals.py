@@ -1,0 +1,76 @@
+"""SIGTERM and SIGHUP (timeout, a batch scheduler, docker stop) stop a flight like Ctrl-C: at the next step
+boundary, with the summary written and the recording closed; a second Ctrl-C adds nothing; a stop during start-up
+is one line, not a traceback."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_recording import Recorded, assert_closed
+
+
+def start_long_run(folder: Path, *options: str) -> tuple[subprocess.Popen, Path, Path]:
+    rrd, summary = folder / "long.rrd", folder / "long.json"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hexarotor", "run", "circle_fault", "--duration", "3600", "--rrd", str(rrd),
+         "--summary", str(summary), *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while (not rrd.exists() or rrd.stat().st_size < 1_000_000) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert process.poll() is None, process.communicate()
+    return process, rrd, summary
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_a_termination_signal_keeps_the_summary_and_closes_the_recording(tmp_path: Path, signum: int,
+                                                                        code: int) -> None:
+    process, rrd, summary_path = start_long_run(tmp_path)
+    process.send_signal(signum)
+    _out, err = process.communicate(timeout=120)
+    assert process.returncode == code, err
+    assert "Traceback" not in err
+    assert_closed(rrd)
+    summary = json.loads(summary_path.read_text())
+    name = signal.Signals(signum).name
+    assert summary["status"] == "terminated" and 0 < summary["steps"] < 3_600_000
+    assert [e["message"] for e in summary["events"] if e["kind"] == "terminated"] == [f"stopped by {name}"]
+    recorded = Recorded(rrd)
+    assert recorded.rows("/runs/adaptive/plots/position") == summary["steps"]
+    events = recorded.events("/runs/adaptive")
+    assert events[-2] == f"terminated: stopped by {name}" and events[-1].startswith("run_end: terminated")
+
+
+def test_a_second_ctrl_c_does_not_write_the_interruption_twice(tmp_path: Path) -> None:
+    process, rrd, summary_path = start_long_run(tmp_path)
+    process.send_signal(signal.SIGINT)
+    process.send_signal(signal.SIGINT)
+    _out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err
+    assert_closed(rrd)
+    summary = json.loads(summary_path.read_text())
+    assert summary["status"] == "interrupted"
+    assert [e["kind"] for e in summary["events"]].count("interrupted") == 1
+    assert Recorded(rrd).events("/runs/adaptive").count("interrupted: stopped by the user (Ctrl-C)") == 1
+
+
+@pytest.mark.parametrize("delay", [0.1, 0.3, 0.6])
+def test_ctrl_c_during_start_up_is_one_line(tmp_path: Path, delay: float) -> None:
+    process = subprocess.Popen([sys.executable, "-m", "hexarotor", "run", "circle_fault", "--summary",
+                                str(tmp_path / "s.json")], cwd=tmp_path, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    if lines:  # stopped before the flight: one line and nothing written; stopped in flight: the summary is kept
+        assert len(lines) == 1 and lines[0].startswith("hexarotor: stopped by"), err
+        assert not (tmp_path / "s.json").exists()
+    else:
+        assert json.loads((tmp_path / "s.json").read_text())["status"] == "interrupted", out
