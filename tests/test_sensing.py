@@ -1,0 +1,66 @@
+"""The frame conventions of `sense()` against MuJoCo's own quantities: the body's xpos and xmat, the IMU site's
+gyro and framequat sensors, and the body velocity MuJoCo computes (mj_objectVelocity), at random tumbling states."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from hexarotor.model import VEHICLE_BODY, build_model
+from hexarotor.state import sense
+
+RNG = np.random.default_rng(5)
+
+
+def random_state() -> tuple[np.ndarray, np.ndarray]:
+    quat = RNG.normal(size=4)
+    quat /= np.linalg.norm(quat)
+    return np.concatenate([RNG.normal(0, 2, 3), quat]), np.concatenate([RNG.normal(0, 3, 3), RNG.normal(0, 5, 3)])
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return build_model()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_sensed_state_matches_mujoco(model: mujoco.MjModel, seed: int) -> None:
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = random_state()
+    mujoco.mj_forward(model, data)
+    body = model.body(VEHICLE_BODY).id
+    state, measured, rotation = np.empty(12), np.empty(12), np.empty((3, 3))
+    cos_theta = sense(data.qpos, data.qvel, np.zeros(12), state, measured, rotation)
+
+    np.testing.assert_allclose(state[0:3], data.xpos[body], atol=1e-12)  # world position
+    np.testing.assert_allclose(rotation, data.xmat[body].reshape(3, 3), atol=1e-9)  # R body → world
+    velocity = np.empty(6)  # [angular; linear] in the world frame at the body's origin
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0)
+    np.testing.assert_allclose(state[3:6], velocity[3:6], atol=1e-12)  # world-frame linear velocity
+    np.testing.assert_allclose(rotation @ state[9:12], velocity[0:3], atol=1e-9)  # body rates, rotated to world
+    np.testing.assert_allclose(state[9:12], data.sensor("body_gyro").data, atol=1e-12)  # IMU at the CoM
+    frame_quat = data.sensor("body_quat").data
+    expected = np.empty(9)
+    mujoco.mju_quat2Mat(expected, frame_quat)
+    np.testing.assert_allclose(rotation, expected.reshape(3, 3), atol=1e-9)
+    assert cos_theta == pytest.approx(abs(math.cos(state[7])), abs=1e-15)
+    np.testing.assert_array_equal(measured, state)  # no noise: measured is the truth
+
+
+def test_noise_is_added_to_the_measurement_only(model: mujoco.MjModel) -> None:
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = random_state()
+    noise = RNG.normal(size=12) * 1e-3
+    state, measured, rotation = np.empty(12), np.empty(12), np.empty((3, 3))
+    sense(data.qpos, data.qvel, noise, state, measured, rotation)
+    clean = np.empty(12)
+    sense(data.qpos, data.qvel, np.zeros(12), clean, np.empty(12), np.empty((3, 3)))
+    np.testing.assert_array_equal(state, clean)
+    np.testing.assert_allclose(measured, clean + noise, atol=1e-15)
+
+
+def test_a_state_that_is_not_finite_is_reported(model: mujoco.MjModel) -> None:
+    data = mujoco.MjData(model)
+    data.qvel[4] = np.nan
+    assert sense(data.qpos, data.qvel, np.zeros(12), np.empty(12), np.empty(12), np.empty((3, 3))) == -1.0
