@@ -2,7 +2,7 @@
 
 Nothing here imports MuJoCo or the testbed: a controller maps a measured state and a reference to a desired
 body wrench W_des = [F; M] (body frame, N and N·m about the centre of mass) and an adaptation signal ξ; an
-allocator maps (W_des, ξ) to rotor thrust commands (N). See shared/design/control.md for the equations.
+allocator maps (W_des, ξ) to rotor thrust commands (N). The equations are in docs/equations.md.
 """
 
 from .allocation import ALLOCATORS, AdaptiveAllocator, Allocator, NominalAllocator, OracleAllocator

@@ -1,4 +1,4 @@
-"""Backstepping position and attitude controller (shared/design/control.md, errata fixed).
+"""Backstepping position and attitude controller (docs/equations.md, with the thesis's errata fixed).
 
 Position:  e_x = X_d − X,  u₁ = Ẋ_d + K₁e_x,  e₁ = u₁ − v,
            F_des = Rᵀ(m Ẍ_d + m K₁(Ẋ_d − v) + m g e₃ + e_x + K₂e₁)                      (body frame, N)

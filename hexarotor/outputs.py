@@ -11,10 +11,12 @@
 import json
 import os
 import re
+import socket
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from hexarotor.errors import OutputWriteError, UsageError
 
@@ -65,6 +67,28 @@ def check_runs_folder() -> None:
         raise UsageError(f"output folder: {RUNS_DIR.resolve()} exists and is not a folder "
                          "(rename it, or choose where to write with --summary)")
     _probe_writable(RUNS_DIR if RUNS_DIR.is_dir() else Path.cwd(), "output folder")
+
+
+#: Seconds to wait for a viewer's port to accept a connection before the flight.
+VIEWER_PROBE_TIMEOUT = 2.0
+
+
+def check_viewer_address(address: str) -> None:
+    """A Rerun viewer listens at `address` (rerun+http://HOST:PORT/proxy): its port accepts a TCP connection.
+
+    Checked before the flight because Rerun itself only gives up on an unreachable viewer after several seconds,
+    when the run is over."""
+    parts = urlsplit(address.removeprefix("rerun+"))
+    if parts.scheme not in ("http", "https") or not parts.hostname:
+        raise UsageError(f"--connect: {address!r} is not a viewer address (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    try:
+        port = parts.port or (443 if parts.scheme == "https" else 9876)
+        with socket.create_connection((parts.hostname, port), timeout=VIEWER_PROBE_TIMEOUT):
+            pass
+    except (OSError, ValueError) as error:
+        reason = getattr(error, "strerror", None) or str(error) or type(error).__name__
+        raise UsageError(f"--connect: no Rerun viewer answers at {address} ({reason}); start one with "
+                         "`rerun --bind 127.0.0.1` or write a file with --rrd") from None
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -149,6 +173,8 @@ def plan_outputs(
         raise UsageError(f"--summary and --rrd are the same file ({summary_path}); give each its own path")
     if summary_path is None or (to_file and recording is None):
         check_runs_folder()
+    if connect is not None:
+        check_viewer_address(connect)
     return OutputPlan(summary_path, recording, to_file, spawn, connect, safe_folder_name(name))
 
 

@@ -1,5 +1,5 @@
 <!--
-  Tilted hexarotor (fully actuated), after the 2018 thesis in shared/thesis and shared/design/control.md.
+  Tilted hexarotor (fully actuated), after the 2018 thesis of M. Abdelbadie (equations: docs/equations.md).
   Frames, rotor numbering, spin and tilt signs, and the provenance of every number: models/README.md.
   Rotor i sits at arm angle psi_i = (i-1)*60 deg; its site z axis is the thrust axis, the arm axis
   rotated by -sigma_i*alpha (sigma = +1 on odd rotors, -1 on even ones; alpha = 47 deg).

@@ -97,7 +97,8 @@ def test_controller_facts_are_read_from_the_model() -> None:
     assert vehicle.mass == 3.5
     np.testing.assert_allclose(vehicle.inertia, np.diag([0.1, 0.2, 0.3]))
     np.testing.assert_allclose(vehicle.thrust_max, 12.0)
-    np.testing.assert_allclose(vehicle.effectiveness_floor(), vehicle.hover_thrust() / 12.0)
+    hover = 3.5 * GRAVITY / (6 * math.cos(math.radians(47.0)))  # m g / (6 cos α) per rotor
+    np.testing.assert_allclose(vehicle.effectiveness_floor(), hover / 12.0, rtol=1e-12)
 
 
 def test_vehicle_composes_into_an_arena_with_dm_control() -> None:

@@ -1,6 +1,7 @@
 """The command line: exit codes, JSON summaries, one-line errors, nothing overwritten."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -99,7 +100,7 @@ def test_model_json(capsys: pytest.CaptureFixture) -> None:
     report = json.loads(capsys.readouterr().out)
     assert len(report["B"]) == 6 and all(len(row) == 6 for row in report["B"])
     assert report["hover_thrust_n"] == pytest.approx([4.7947] * 6, abs=1e-4)
-    assert report["condition_number"] > 1
+    assert report["condition_number_normalized"] == pytest.approx(1.33, abs=0.01)  # the design note's value at 47°
     assert report["effectiveness_floor"] == pytest.approx([0.47947] * 6, abs=1e-5)
     assert main(["model", "--tilt-deg", "30", "--arm-length", "0.3"]) == 0
     assert "condition number" in capsys.readouterr().out
@@ -117,11 +118,12 @@ def test_list_shows_every_shipped_scenario(capsys: pytest.CaptureFixture) -> Non
         assert name in out
 
 
-def test_bench_reports_the_three_numbers(capsys: pytest.CaptureFixture) -> None:
+def test_bench_reports_the_documented_fields(capsys: pytest.CaptureFixture) -> None:
     assert main(["bench", "--duration", "0.3", "--repeats", "1", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["raw_step_us"] > 0 and report["closed_loop_step_us"] > 0
-    assert report["throughput_ratio"] == pytest.approx(report["raw_step_us"] / report["closed_loop_step_us"])
+    assert report["physics_steps"] == 300 and report["repeats"] == 1
+    for key in ("raw_step_us", "closed_loop_step_us", "throughput_ratio", "recorded_step_us", "recording_overhead"):
+        assert math.isfinite(report[key]) and report[key] > -1, key
 
 
 def test_commands_refuse_vehicles_and_durations_they_cannot_fly(tmp_path: Path,

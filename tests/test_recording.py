@@ -94,10 +94,6 @@ def test_documented_entities_exist(single) -> None:
     expected += [f"{root}/plots/{plot.name}" for plot in PLOTS]
     missing = [e for e in expected if e not in recorded.chunks]
     assert not missing
-    # The module docstring (the documentation users query by) names every plot entity.
-    import hexarotor.recording as recording_module
-
-    assert "/runs/<allocation>/plots/<name>" in recording_module.__doc__
 
 
 def test_time_series_have_one_row_per_control_step(single) -> None:
@@ -231,13 +227,33 @@ def test_an_existing_recording_is_not_overwritten(tmp_path: Path) -> None:
     assert rrd.read_bytes() == b"precious"
 
 
-def test_an_unreachable_viewer_is_one_line_and_the_summary_is_kept(tmp_path: Path) -> None:
+def test_an_unreachable_viewer_is_one_line_before_the_flight(tmp_path: Path) -> None:
     summary = tmp_path / "s.json"
     done = subprocess.run([sys.executable, "-m", "hexarotor", "run", "hover", "--duration", "0.5", "--connect",
                            "rerun+http://127.0.0.1:9/proxy", "--summary", str(summary)],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
-    assert "Traceback" not in done.stderr
-    ours = [line for line in done.stderr.splitlines() if line.startswith("hexarotor:")]
-    assert len(ours) == 1 and "could not be delivered to rerun+http://127.0.0.1:9/proxy" in ours[0]
-    assert json.loads(summary.read_text())["status"] == "completed"
+    assert done.stderr.strip().splitlines() == [
+        "hexarotor: --connect: no Rerun viewer answers at rerun+http://127.0.0.1:9/proxy (Connection refused); "
+        "start one with `rerun --bind 127.0.0.1` or write a file with --rrd"]
+    assert done.stdout == "" and not summary.exists()
+    assert cli.main(["run", "hover", "--connect", "not an address"]) == 2
+
+
+def test_a_viewer_lost_during_the_flight_costs_nothing_but_the_stream(tmp_path: Path,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    from hexarotor import outputs, recording
+    from hexarotor.errors import RecordingError
+
+    def lost(self) -> None:
+        self.stream.disconnect()
+        raise RecordingError(f"the recording could not be delivered to {self.destination}: connection reset")
+
+    monkeypatch.setattr(outputs, "check_viewer_address", lambda address: None)
+    monkeypatch.setattr(recording.Recording, "close", lost)
+    monkeypatch.setattr(recording.rr.RecordingStream, "connect_grpc", lambda self, *a, **k: None)
+    summary = tmp_path / "s.json"
+    code = cli.main(["run", "hover", "--duration", "0.5", "--connect", "rerun+http://127.0.0.1:9876/proxy",
+                     "--summary", str(summary)])
+    assert code == 2
+    assert json.loads(summary.read_text())["status"] == "completed"  # written before the stream was closed

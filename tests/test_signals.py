@@ -74,3 +74,28 @@ def test_ctrl_c_during_start_up_is_one_line(tmp_path: Path, delay: float) -> Non
         assert not (tmp_path / "s.json").exists()
     else:
         assert json.loads((tmp_path / "s.json").read_text())["status"] == "interrupted", out
+
+
+def test_a_second_stop_right_after_the_first_is_written_adds_no_event() -> None:
+    """The exact order a quick double Ctrl-C can take: the first stop is seen and written as an event, and the
+    second arrives (as KeyboardInterrupt) while that event is being delivered."""
+    from conftest import KeepLog
+
+    from hexarotor.scenario import load_scenario
+    from hexarotor.setup import build_simulation
+    from hexarotor.stopping import STOP
+
+    class SecondCtrlC(KeepLog):
+        def event(self, event) -> None:
+            super().event(event)
+            if event.kind == "interrupted" and len(self.events) < 10:
+                raise KeyboardInterrupt  # the second one, while the first is being written
+
+    def first_ctrl_c(fraction: float) -> None:  # progress is reported every 50 of the 1000 steps
+        STOP.signum = signal.SIGINT
+
+    sink = SecondCtrlC()
+    result = build_simulation(load_scenario("hover").with_duration(1.0)).run([sink], progress=first_ctrl_c)
+    assert result.status == "interrupted" and result.steps == 50
+    for kinds in ([e.kind for e in sink.events], [e.kind for e in result.events]):
+        assert kinds.count("interrupted") == 1 and kinds[-2:] == ["interrupted", "run_end"]

@@ -1,4 +1,9 @@
-"""The thesis's headline result, reproduced in MuJoCo (issue acceptance criteria; numbers in README.md)."""
+"""The thesis's headline result, reproduced in MuJoCo, against the numbers of an independent reference simulation
+of the same equations (docs/equations.md, "Reference results"; measured values in README.md).
+
+Bands: the reference numbers are given to one or two digits and come from another implementation (integrator
+details, event timing), so millimetre-scale figures must agree within ±50 % and the nominal allocation's 0.41 m
+drift within ±5 %."""
 
 import math
 
@@ -30,11 +35,22 @@ def realistic() -> dict:
     return fly_all("circle_fault")
 
 
-def test_ideal_adaptive_recovers_nearly_the_fault_free_tracking(ideal: dict) -> None:
+def within(value: float, reference: float, band: float) -> bool:
+    return abs(value - reference) <= band * reference
+
+
+MM = 1e-3
+
+
+def test_ideal_actuators_match_the_reference_simulation(ideal: dict) -> None:
+    # Reference (ideal actuators, δ = 2): nominal 0.41 m (z 0.40 m), adaptive 0.9 mm (last 5 s 0.8 mm),
+    # oracle 0.01 mm. Measured here: 416.4 mm (z 405.0), 0.944 mm (0.774), 0.014 mm.
     nominal, adaptive, oracle = (ideal[a] for a in ALLOCATIONS)
-    assert adaptive.post_fault_position_rms_m <= 0.05 * nominal.post_fault_position_rms_m
-    assert adaptive.final_position_rms_m <= 1e-3
-    assert oracle.post_fault_position_rms_m <= adaptive.post_fault_position_rms_m
+    assert within(nominal.post_fault_position_rms_m, 0.41, 0.05)
+    assert within(nominal.post_fault_axis_rms_m[2], 0.40, 0.05)
+    assert within(adaptive.post_fault_position_rms_m, 0.9 * MM, 0.5)
+    assert within(adaptive.final_position_rms_m, 0.8 * MM, 0.5)
+    assert within(oracle.post_fault_position_rms_m, 0.01 * MM, 0.5)
 
 
 def test_altitude_suffers_most_under_nominal_allocation(ideal: dict, realistic: dict) -> None:
@@ -43,10 +59,15 @@ def test_altitude_suffers_most_under_nominal_allocation(ideal: dict, realistic: 
         assert z > x and z > y
 
 
-def test_realistic_adaptive_recovers(realistic: dict) -> None:
+def test_realistic_actuators_match_the_reference_simulation(realistic: dict) -> None:
+    # Reference (20 ms lag, 0-10 N, δ = 0.1): adaptive 10 mm (last 5 s 7 mm), oracle 1.4 mm (0.6 mm); the
+    # nominal allocation drifts by about 0.41 m as with ideal actuators. Measured here: 11.5 (5.7), 1.3 (0.6), 416.7.
     nominal, adaptive, oracle = (realistic[a] for a in ALLOCATIONS)
-    assert adaptive.post_fault_position_rms_m <= 0.10 * nominal.post_fault_position_rms_m
-    assert oracle.post_fault_position_rms_m <= adaptive.post_fault_position_rms_m
+    assert within(nominal.post_fault_position_rms_m, 0.41, 0.05)
+    assert within(adaptive.post_fault_position_rms_m, 10 * MM, 0.5)
+    assert within(adaptive.final_position_rms_m, 7 * MM, 0.5)
+    assert within(oracle.post_fault_position_rms_m, 1.4 * MM, 0.5)
+    assert within(oracle.final_position_rms_m, 0.6 * MM, 0.5)
 
 
 def test_gains_shape_the_step_response() -> None:

@@ -1,0 +1,233 @@
+#!/usr/bin/env python3
+"""Mutation check: plausible wrong terms, each applied to a copy of the repository, must make the test suite fail.
+
+Usage (from anywhere, with the project's virtual environment):
+
+    .venv/bin/python .ci/mutate.py            # every mutant; prints a table and exits 1 if any survives
+    .venv/bin/python .ci/mutate.py gyro sat   # only mutants whose name contains one of the words
+    .venv/bin/python .ci/mutate.py --tests OLD_TESTS_DIR   # judge another test suite (e.g. an older one)
+
+Each mutant replaces one exact piece of source text (which must occur exactly once, so the list cannot silently
+go stale) in a copy of the tree, then runs the tests named as its likely killers first and, if they all pass, the
+whole suite (without the wheel test, which cannot see a copy). A mutant is *killed* when a test fails, *survives*
+when every test passes. It is not part of CI: it takes a few minutes.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str
+    original: str
+    mutated: str
+    killers: tuple[str, ...]  # test files expected to catch it (run first, to be fast)
+    why: str
+
+
+MUTANTS = (
+    Mutant("gyroscopic_term_dropped", "controllers/backstepping.py",
+           "+ gyroscopic[i] + cross + k4[i] * e_2", "+ cross + k4[i] * e_2",
+           ("test_error_dynamics.py",), "M_des without ω × Jω"),
+    Mutant("thesis_cross_term", "controllers/backstepping.py",
+           "cross = t[0, i] * e_eta[0] + t[1, i] * e_eta[1] + t[2, i] * e_eta[2]",
+           "cross = t[i, 0] * e_eta[0] + t[i, 1] * e_eta[1] + t[i, 2] * e_eta[2]",
+           ("test_error_dynamics.py",), "T e_η instead of Tᵀ e_η (the thesis's erratum)"),
+    Mutant("gravity_dropped", "controllers/backstepping.py",
+           "f_world[2] += mass * GRAVITY", "f_world[2] += 0.0 * GRAVITY",
+           ("test_error_dynamics.py",), "F_des without m g e₃"),
+    Mutant("feedforward_acceleration_dropped", "controllers/backstepping.py",
+           "f_world[i] = mass * reference[6 + i] + mass", "f_world[i] = mass",
+           ("test_error_dynamics.py",), "F_des without m Ẍ_d"),
+    Mutant("position_cross_term_dropped", "controllers/backstepping.py",
+           "+ e_x + k2[i] * e_1", "+ k2[i] * e_1",
+           ("test_error_dynamics.py",), "F_des without the e_x term"),
+    Mutant("force_not_rotated_to_body", "controllers/backstepping.py",
+           "rotation[0, i] * f_world[0] + rotation[1, i] * f_world[1] + rotation[2, i] * f_world[2]",
+           "rotation[i, 0] * f_world[0] + rotation[i, 1] * f_world[1] + rotation[i, 2] * f_world[2]",
+           ("test_error_dynamics.py",), "F_des = R(…) instead of Rᵀ(…)"),
+    Mutant("inertia_feedforward_dropped", "controllers/backstepping.py",
+           "inertia[i, 0] * u2_dot[0] + inertia[i, 1] * u2_dot[1] + inertia[i, 2] * u2_dot[2]\n", "0.0\n",
+           ("test_error_dynamics.py",), "M_des without J u̇₂"),
+    Mutant("adaptation_signal_not_rotated", "controllers/backstepping.py",
+           "rotation[0, i] * errors_out[3] + rotation[1, i] * errors_out[4] + rotation[2, i] * errors_out[5]",
+           "errors_out[3 + i]", ("test_error_dynamics.py", "test_logged_quantities.py"), "ξ = [e₁; e₂], not Rᵀe₁"),
+    Mutant("lyapunov_mass_dropped", "controllers/backstepping.py",
+           "0.5 * mass * errors_out[3 + i] ** 2", "0.5 * errors_out[3 + i] ** 2",
+           ("test_lyapunov.py",), "V₀ with |e₁|²/2 instead of (m/2)|e₁|²"),
+    Mutant("w_dot_sign", "controllers/kinematics.py",
+           "out[0, 0], out[0, 1], out[0, 2] = 0.0, 0.0, -ctheta * theta_dot",
+           "out[0, 0], out[0, 1], out[0, 2] = 0.0, 0.0, ctheta * theta_dot",
+           ("test_kinematics.py", "test_error_dynamics.py"), "a sign in Ẇ"),
+    Mutant("yaw_not_wrapped", "controllers/kinematics.py",
+           "return angle - 2.0 * math.pi * math.ceil((angle - math.pi) / (2.0 * math.pi))", "return angle",
+           ("test_kinematics.py", "test_error_dynamics.py"), "the yaw error is not wrapped"),
+    Mutant("adaptive_update_sign", "controllers/allocation/adaptive.py",
+           "theta[i, j] += scaled * wrench_desired[j]", "theta[i, j] -= scaled * wrench_desired[j]",
+           ("test_allocators.py", "test_lyapunov.py"), "Θ̂̇ = −δ Bᵀξ W_desᵀ"),
+    Mutant("adaptive_b_not_transposed", "controllers/allocation/adaptive.py",
+           "b_xi += allocation_matrix[j, i] * adaptation_signal[j]",
+           "b_xi += allocation_matrix[i, j] * adaptation_signal[j]",
+           ("test_allocators.py", "test_logged_quantities.py"), "Θ̂̇ = δ B ξ W_desᵀ"),
+    Mutant("estimate_read_out_transposed", "controllers/allocation/adaptive.py",
+           "diagonal += (allocation_inverse[i, j] + theta[i, j]) * allocation_matrix[j, i]",
+           "diagonal += (allocation_inverse[i, j] + theta[i, j]) * allocation_matrix[i, j]",
+           ("test_allocators.py",), "Λ̂ from diag((B⁻¹ + Θ̂)Bᵀ)"),
+    Mutant("parameter_energy_unweighted", "controllers/allocation/adaptive.py",
+           "total += effectiveness[i] * row", "total += row",
+           ("test_allocators.py", "test_lyapunov.py"), "tr(Θ̃ᵀΘ̃) without the Λ weight"),
+    Mutant("oracle_multiplies", "controllers/allocation/oracle.py",
+           "thrust_out[i] = acc / max(effectiveness[i], EFFECTIVENESS_FLOOR)", "thrust_out[i] = acc * effectiveness[i]",
+           ("test_allocators.py",), "oracle λ = Λ B⁻¹ W"),
+    Mutant("delivered_wrench_transposed", "hexarotor/simulation.py",
+           "acc += allocation_matrix[i, j] * row[thrust_at + j]", "acc += allocation_matrix[j, i] * row[thrust_at + j]",
+           ("test_logged_quantities.py",), "logged delivered wrench = Bᵀ · thrust"),
+    Mutant("adaptation_norm_squared", "hexarotor/simulation.py",
+           "row[offsets[7]] = math.sqrt(norm)", "row[offsets[7]] = norm",
+           ("test_logged_quantities.py",), "‖Θ̂‖² logged as ‖Θ̂‖"),
+    Mutant("saturation_flags_never_set", "hexarotor/actuation.py",
+           "saturated_out[i] = 1.0 if clipped else 0.0", "saturated_out[i] = 0.0",
+           ("test_logged_quantities.py",), "the saturation flags stay 0"),
+    Mutant("saturation_mask_wrong_bit", "hexarotor/actuation.py",
+           "mask |= 1 << i", "mask |= 1 << (5 - i)",
+           ("test_logged_quantities.py",), "saturation events name the wrong rotor"),
+    Mutant("recorded_quaternion_sign", "hexarotor/recording.py",
+           "cy * cp * sr - sy * sp * cr,", "cy * cp * sr + sy * sp * cr,",
+           ("test_logged_quantities.py",), "a sign in the quaternion written to the recording"),
+    Mutant("recorded_quaternion_order", "hexarotor/recording.py",
+           "rr.Transform3D.columns(translation=position, quaternion=quaternion_xyzw(chunk.attitude[picked]))",
+           "rr.Transform3D.columns(translation=position, "
+           "quaternion=np.roll(quaternion_xyzw(chunk.attitude[picked]), 1, axis=1))",
+           ("test_logged_quantities.py",), "w, x, y, z handed to Rerun, which wants x, y, z, w"),
+    Mutant("pitch_sign_in_sensing", "hexarotor/state.py",
+           "out[1] = math.asin(min(1.0, max(-1.0, -r20)))", "out[1] = math.asin(min(1.0, max(-1.0, r20)))",
+           ("test_sensing.py", "test_kinematics.py"), "θ read from the quaternion with the wrong sign"),
+    Mutant("body_rates_from_world", "hexarotor/state.py",
+           "true_state[9 + i] = qvel[3 + i]", "true_state[9 + i] = qvel[3 + (i + 1) % 3]",
+           ("test_sensing.py",), "body rates read from the wrong qvel entries"),
+    Mutant("ramp_ignored", "hexarotor/faults.py",
+           "out[i] *= 1.0 - (1.0 - targets[k, i]) * progress", "out[i] *= targets[k, i]",
+           ("test_faults.py",), "a ramped fault acts at once"),
+    Mutant("drag_torque_dropped", "hexarotor/vehicle.py",
+           "matrix[3:, column] = np.cross(position, force) + rotation @ actuator.gear[3:] * gain",
+           "matrix[3:, column] = np.cross(position, force)",
+           ("test_allocation_matrix.py",), "B without the propeller drag torque"),
+    Mutant("post_fault_window_from_start", "hexarotor/metrics.py",
+           "after = chunk.time >= self.fault_start", "after = chunk.time >= 0.0",
+           ("test_metrics.py",), "post-fault metrics over the whole run"),
+    Mutant("reference_acceleration_sign", "hexarotor/references.py",
+           "out[6 + i] = -amplitude[i] * angular_frequency[i] ** 2 * s",
+           "out[6 + i] = amplitude[i] * angular_frequency[i] ** 2 * s",
+           ("test_references.py",), "the reference's second derivative has the wrong sign"),
+    Mutant("summary_events_unbounded", "hexarotor/events.py",
+           "if self._counts[event.kind] <= self.limit:", "if True:",
+           ("test_cli.py",), "the summary keeps every event"),
+    Mutant("same_output_file_allowed", "hexarotor/outputs.py",
+           "if summary_path is not None and recording is not None and _same_file(summary_path, recording):",
+           "if False:", ("test_outputs.py",), "summary and recording may share one file"),
+    Mutant("sigterm_reported_as_ctrl_c", "hexarotor/stopping.py",
+           'return "interrupted" if self.signum in (None, signal.SIGINT) else "terminated"',
+           'return "interrupted"', ("test_signals.py",), "SIGTERM reported as an interruption"),
+    Mutant("second_signal_writes_twice", "hexarotor/simulation.py",
+           "if not stopped:  # a second signal", "if True:  # a second signal",
+           ("test_signals.py",), "a second Ctrl-C writes the interruption event again"),
+)
+
+PYTEST = ("-q", "-x", "-p", "no:cacheprovider", "--no-header")
+
+
+def copy_tree(destination: Path) -> Path:
+    """The working tree (modification times kept, so numba's cache stays valid across mutants), with
+    hexarotor/controllers, models and scenarios linked as the wheel maps them (the editable install's import
+    hook points at the original tree, which these links shadow)."""
+    ignore = shutil.ignore_patterns(".git", ".venv", "build", "dist", "runs", "*.egg-info", ".pytest_cache",
+                                    ".ruff_cache", "*.rrd")
+    tree = Path(shutil.copytree(ROOT, destination, ignore=ignore, copy_function=shutil.copy2, dirs_exist_ok=True))
+    for folder in ("controllers", "models", "scenarios"):
+        link = tree / "hexarotor" / folder
+        if not link.exists():
+            link.symlink_to(Path("..") / folder)
+    return tree
+
+
+def pytest_passes(tree: Path, targets: list[str]) -> tuple[bool, str]:
+    # PYTHONPATH: tests that start `python -m hexarotor` in another folder must import the mutated copy too.
+    environment = {**os.environ, "HEXAROTOR_SKIP_WHEEL_TEST": "1", "PYTHONDONTWRITEBYTECODE": "1",
+                   "PYTHONPATH": str(tree)}
+    done = subprocess.run([sys.executable, "-m", "pytest", *PYTEST, *targets], cwd=tree, env=environment,
+                          capture_output=True, text=True, timeout=1800)
+    lines = done.stdout.splitlines()
+    failed = [line.removeprefix("FAILED ") for line in lines if line.startswith(("FAILED", "ERROR"))]
+    tally = [line for line in lines if " passed" in line or " failed" in line]
+    return done.returncode == 0, (failed or tally or [done.stdout[-300:]])[0].strip()[:160]
+
+
+def check_unmutated(tree: Path) -> None:
+    probe = "import hexarotor.controllers as c; print(c.__file__)"
+    elsewhere = {**os.environ, "PYTHONPATH": str(tree)}
+    where = subprocess.run([sys.executable, "-c", probe], cwd=tree.parent, env=elsewhere, capture_output=True,
+                           text=True).stdout.strip()
+    if not where.startswith(str(tree)):
+        sys.exit(f"mutate: the copy imports hexarotor.controllers from {where}, not from {tree}")
+    for mutant in MUTANTS:
+        count = (tree / mutant.path).read_text(encoding="utf-8").count(mutant.original)
+        if count != 1:
+            sys.exit(f"mutate: {mutant.name}: its original text occurs {count} times in {mutant.path} (must be 1)")
+
+
+def main(arguments: list[str]) -> int:
+    tests = None
+    if "--tests" in arguments:
+        at = arguments.index("--tests")
+        tests = Path(arguments[at + 1]).resolve()
+        arguments = arguments[:at] + arguments[at + 2:]
+    chosen = [m for m in MUTANTS if not arguments or any(w in m.name for w in arguments)]
+    with tempfile.TemporaryDirectory(prefix="hexarotor-mutants-") as folder:
+        tree = copy_tree(Path(folder) / "tree")
+        if tests is not None:
+            shutil.rmtree(tree / "tests")
+            shutil.copytree(tests, tree / "tests")
+        check_unmutated(tree)
+        print(f"{len(chosen)} mutants; the unmutated suite first …", flush=True)
+        passes, line = pytest_passes(tree, [])
+        if not passes:
+            sys.exit(f"mutate: the unmutated suite fails in the copy: {line}")
+        survivors = []
+        for mutant in chosen:
+            path = tree / mutant.path
+            original, stamp = path.read_text(encoding="utf-8"), path.stat()
+            start = time.monotonic()
+            try:
+                path.write_text(original.replace(mutant.original, mutant.mutated), encoding="utf-8")
+                killers = [f"tests/{name}" for name in mutant.killers if (tree / "tests" / name).exists()]
+                passes, line = pytest_passes(tree, killers) if killers else (True, "")
+                caught_by = "its own tests"
+                if passes:
+                    passes, line = pytest_passes(tree, [])
+                    caught_by = "the full suite"
+            finally:  # the copy's own text and time stamp: numba's cache of it stays valid
+                path.write_text(original, encoding="utf-8")
+                os.utime(path, ns=(stamp.st_atime_ns, stamp.st_mtime_ns))
+            verdict = "SURVIVED" if passes else "killed"
+            detail = "" if passes else f"by {caught_by}: {line}"
+            print(f"{verdict:8}  {mutant.name:34}  {time.monotonic() - start:5.1f} s  {mutant.why}  {detail}",
+                  flush=True)
+            if passes:
+                survivors.append(mutant.name)
+        print(f"\n{len(chosen) - len(survivors)} of {len(chosen)} mutants killed"
+              + (f"; survivors: {', '.join(survivors)}" if survivors else ""))
+        return 1 if survivors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
