@@ -38,7 +38,7 @@ class Mutant:
 MUTANTS = (
     Mutant("gyroscopic_term_dropped", "controllers/backstepping.py",
            "+ gyroscopic[i] + cross + k4[i] * e_2", "+ cross + k4[i] * e_2",
-           ("test_error_dynamics.py",), "M_des without ω × Jω"),
+           ("test_error_dynamics.py", "test_lyapunov.py"), "M_des without ω × Jω"),
     Mutant("thesis_cross_term", "controllers/backstepping.py",
            "cross = t[0, i] * e_eta[0] + t[1, i] * e_eta[1] + t[2, i] * e_eta[2]",
            "cross = t[i, 0] * e_eta[0] + t[i, 1] * e_eta[1] + t[i, 2] * e_eta[2]",

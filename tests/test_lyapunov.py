@@ -122,6 +122,19 @@ def test_baseline_lyapunov_rate_matches_the_backstepping_design() -> None:
     assert baseline_rate_mismatch(thesis) > 3e-2  # measured 7.5e-2
 
 
+SPINNING = HEALTHY.replace(
+    "attitude_deg = [28.6478897565, 68.7549354157, 0.0]   # (0.5, 1.2, 0) rad",
+    "attitude_deg = [10.0, 20.0, 0.0]\nangular_velocity = [4.0, -3.0, 12.0]",
+) + '[attitude]\ntype = "lissajous"\namplitude_deg = [20.0, 20.0, 90.0]\nfrequency = [1.0, 0.7, 0.5]\n'
+
+
+def test_baseline_lyapunov_rate_holds_for_a_spinning_vehicle() -> None:
+    # A fast spin that the attitude reference keeps from settling: ω × Jω is large, and e₂ = u₂ − ω is not
+    # parallel to ω (ωᵀ(ω × Jω) = 0, so a vehicle left to spin alone would not show the term in V̇₀).
+    assert "angular_velocity" in SPINNING
+    assert baseline_rate_mismatch(SPINNING) < 1e-2  # measured 2.1e-3; 7.3e-2 without ω × Jω in M_des
+
+
 def test_a_higher_gain_needs_a_faster_loop() -> None:
     # δ = 2 with these weak gains: at 1 kHz the explicit update (δ|W|²dt ≈ 0.8) breaks the discrete-time
     # property (measured +1.8e-4·V(0) in one step); at 2 kHz V is non-increasing again.

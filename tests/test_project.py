@@ -42,3 +42,17 @@ def test_ruff_is_clean() -> None:
         pytest.skip("ruff is not installed (pip install -e '.[test]')")
     done = subprocess.run([ruff, "check", str(ROOT)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout
+
+
+def test_the_command_line_imports_rerun_only_to_record(tmp_path: Path) -> None:
+    probe = ("import sys; from hexarotor.cli import main; "
+             "code = main(['run', 'hover', '--duration', '0.05', '--no-record', '--summary', 's.json']); "
+             "print(code, 'rerun' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.stdout.split()[-2:] == ["0", "False"], done.stderr
+
+
+def test_tests_do_not_write_into_the_repository() -> None:
+    # Every test runs in its own temporary folder (conftest.py), so MuJoCo's warning log and runs/ land there.
+    # (runs/ and MUJOCO_LOG.TXT in the repository itself may be a user's own, from the quick start: not checked.)
+    assert Path.cwd().resolve() != ROOT and ROOT not in Path.cwd().resolve().parents

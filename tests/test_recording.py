@@ -1,12 +1,10 @@
 """Rerun recordings read back with rerun.chunk.RrdReader (no viewer): layout, row counts, values, events,
-blueprint, compare subtrees, and a valid closed file after Ctrl-C, divergence or an exception."""
+blueprint, compare subtrees, and a valid closed file after divergence or an exception (signals: test_signals.py)."""
 
 import json
 import math
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -148,28 +146,6 @@ def test_compare_recording_holds_one_subtree_per_allocation(tmp_path: Path) -> N
         assert recorded.rows(f"/runs/{allocation}/plots/position_error") == 2000
         assert f"/runs/{allocation}/vehicle/geometry/hub" in recorded.chunks
     assert len(recorded.reader.blueprints()) == 1
-
-
-def test_ctrl_c_leaves_a_closed_recording_with_the_data_so_far(tmp_path: Path) -> None:
-    rrd, summary_path = tmp_path / "long.rrd", tmp_path / "long.json"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "hexarotor", "run", "circle_fault", "--duration", "3600", "--rrd", str(rrd),
-         "--summary", str(summary_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while (not rrd.exists() or rrd.stat().st_size < 2_000_000) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert process.poll() is None, process.communicate()
-    process.send_signal(signal.SIGINT)
-    _out, err = process.communicate(timeout=120)
-    assert process.returncode == 130, err
-    assert "Traceback" not in err
-    assert_closed(rrd)
-    summary = json.loads(summary_path.read_text())
-    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 3_600_000
-    recorded = Recorded(rrd)
-    assert recorded.rows("/runs/adaptive/plots/position") == summary["steps"]
-    events = recorded.events("/runs/adaptive")
-    assert events[-2].startswith("interrupted") and events[-1].startswith("run_end: interrupted")
 
 
 def test_divergence_leaves_a_closed_recording(tmp_path: Path) -> None:

@@ -25,9 +25,13 @@ def start_long_run(folder: Path, *options: str) -> tuple[subprocess.Popen, Path,
     return process, rrd, summary
 
 
-@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
-def test_a_termination_signal_keeps_the_summary_and_closes_the_recording(tmp_path: Path, signum: int,
-                                                                        code: int) -> None:
+@pytest.mark.parametrize(("signum", "code", "status", "reason"), [
+    (signal.SIGINT, 130, "interrupted", "stopped by the user (Ctrl-C)"),
+    (signal.SIGTERM, 143, "terminated", "stopped by SIGTERM"),
+    (signal.SIGHUP, 129, "terminated", "stopped by SIGHUP"),
+])
+def test_a_stop_signal_keeps_the_summary_and_closes_the_recording(tmp_path: Path, signum: int, code: int,
+                                                                  status: str, reason: str) -> None:
     process, rrd, summary_path = start_long_run(tmp_path)
     process.send_signal(signum)
     _out, err = process.communicate(timeout=120)
@@ -35,13 +39,12 @@ def test_a_termination_signal_keeps_the_summary_and_closes_the_recording(tmp_pat
     assert "Traceback" not in err
     assert_closed(rrd)
     summary = json.loads(summary_path.read_text())
-    name = signal.Signals(signum).name
-    assert summary["status"] == "terminated" and 0 < summary["steps"] < 3_600_000
-    assert [e["message"] for e in summary["events"] if e["kind"] == "terminated"] == [f"stopped by {name}"]
+    assert summary["status"] == status and 0 < summary["steps"] < 3_600_000
+    assert [e["message"] for e in summary["events"] if e["kind"] == status] == [reason]
     recorded = Recorded(rrd)
-    assert recorded.rows("/runs/adaptive/plots/position") == summary["steps"]
+    assert recorded.rows("/runs/adaptive/plots/position") == summary["steps"]  # every step up to the stop
     events = recorded.events("/runs/adaptive")
-    assert events[-2] == f"terminated: stopped by {name}" and events[-1].startswith("run_end: terminated")
+    assert events[-2] == f"{status}: {reason}" and events[-1].startswith(f"run_end: {status}")
 
 
 def test_a_second_ctrl_c_does_not_write_the_interruption_twice(tmp_path: Path) -> None:
@@ -88,7 +91,7 @@ def test_a_second_stop_right_after_the_first_is_written_adds_no_event() -> None:
     class SecondCtrlC(KeepLog):
         def event(self, event) -> None:
             super().event(event)
-            if event.kind == "interrupted" and len(self.events) < 10:
+            if event.kind == "interrupted" and [e.kind for e in self.events].count("interrupted") == 1:
                 raise KeyboardInterrupt  # the second one, while the first is being written
 
     def first_ctrl_c(fraction: float) -> None:  # progress is reported every 50 of the 1000 steps
