@@ -105,9 +105,8 @@ MUTANTS = (
            "cy * cp * sr - sy * sp * cr,", "cy * cp * sr + sy * sp * cr,",
            ("test_logged_quantities.py",), "a sign in the quaternion written to the recording"),
     Mutant("recorded_quaternion_order", "hexarotor/recording.py",
-           "rr.Transform3D.columns(translation=position, quaternion=quaternion_xyzw(chunk.attitude[picked]))",
-           "rr.Transform3D.columns(translation=position, "
-           "quaternion=np.roll(quaternion_xyzw(chunk.attitude[picked]), 1, axis=1))",
+           "        cy * cp * cr + sy * sp * sr,\n    ])",
+           "        cy * cp * cr + sy * sp * sr,\n    ])[:, [3, 0, 1, 2]]",
            ("test_logged_quantities.py",), "w, x, y, z handed to Rerun, which wants x, y, z, w"),
     Mutant("pitch_sign_in_sensing", "hexarotor/state.py",
            "out[1] = math.asin(min(1.0, max(-1.0, -r20)))", "out[1] = math.asin(min(1.0, max(-1.0, r20)))",
@@ -143,7 +142,9 @@ MUTANTS = (
            ("test_signals.py",), "a second Ctrl-C writes the interruption event again"),
 )
 
-PYTEST = ("-q", "-x", "-p", "no:cacheprovider", "--no-header")
+# The style check is left out: a mutant that only breaks the line length is not caught by a test of the law.
+PYTEST = ("-q", "-x", "-p", "no:cacheprovider", "--no-header",
+          "--deselect", "tests/test_project.py::test_ruff_is_clean")
 
 
 def copy_tree(destination: Path) -> Path:
