@@ -1,0 +1,42 @@
+"""Every shipped scenario with every allocator gives the metrics recorded in tests/data/reference_metrics.json
+(produced before the batched engine replaced the single-vehicle loop) to 1e-9 relative: the safety net for
+rewrites of the engine. Regenerate the table only for a deliberate change of behaviour, and say so."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from hexarotor.scenario import load_scenario
+from hexarotor.setup import build_simulation
+
+TABLE = json.loads((Path(__file__).parent / "data" / "reference_metrics.json").read_text())["runs"]
+
+
+def assert_close(actual: object, expected: object, where: str) -> None:
+    if isinstance(expected, dict):
+        assert isinstance(actual, dict) and actual.keys() == expected.keys(), where
+        for key in expected:
+            assert_close(actual[key], expected[key], f"{where}.{key}")
+    elif isinstance(expected, list):
+        assert isinstance(actual, list) and len(actual) == len(expected), where
+        for i, (a, e) in enumerate(zip(actual, expected, strict=True)):
+            assert_close(a, e, f"{where}[{i}]")
+    elif expected is None or isinstance(expected, str):
+        assert actual == expected, where
+    else:
+        assert isinstance(actual, int | float), where
+        if math.isnan(expected):
+            assert math.isnan(actual), where
+        else:
+            assert actual == pytest.approx(expected, rel=1e-9, abs=1e-15), where
+
+
+@pytest.mark.parametrize("run", sorted(TABLE))
+def test_metrics_equal_the_table_from_before_the_rewrite(run: str) -> None:
+    name, allocation = run.split("/")
+    result = build_simulation(load_scenario(name).with_allocation(allocation)).run()
+    expected = TABLE[run]
+    assert (result.status, result.steps) == (expected["status"], expected["steps"])
+    assert_close(result.metrics.to_json(), expected["metrics"], run)
