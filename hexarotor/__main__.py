@@ -24,6 +24,10 @@ def _stop_during_startup(signum: int, frame: FrameType | None) -> None:
         raise _StartupStop(signum)
 
 
+def _ignore(signum: int, frame: FrameType | None) -> None:
+    """A stop signal after the command has finished: nothing is left to stop."""
+
+
 def _caused_by_a_stop(error: BaseException | None) -> bool:
     while error is not None:
         if isinstance(error, KeyboardInterrupt):
@@ -39,8 +43,10 @@ def _stopped() -> int:
 
 
 def main() -> int:
-    """Start the command line; returns the exit code."""
-    previous = {signum: signal.signal(signum, _stop_during_startup) for signum in _STOP_SIGNALS}
+    """Start the command line; returns the exit code. The process entry point: it leaves the stop signals
+    ignored when it returns, since all that follows is the interpreter's exit."""
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, _stop_during_startup)
     try:
         try:
             from hexarotor.cli import main as cli_main
@@ -50,12 +56,13 @@ def main() -> int:
             raise
         if _received:
             return _stopped()
-        return cli_main()  # installs its own handlers at once, and puts these back when it returns
+        for signum in _STOP_SIGNALS:
+            # After cli_main returns (its own handlers removed), the process only exits: a late signal must not
+            # kill it with a code other than the one cli_main returned for the first.
+            signal.signal(signum, _ignore)
+        return cli_main()
     except KeyboardInterrupt:  # only in the instant between the import and cli_main's own handlers
         return _stopped()
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import mujoco
 
+from hexarotor.errors import UsageError
 from hexarotor.scenario import load_scenario
 from hexarotor.setup import build_model_for, build_simulation
 
@@ -73,7 +74,7 @@ def benchmark(
     scenario = load_scenario(scenario_name).with_allocation(allocation)
     if duration is not None:
         scenario = scenario.with_duration(duration)
-    build_simulation(scenario.with_duration(0.5)).run()  # compile/load the numba kernels first
+    build_simulation(scenario.with_duration(2.0 / scenario.control_rate)).run()  # compile/load the kernels first
     raw, closed, recorded, sizes = [], [], [], []
     steps = 0
     with tempfile.TemporaryDirectory() as folder:
@@ -82,6 +83,9 @@ def benchmark(
             simulation = build_simulation(scenario)
             result = simulation.run()
             steps = result.steps * simulation.substeps
+            if steps == 0:
+                raise UsageError(f"{scenario.source}: the flight stops at its first step ({result.status}): "
+                                 "nothing to time")
             closed.append((time.perf_counter() - start) / steps * 1e6)
             raw.append(_raw_step_us(scenario, steps))
             if recording:

@@ -7,6 +7,7 @@ instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from contextlib import nullcontext
@@ -66,6 +67,8 @@ def _fly(scenario: Scenario, recording: "Recording | None") -> tuple[RunResult, 
 def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> "Recording | None":
     if not outputs.records:
         return None
+    # Rerun logs its own connection errors to stderr; the one-line message after the flight says what failed.
+    os.environ.setdefault("RUST_LOG", "off")
     from hexarotor.recording import Recording  # rerun costs ≈0.5 s to import: only when recording
 
     return Recording(scenario, allocations, path=outputs.recording, spawn=outputs.spawn, connect=outputs.connect)
@@ -73,6 +76,10 @@ def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> 
 
 def _mm(value: float | None) -> str:
     return "—" if value is None else f"{value * 1e3:.3f}"
+
+
+def _number(value: float | None, form: str, scale: float = 1.0) -> str:
+    return "—" if value is None else form.format(value * scale)
 
 
 TABLE_ROWS = (
@@ -83,9 +90,9 @@ TABLE_ROWS = (
     ("post-fault RMS x/y/z [mm]", lambda s: "—" if s["metrics"]["post_fault_axis_rms_m"] is None
         else "/".join(f"{v * 1e3:.2f}" for v in s["metrics"]["post_fault_axis_rms_m"])),
     ("last 5 s RMS [mm]", lambda s: _mm(s["metrics"]["final_position_rms_m"])),
-    ("attitude RMS [deg]", lambda s: f"{s['metrics']['attitude_rms_deg']:.4f}"),
-    ("max thrust command [N]", lambda s: f"{s['metrics']['max_thrust_n']:.2f}"),
-    ("saturated steps [%]", lambda s: f"{100 * s['metrics']['saturated_fraction']:.2f}"),
+    ("attitude RMS [deg]", lambda s: _number(s["metrics"]["attitude_rms_deg"], "{:.4f}")),
+    ("max thrust command [N]", lambda s: _number(s["metrics"]["max_thrust_n"], "{:.2f}")),
+    ("saturated steps [%]", lambda s: _number(s["metrics"]["saturated_fraction"], "{:.2f}", 100.0)),
     ("effectiveness estimate", lambda s: " ".join("—" if v is None else f"{v:.2f}"
         for v in s["metrics"]["effectiveness_estimate"])),
     ("wall time [s]", lambda s: f"{s['wall_time_s']:.2f}"),
@@ -128,6 +135,7 @@ def _flight_plan(args: argparse.Namespace, scenarios: list[Scenario], folder_nam
     plan = plan_outputs(summary=args.summary, rrd=args.rrd, no_record=args.no_record, spawn=args.spawn,
                         connect=args.connect, force=args.force, name=folder_name)
     startup = _warm_up(scenarios)
+    STOP.finishing = False  # the warm-up flights ended, not the real ones: a second signal must still act
     if STOP.requested:
         raise KeyboardInterrupt
     return plan.create(), startup
@@ -147,7 +155,7 @@ def _report(outputs: Outputs, document: dict, scenario: Scenario, table: str, st
         print("events:\n" + events)
     print(f"start-up (numba kernels compiled or loaded): {startup:.2f} s, not included in the wall times")
     if failure is not None:
-        print(f"hexarotor: {failure}; the summary follows on standard output", file=sys.stderr)
+        print(_one_line(f"hexarotor: {failure}; the summary follows on standard output"), file=sys.stderr)
         print(json.dumps(document, indent=2))
     else:
         print(f"summary: {outputs.summary}")
@@ -173,9 +181,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     names = [n.strip() for n in args.allocations.split(",") if n.strip()]
     unknown = [n for n in names if n not in ALLOCATORS]
-    if not names or unknown or len(set(names)) != len(names):
-        given = ", ".join(unknown) or "empty or repeated list"
-        raise UsageError(f"--allocations: unknown {given} (allowed: {', '.join(ALLOCATORS)})")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    allowed = f"a comma-separated list of {', '.join(ALLOCATORS)}"
+    if not names:
+        raise UsageError(f"--allocations: empty; give {allowed}")
+    if unknown or repeated:
+        problem = f"unknown {', '.join(unknown)}" if unknown else f"{', '.join(repeated)} listed twice"
+        raise UsageError(f"--allocations: {problem} (allowed: {allowed})")
     scenario = _prepare(args)
     variants = [scenario.with_allocation(name) for name in names]
     outputs, startup = _flight_plan(args, variants, scenario.name + "-compare")
@@ -209,6 +221,7 @@ def _exit_code(results: list[RunResult]) -> int:
 
 
 MODEL_OPTIONS = {"tilt_deg": "--tilt-deg", "arm_length": "--arm-length"}
+MAX_REPEATS = 1000
 
 
 def cmd_model(args: argparse.Namespace) -> int:
@@ -259,8 +272,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration: must be a positive number of seconds, got {args.duration:g}")
-    if args.repeats < 1:
-        raise UsageError(f"--repeats: must be at least 1, got {args.repeats}")
+    if not 1 <= args.repeats <= MAX_REPEATS:
+        raise UsageError(f"--repeats: must be 1 to {MAX_REPEATS}, got {args.repeats}")
     result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record)
     if args.json:
         print(json.dumps(result.to_json(), indent=2))
@@ -285,8 +298,22 @@ def _recording_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="replace existing --summary / --rrd files")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's error style: one line, `hexarotor: …`, exit code 2 (usage is in --help)."""
+
+    def error(self, message: str) -> None:
+        command = self.prog.removeprefix("hexarotor").strip()
+        where = f"{command}: " if command else ""
+        raise UsageError(f"{where}{message} (see `{self.prog} --help`)")
+
+
+def _one_line(message: str) -> str:
+    """`message` with control characters (newlines, escapes) shown escaped, so it stays one harmless line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hexarotor", description=__doc__)
+    parser = _Parser(prog="hexarotor", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="fly one scenario")
@@ -333,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
             args = _parser().parse_args(argv)
             return args.handler(args)
         except (ScenarioError, UsageError, RecordingError) as error:
-            print(f"hexarotor: {error}", file=sys.stderr)
+            print(_one_line(f"hexarotor: {error}"), file=sys.stderr)
             return EXIT_BAD_INPUT
         except KeyboardInterrupt:
             print(f"hexarotor: {STOP.reason}", file=sys.stderr)

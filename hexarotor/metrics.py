@@ -17,18 +17,19 @@ FINAL_WINDOW = 5.0
 
 @dataclass(frozen=True)
 class Metrics:
-    """Summary numbers of one run. Post-fault fields cover t ≥ the first fault's start; None without faults."""
+    """Summary numbers of one run. Post-fault fields cover t ≥ the first fault's start; None without faults.
+    A run stopped before its first logged step has None for every error and actuation figure."""
 
-    position_rms_m: float
-    position_max_m: float
-    attitude_rms_deg: float
-    attitude_max_deg: float
+    position_rms_m: float | None
+    position_max_m: float | None
+    attitude_rms_deg: float | None
+    attitude_max_deg: float | None
     post_fault_position_rms_m: float | None
     post_fault_position_max_m: float | None
     post_fault_axis_rms_m: list[float] | None
-    final_position_rms_m: float
-    max_thrust_n: float
-    saturated_fraction: float
+    final_position_rms_m: float | None
+    max_thrust_n: float | None
+    saturated_fraction: float | None
     effectiveness_true: list[float]
     effectiveness_estimate: list[float | None]
 
@@ -90,21 +91,21 @@ class MetricsAccumulator:
         self._last_estimate = chunk.effectiveness_estimate[-1].copy()
 
     def result(self) -> Metrics:
-        """The metrics of everything added so far (NaN-free only if the run had at least one step)."""
-        steps = max(self._steps, 1)
+        """The metrics of everything added so far (None where nothing was logged)."""
+        steps = self._steps
         final_rows = min(self._final_count, self._final.size)
         post = self._post_steps > 0
         return Metrics(
-            position_rms_m=math.sqrt(self._position_sq / steps),
-            position_max_m=self._position_max,
-            attitude_rms_deg=math.degrees(math.sqrt(self._attitude_sq / steps)),
-            attitude_max_deg=math.degrees(self._attitude_max),
+            position_rms_m=math.sqrt(self._position_sq / steps) if steps else None,
+            position_max_m=self._position_max if steps else None,
+            attitude_rms_deg=math.degrees(math.sqrt(self._attitude_sq / steps)) if steps else None,
+            attitude_max_deg=math.degrees(self._attitude_max) if steps else None,
             post_fault_position_rms_m=math.sqrt(self._post_axis_sq.sum() / self._post_steps) if post else None,
             post_fault_position_max_m=self._post_max if post else None,
             post_fault_axis_rms_m=np.sqrt(self._post_axis_sq / self._post_steps).tolist() if post else None,
-            final_position_rms_m=math.sqrt(self._final[:final_rows].mean()) if final_rows else 0.0,
-            max_thrust_n=self._max_thrust if self._steps else 0.0,
-            saturated_fraction=self._saturated_steps / steps,
+            final_position_rms_m=math.sqrt(self._final[:final_rows].mean()) if final_rows else None,
+            max_thrust_n=self._max_thrust if steps else None,
+            saturated_fraction=self._saturated_steps / steps if steps else None,
             effectiveness_true=self._last_true.tolist(),
             effectiveness_estimate=[None if not math.isfinite(v) else float(v) for v in self._last_estimate],
         )

@@ -17,8 +17,12 @@ MODELS_DIR = Path(str(files("hexarotor.models")))
 SCENE_PATH = MODELS_DIR / "scene.xml"
 ROTOR_COUNT = 6
 VEHICLE_BODY = "hexarotor"
-#: Shortest arm (m) the model accepts: below it the arms and rotors collapse into the hub.
-MIN_ARM_LENGTH = 0.01
+#: Ranges of the vehicle parameters the model accepts (SI). Below the minima MuJoCo's own checks (mjMINVAL) or the
+#: geometry (arms collapsing into the hub) fail; above the maxima B loses rank to round-off.
+MIN_ARM_LENGTH, MAX_ARM_LENGTH = 0.01, 1000.0
+MIN_MASS = 1e-4  # kg
+MIN_INERTIA = 1e-9  # kg·m²
+MAX_DRAG_COEFFICIENT = 10.0  # m
 
 
 class VehicleError(ValueError):
@@ -67,20 +71,22 @@ class VehicleOverrides:
 
         number("tilt_deg", self.tilt_deg, self.tilt_deg is not None and 0.0 <= self.tilt_deg < 90.0,
                "a number in [0, 90) deg")
-        number("arm_length", self.arm_length, self.arm_length is not None and self.arm_length >= MIN_ARM_LENGTH,
-               f"a number ≥ {MIN_ARM_LENGTH:g} m")
-        number("mass", self.mass, self.mass is not None and self.mass > 0.0, "a number > 0 kg")
+        number("arm_length", self.arm_length,
+               self.arm_length is not None and MIN_ARM_LENGTH <= self.arm_length <= MAX_ARM_LENGTH,
+               f"a number in [{MIN_ARM_LENGTH:g}, {MAX_ARM_LENGTH:g}] m")
+        number("mass", self.mass, self.mass is not None and self.mass >= MIN_MASS, f"a number ≥ {MIN_MASS:g} kg")
         number("drag_coefficient", self.drag_coefficient,
-               self.drag_coefficient is not None and self.drag_coefficient >= 0.0, "a number ≥ 0 m")
+               self.drag_coefficient is not None and 0.0 <= self.drag_coefficient <= MAX_DRAG_COEFFICIENT,
+               f"a number in [0, {MAX_DRAG_COEFFICIENT:g}] m")
         number("max_thrust", self.max_thrust, self.max_thrust is not None and self.max_thrust > 0.0,
                "a number > 0 N")
         number("motor_time_constant", self.motor_time_constant,
                self.motor_time_constant is not None and self.motor_time_constant >= 0.0, "a number ≥ 0 s")
         if self.inertia is not None:
             moments = tuple(self.inertia)
-            if len(moments) != 3 or not all(isinstance(v, int | float) and math.isfinite(v) and v > 0.0
+            if len(moments) != 3 or not all(isinstance(v, int | float) and math.isfinite(v) and v >= MIN_INERTIA
                                             for v in moments):
-                raise VehicleError("inertia", f"must be three numbers > 0 kg·m², got {self.inertia!r}")
+                raise VehicleError("inertia", f"must be three numbers ≥ {MIN_INERTIA:g} kg·m², got {self.inertia!r}")
             for i, moment in enumerate(moments):
                 others = sum(moments) - moment
                 if moment > others * (1.0 + 1e-12):

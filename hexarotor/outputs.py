@@ -24,6 +24,8 @@ from hexarotor.errors import OutputWriteError, UsageError
 RUNS_DIR = Path("runs")
 #: Longest folder name derived from a scenario name (file systems allow 255 bytes; the time stamp needs some).
 MAX_NAME_LENGTH = 80
+#: Names tried for a new run folder before giving up (runs/<stamp>-<name>, then -2, -3, …).
+MAX_FOLDER_TRIES = 1000
 
 
 def safe_folder_name(name: str) -> str:
@@ -44,9 +46,19 @@ def _probe_writable(folder: Path, option: str) -> None:
         raise UsageError(f"{option}: cannot write in {folder}: {error.strerror or error}") from None
 
 
-def check_output_file(path: Path, option: str, force: bool) -> Path:
-    """`path` if a result may be written there: a new file in a writable folder, or (with `force`) an existing
-    regular file. Otherwise UsageError naming `option`."""
+def check_output_file(given: str, option: str, force: bool) -> Path:
+    """`given` as a Path if a result may be written there: a new file in a writable folder, or (with `force`) an
+    existing regular file. Otherwise UsageError naming `option`."""
+    if given.endswith(("/", os.sep)):
+        raise UsageError(f"{option}: {given} names a folder; give a file name")
+    path = Path(given)
+    try:
+        return _checked_file(path, option, force)
+    except OSError as error:  # a name too long for the file system, a path through a file, …
+        raise UsageError(f"{option}: cannot use {given[:80]}: {error.strerror or error}") from None
+
+
+def _checked_file(path: Path, option: str, force: bool) -> Path:
     if path.is_dir():
         raise UsageError(f"{option}: {path} is a folder; give a file name")
     if path.exists() or path.is_symlink():
@@ -63,10 +75,15 @@ def check_output_file(path: Path, option: str, force: bool) -> Path:
 
 def check_runs_folder() -> None:
     """RUNS_DIR can hold a new run folder: it is a writable folder, or absent in a writable working directory."""
-    if RUNS_DIR.exists() and not RUNS_DIR.is_dir():
-        raise UsageError(f"output folder: {RUNS_DIR.resolve()} exists and is not a folder "
-                         "(rename it, or choose where to write with --summary)")
-    _probe_writable(RUNS_DIR if RUNS_DIR.is_dir() else Path.cwd(), "output folder")
+    try:
+        here = Path.cwd()
+    except FileNotFoundError:
+        raise UsageError("output folder: the working folder no longer exists; change to another one or give "
+                         "--summary a full path") from None
+    if (RUNS_DIR.exists() or RUNS_DIR.is_symlink()) and not RUNS_DIR.is_dir():
+        raise UsageError(f"output folder: {here / RUNS_DIR} exists and is not a folder (a file or a broken link: "
+                         "rename it, or choose where to write with --summary)")
+    _probe_writable(RUNS_DIR if RUNS_DIR.is_dir() else here, "output folder")
 
 
 #: Seconds to wait for a viewer's port to accept a connection before the flight.
@@ -78,12 +95,17 @@ def check_viewer_address(address: str) -> None:
 
     Checked before the flight because Rerun itself only gives up on an unreachable viewer after several seconds,
     when the run is over."""
-    parts = urlsplit(address.removeprefix("rerun+"))
-    if parts.scheme not in ("http", "https") or not parts.hostname:
-        raise UsageError(f"--connect: {address!r} is not a viewer address (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    example = "e.g. rerun+http://127.0.0.1:9876/proxy"
     try:
-        port = parts.port or (443 if parts.scheme == "https" else 9876)
-        with socket.create_connection((parts.hostname, port), timeout=VIEWER_PROBE_TIMEOUT):
+        parts = urlsplit(address.removeprefix("rerun+"))
+        host, port = parts.hostname, parts.port
+    except ValueError as error:
+        raise UsageError(f"--connect: {address!r} is not a viewer address ({error}; {example})") from None
+    if parts.scheme not in ("http", "https") or not host:
+        raise UsageError(f"--connect: {address!r} is not a viewer address ({example})")
+    try:
+        port = port or (443 if parts.scheme == "https" else 9876)
+        with socket.create_connection((host, port), timeout=VIEWER_PROBE_TIMEOUT):
             pass
     except (OSError, ValueError) as error:
         reason = getattr(error, "strerror", None) or str(error) or type(error).__name__
@@ -138,16 +160,16 @@ class OutputPlan:
 def _new_run_folder(name: str) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     base = RUNS_DIR / f"{stamp}-{name}"
-    candidate, n = base, 1
-    while True:
+    candidate = base
+    for n in range(2, MAX_FOLDER_TRIES + 2):
         try:
             candidate.mkdir(parents=True)
             return candidate
         except FileExistsError:
-            n += 1
             candidate = base.with_name(f"{base.name}-{n}")
         except OSError as error:
             raise UsageError(f"output folder: cannot create {candidate}: {error.strerror or error}") from None
+    raise UsageError(f"output folder: cannot create a new folder beside {base} (tried {MAX_FOLDER_TRIES} names)")
 
 
 def plan_outputs(
@@ -161,20 +183,23 @@ def plan_outputs(
         if value is not None and not value.strip():
             raise UsageError(f"{option}: empty path")
     to_file = not (no_record or spawn or connect is not None)
-    summary_path = None if summary is None else check_output_file(Path(summary), "--summary", force)
-    recording = None if rrd is None else check_output_file(Path(rrd), "--rrd", force)
+    summary_path = None if summary is None else check_output_file(summary, "--summary", force)
+    recording = None if rrd is None else check_output_file(rrd, "--rrd", force)
     if recording is None and to_file and summary_path is not None:
         beside = summary_path.with_suffix(".rrd")
         if _same_file(beside, summary_path):
             raise UsageError(f"--summary: {summary_path} ends in .rrd, where the recording would go beside it; "
                              "give the summary a .json name or choose the recording's path with --rrd")
-        recording = check_output_file(beside, "--rrd (beside --summary)", force)
+        recording = check_output_file(str(beside), "--rrd (beside --summary)", force)
     if summary_path is not None and recording is not None and _same_file(summary_path, recording):
         raise UsageError(f"--summary and --rrd are the same file ({summary_path}); give each its own path")
     if summary_path is None or (to_file and recording is None):
         check_runs_folder()
     if connect is not None:
         check_viewer_address(connect)
+    if spawn and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise UsageError("--spawn: no display (neither DISPLAY nor WAYLAND_DISPLAY is set) to show a viewer on; "
+                         "write a file with --rrd and open it where there is one")
     return OutputPlan(summary_path, recording, to_file, spawn, connect, safe_folder_name(name))
 
 
@@ -182,6 +207,7 @@ def _write_bytes(path: Path, data: bytes) -> None:
     """Write `data` to a temporary file beside `path`, then rename it over `path` (atomic on one file system)."""
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes 0600; a result is as readable as any new file
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
             stream.flush()
@@ -190,6 +216,12 @@ def _write_bytes(path: Path, data: bytes) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_json(path: Path, document: object) -> None:

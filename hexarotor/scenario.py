@@ -12,7 +12,15 @@ from pathlib import Path
 from hexarotor.controllers.allocation import ALLOCATORS
 from hexarotor.controllers.backstepping import BacksteppingGains
 from hexarotor.faults import Fault, FaultSchedule
-from hexarotor.model import MIN_ARM_LENGTH, VehicleError, VehicleOverrides
+from hexarotor.model import (
+    MAX_ARM_LENGTH,
+    MAX_DRAG_COEFFICIENT,
+    MIN_ARM_LENGTH,
+    MIN_INERTIA,
+    MIN_MASS,
+    VehicleError,
+    VehicleOverrides,
+)
 from hexarotor.references import Reference, Sinusoid, Steps, circle, hover
 from hexarotor.schema import Field, ScenarioError, Validator
 
@@ -20,25 +28,29 @@ from hexarotor.schema import Field, ScenarioError, Validator
 SCENARIOS_DIR = Path(str(files("hexarotor.scenarios")))
 
 VECTOR = Field("vector")
+#: Longest flight (s): about 116 simulated days, far beyond any study, short of a run that never ends.
+MAX_DURATION = 1e7
+#: Most physics steps per control step.
+MAX_SUBSTEPS = 100_000
 
 TOP = {
     "name": Field("string", default=None, doc="defaults to the file name"),
     "description": Field("string", default=""),
-    "duration": Field("number", low=0.0, low_open=True, unit="s"),
+    "duration": Field("number", low=0.0, high=MAX_DURATION, low_open=True, unit="s"),
 }
 SIMULATION = {
-    "timestep": Field("number", default=0.001, low=0.0, high=0.1, low_open=True, unit="s"),
+    "timestep": Field("number", default=0.001, low=1e-6, high=0.1, unit="s"),
     "control_rate": Field("number", default=1000.0, low=0.0, low_open=True, unit="Hz"),
-    "seed": Field("integer", default=0, low=0),
+    "seed": Field("integer", default=0, low=0, high=2**63 - 1),
     "integrator": Field("string", default="RK4", choices=("RK4", "Euler", "implicitfast")),
     "divergence_limit": Field("number", default=50.0, low=0.0, low_open=True, unit="m"),
 }
 VEHICLE = {
     "tilt_deg": Field("number", default=None, low=0.0, high=90.0, high_open=True, unit="deg"),
-    "arm_length": Field("number", default=None, low=MIN_ARM_LENGTH, unit="m"),
-    "mass": Field("number", default=None, low=0.0, low_open=True, unit="kg"),
-    "inertia": Field("vector", default=None, low=0.0, low_open=True, unit="kg m^2"),
-    "drag_coefficient": Field("number", default=None, low=0.0, unit="m"),
+    "arm_length": Field("number", default=None, low=MIN_ARM_LENGTH, high=MAX_ARM_LENGTH, unit="m"),
+    "mass": Field("number", default=None, low=MIN_MASS, unit="kg"),
+    "inertia": Field("vector", default=None, low=MIN_INERTIA, unit="kg m^2"),
+    "drag_coefficient": Field("number", default=None, low=0.0, high=MAX_DRAG_COEFFICIENT, unit="m"),
     "max_thrust": Field("number", default=None, low=0.0, low_open=True, unit="N"),
     "thrust_limits": Field("bool", default=None),
     "motor_time_constant": Field("number", default=None, low=0.0, unit="s"),
@@ -100,8 +112,8 @@ SENSORS = {
 FAULT = {
     "rotors": Field("rotors"),
     "effectiveness": Field("number_or_numbers", low=0.0, high=1.0),
-    "start": Field("number", low=0.0, unit="s"),
-    "ramp": Field("number", default=0.0, low=0.0, unit="s"),
+    "start": Field("number", low=0.0, high=MAX_DURATION, unit="s"),
+    "ramp": Field("number", default=0.0, low=0.0, high=MAX_DURATION, unit="s"),
     "end": Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True, doc="inf = never"),
 }
 SECTIONS = ("simulation", "vehicle", "initial", "reference", "attitude", "controller", "allocation", "sensors")
@@ -143,8 +155,8 @@ class Scenario:
 
     def with_duration(self, duration: float) -> "Scenario":
         """The same scenario with another duration (s), at least one control period."""
-        if not (math.isfinite(duration) and duration > 0.0):
-            raise ScenarioError(f"--duration: must be a positive number of seconds, got {duration!r}")
+        if not (math.isfinite(duration) and 0.0 < duration <= MAX_DURATION):
+            raise ScenarioError(f"--duration: must be a number of seconds in (0, {MAX_DURATION:g}], got {duration!r}")
         problem = _too_short(duration, self.control_rate)
         if problem:
             raise ScenarioError(f"--duration: {problem}")
@@ -210,7 +222,9 @@ def _faults(check: Validator, entries: object) -> FaultSchedule:
     faults = []
     for n, entry in enumerate(entries, start=1):
         key = f"faults[{n}]"
-        v = check.section(check.table(entry, key), f"{key}.", FAULT)
+        if not isinstance(entry, dict):
+            check.fail(key, f"must be a table (a [[faults]] entry), got {type(entry).__name__}")
+        v = check.section(entry, f"{key}.", FAULT)
         rotors, effectiveness = v["rotors"], v["effectiveness"]
         if isinstance(effectiveness, tuple):
             if len(effectiveness) != len(rotors):
@@ -234,6 +248,8 @@ def parse_scenario(
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not a scenario: arrays or tables nested too deeply") from None
     top = {k: v for k, v in document.items() if k not in (*SECTIONS, "faults")}
     top_fields = TOP if duration is None else {**TOP, "duration": replace(TOP["duration"], default=duration)}
     v = check.section(top, "", top_fields, tables=(*SECTIONS, "[faults]"))
@@ -247,6 +263,9 @@ def parse_scenario(
             "simulation.control_rate",
             f"{sim['control_rate']:g} Hz must divide the physics rate 1/timestep = {physics_rate:g} Hz",
         )
+    if substeps > MAX_SUBSTEPS:
+        check.fail("simulation.control_rate", f"{sim['control_rate']:g} Hz is {substeps:.3g} physics steps per "
+                   f"control step at timestep {sim['timestep']:g} s; at most {MAX_SUBSTEPS} are allowed")
     too_short = _too_short(v["duration"], sim["control_rate"])
     if too_short:
         check.fail("duration" if duration is None else "--duration", too_short)
@@ -299,16 +318,24 @@ def shipped_scenarios() -> dict[str, Path]:
 
 
 def resolve(name_or_path: str) -> Path:
-    """A scenario file from a path or a shipped scenario's name."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
+    """A scenario file from a path or a shipped scenario's name. A bare name of a shipped scenario (no folder, no
+    suffix) means the shipped one, even if a file of that name is in the working folder: write ./NAME for that."""
     shipped = shipped_scenarios()
     if name_or_path in shipped:
         return shipped[name_or_path]
+    path = Path(name_or_path)
+    shown = repr(name_or_path)[1:-1]
+    try:
+        if path.is_file():
+            return path
+        exists = path.exists()
+    except OSError as error:  # e.g. a name longer than the file system allows
+        raise ScenarioError(f"{shown[:80]}: cannot read: {error.strerror or error}") from None
+    if exists:
+        raise ScenarioError(f"{shown}: not a regular file (a folder or a device); give a scenario file")
     if path.suffix == ".toml" or "/" in name_or_path:
-        raise ScenarioError(f"{name_or_path}: no such file")
-    raise ScenarioError(f"{name_or_path}: no such scenario file or shipped scenario (shipped: {', '.join(shipped)})")
+        raise ScenarioError(f"{shown}: no such file")
+    raise ScenarioError(f"{shown}: no such scenario file or shipped scenario (shipped: {', '.join(shipped)})")
 
 
 def load_scenario(name_or_path: str, duration: float | None = None) -> Scenario:

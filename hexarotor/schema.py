@@ -8,6 +8,22 @@ from dataclasses import dataclass
 from typing import Any
 
 REQUIRED = object()
+#: Largest integer accepted anywhere (TOML integers are unbounded; a float holds up to about 1.8e308).
+MAX_INTEGER = 2**63 - 1
+#: Longest piece of a bad value quoted in a message.
+SHOWN_LENGTH = 60
+
+
+def _shown(value: Any) -> str:
+    """A bad value for a one-line message: its repr, shortened (control characters are escaped by repr)."""
+    text = repr(value)
+    return text if len(text) <= SHOWN_LENGTH else text[: SHOWN_LENGTH - 1] + "…"
+
+
+def _element(spec: "Field") -> "Field":
+    """The spec of one element of a list field: a number with the list's range."""
+    return Field("number", low=spec.low, high=spec.high, low_open=spec.low_open, high_open=spec.high_open,
+                 allow_inf=spec.allow_inf)
 
 
 class ScenarioError(ValueError):
@@ -90,7 +106,7 @@ class Validator:
                 allowed = ", ".join(fields) or "none"
                 if tables:
                     allowed += "; tables: " + ", ".join(f"[{t}]" for t in tables)
-                self.fail(f"{prefix}{name}", f"unknown key (allowed here: {allowed})")
+                self.fail(f"{prefix}{_shown(name)[1:-1]}", f"unknown key (allowed here: {allowed})")
         values = {}
         for name, spec in fields.items():
             key = f"{prefix}{name}"
@@ -104,18 +120,20 @@ class Validator:
 
     def _number(self, value: Any, key: str, spec: Field) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(key, f"must be {spec.describe()}, got {value!r}")
+            self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
+        if isinstance(value, int) and abs(value) > MAX_INTEGER:  # TOML integers are unbounded; floats are not
+            self.fail(key, f"{_shown(value)} is out of range; must be {spec.describe()}")
         if not math.isfinite(value) and not (spec.allow_inf and value == math.inf):
             self.fail(key, f"must be a finite number{' or inf' if spec.allow_inf else ''}, got {value!r}")
         low_bad = spec.low is not None and (value <= spec.low if spec.low_open else value < spec.low)
         high_bad = spec.high is not None and (value >= spec.high if spec.high_open else value > spec.high)
         if low_bad or high_bad:
-            self.fail(key, f"{value!r} is out of range; must be {spec.describe()}")
+            self.fail(key, f"{_shown(value)} is out of range; must be {spec.describe()}")
         return float(value)
 
     def _list(self, value: Any, key: str, spec: Field, length: int | None = None) -> list:
         if not isinstance(value, list) or (length is not None and len(value) != length):
-            self.fail(key, f"must be {spec.describe()}, got {value!r}")
+            self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
         return value
 
     def value(self, value: Any, key: str, spec: Field) -> Any:
@@ -125,41 +143,41 @@ class Validator:
             return self._number(value, key, spec)
         if kind == "integer":
             if isinstance(value, bool) or not isinstance(value, int):
-                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+                self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
             return int(self._number(value, key, spec))
         if kind == "string":
             if not isinstance(value, str) or (spec.choices and value not in spec.choices):
-                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+                self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
             return value
         if kind == "bool":
             if not isinstance(value, bool):
-                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+                self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
             return value
         if kind == "vector":
             if spec.scalar_ok and isinstance(value, int | float) and not isinstance(value, bool):
                 return (self._number(value, key, spec),) * spec.length
             items = self._list(value, key, spec, spec.length)
-            return tuple(self._number(v, f"{key}[{i}]", spec) for i, v in enumerate(items))
+            return tuple(self._number(v, f"{key}[{i}]", _element(spec)) for i, v in enumerate(items))
         if kind == "numbers":
             items = self._list(value, key, spec)
-            return tuple(self._number(v, f"{key}[{i}]", spec) for i, v in enumerate(items))
+            return tuple(self._number(v, f"{key}[{i}]", _element(spec)) for i, v in enumerate(items))
         if kind == "vectors":
             items = self._list(value, key, spec)
             vector = Field("vector", length=spec.length, low=spec.low, high=spec.high)
             return tuple(self.value(v, f"{key}[{i}]", vector) for i, v in enumerate(items))
         if kind == "number_or_numbers":
             if isinstance(value, list):
-                return tuple(self._number(v, f"{key}[{i}]", spec) for i, v in enumerate(value))
+                return tuple(self._number(v, f"{key}[{i}]", _element(spec)) for i, v in enumerate(value))
             return self._number(value, key, spec)
         if kind == "rotors":
             if value == "all":
                 return (1, 2, 3, 4, 5, 6)
             if not isinstance(value, list) or not value:
-                self.fail(key, f"must be {spec.describe()}, got {value!r}")
+                self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
             rotors = []
             for i, rotor in enumerate(value):
                 if isinstance(rotor, bool) or not isinstance(rotor, int) or not 1 <= rotor <= 6:
-                    self.fail(f"{key}[{i}]", f"must be a rotor number 1 to 6, got {rotor!r}")
+                    self.fail(f"{key}[{i}]", f"must be a rotor number 1 to 6, got {_shown(rotor)}")
                 if rotor in rotors:
                     self.fail(f"{key}[{i}]", f"rotor {rotor} is listed twice")
                 rotors.append(rotor)

@@ -26,6 +26,8 @@ from hexarotor.state import SINGULARITY_COS_THETA, euler_from_quaternion, quater
 from hexarotor.stopping import STOP
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
+#: MuJoCo warnings of one step kept as events (a diverging state raises several at once).
+MAX_WARNINGS_PER_STEP = 3
 CHUNK_ROWS = 5000  # 5 s at 1 kHz, ≈5 MB: large enough to make streaming to Rerun cheap per row
 
 
@@ -277,6 +279,10 @@ class Simulation:
         wall_start = time.perf_counter()
         stop.install()
         stop.finishing = False
+        # MuJoCo's warnings (a state gone to NaN, say) become events instead of stderr lines and MUJOCO_LOG.TXT.
+        warnings: list[str] = []
+        previous_warning = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(warnings.append)
         try:
             for k in range(self.steps):
                 t = k * dt
@@ -321,6 +327,10 @@ class Simulation:
                 extra = energy(effectiveness) if energy is not None else 0.0
                 for _ in range(substeps):
                     mj_step(model, data)
+                if warnings:
+                    for warning in warnings[:MAX_WARNINGS_PER_STEP]:
+                        emit(t, "mujoco_warning", warning)
+                    warnings.clear()
                 error = complete_row(
                     row, offsets, t, matrix, actuator_force, ids, v0, extra, allocator_state, chunk_data, slot
                 )
@@ -341,16 +351,18 @@ class Simulation:
         finally:
             stop.finishing = True  # from here on a further signal must not cost the results being written
             stop.uninstall()
+            mujoco.set_mju_user_warning(previous_warning)
             if chunk.rows:
                 flush()
         wall_time = time.perf_counter() - wall_start
         result_metrics = metrics.result()
         post_fault = result_metrics.post_fault_position_rms_m
-        emit(
-            steps_done * dt, "run_end",
-            f"{status} after {steps_done * dt:.3f} s: position RMS {result_metrics.position_rms_m:.4g} m, "
-            + (f"post-fault RMS {post_fault:.4g} m, " if post_fault is not None else "")
-            + f"last 5 s RMS {result_metrics.final_position_rms_m:.4g} m",
-        )
+        if steps_done:
+            headline = (f"position RMS {result_metrics.position_rms_m:.4g} m, "
+                        + (f"post-fault RMS {post_fault:.4g} m, " if post_fault is not None else "")
+                        + f"last 5 s RMS {result_metrics.final_position_rms_m:.4g} m")
+        else:
+            headline = "no control step was logged"
+        emit(steps_done * dt, "run_end", f"{status} after {steps_done * dt:.3f} s: {headline}")
         return RunResult(status, steps_done, steps_done * dt, wall_time, tuple(events.kept), result_metrics,
                          dict(events.omitted))

@@ -131,7 +131,7 @@ def test_commands_refuse_vehicles_and_durations_they_cannot_fly(tmp_path: Path,
     flat = write(tmp_path / "flat.toml", 'duration = 1\n[reference]\ntype = "hover"\n[vehicle]\ntilt_deg = 0.0\n')
     cases = {
         ("run", str(flat)): "flat.toml: vehicle.tilt_deg: the allocation matrix has rank 4 < 6",
-        ("model", "--arm-length", "inf"): "--arm-length: must be a number ≥ 0.01 m, got inf",
+        ("model", "--arm-length", "inf"): "--arm-length: must be a number in [0.01, 1000] m, got inf",
         ("model", "--tilt-deg", "0.1"): "--tilt-deg: the allocation matrix is badly conditioned",
         ("bench", "--duration", "0.0001"): "--duration: 0.0001 s is shorter than one control period",
         ("run", "hover", "--allocation", ""): "--allocation: unknown allocation ''",

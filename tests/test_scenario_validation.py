@@ -54,7 +54,7 @@ def test_unknown_reference_type() -> None:
 
 
 def test_wrong_type() -> None:
-    assert "duration: must be a number > 0, got 'long'" in error_for(GOOD.replace("5.0", '"long"'))
+    assert "duration: must be a number in (0, 1e+07], got 'long'" in error_for(GOOD.replace("5.0", '"long"'))
     assert "must be a list of 3 numbers" in error_for(GOOD.replace("[0.0, 0.0, 1.0]", "[0.0, 1.0]"))
     assert "thrust_limits: must be true or false" in error_for(GOOD + "[vehicle]\nthrust_limits = 1\n")
 
@@ -81,7 +81,7 @@ def test_effectiveness_out_of_range() -> None:
 
 def test_negative_time() -> None:
     message = error_for(GOOD + "[[faults]]\nrotors = [1]\neffectiveness = 0.5\nstart = -1.0\n")
-    assert "faults[1].start: -1.0 is out of range; must be a number ≥ 0" in message
+    assert "faults[1].start: -1.0 is out of range; must be a number in [0, 1e+07]" in message
 
 
 def test_rotor_number_out_of_range() -> None:
@@ -199,7 +199,7 @@ def test_a_duration_override_shorter_than_one_control_period_is_refused() -> Non
 
 @pytest.mark.parametrize(("vehicle", "expected"), [
     ("inertia = [0.01, 0.01, 1.0]", "vehicle.inertia: [0.01, 0.01, 1.0] is not a physical body"),
-    ("arm_length = 1e-9", "vehicle.arm_length: 1e-09 is out of range; must be a number ≥ 0.01"),
+    ("arm_length = 1e-9", "vehicle.arm_length: 1e-09 is out of range; must be a number in [0.01, 1000]"),
     ("inertia = [0.0, 0.01, 0.01]", "vehicle.inertia[0]: 0.0 is out of range"),
 ])
 def test_vehicles_the_model_cannot_take_are_named(vehicle: str, expected: str) -> None:
