@@ -5,11 +5,10 @@ body wrench W_des = [F; M] (body frame, N and N·m about the centre of mass) and
 allocator maps (W_des, ξ) to rotor thrust commands (N). The equations are in docs/equations.md.
 """
 
-from .allocation import ALLOCATORS, AdaptiveAllocator, Allocator, NominalAllocator, OracleAllocator
+from .allocation import AdaptiveAllocator, Allocator, NominalAllocator, OracleAllocator
 from .backstepping import BacksteppingController, BacksteppingGains
 
 __all__ = [
-    "ALLOCATORS",
     "AdaptiveAllocator",
     "Allocator",
     "BacksteppingController",

@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hexarotor.controllers.allocation import ALLOCATORS
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
 from hexarotor.outputs import Outputs, plan_outputs, write_json
+from hexarotor.plugins import plugins
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_model_for, build_simulation, checked_vehicle
@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from hexarotor.recording import Recording
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
+ALLOCATORS = tuple(plugins("allocation"))
 STOPPED = ("interrupted", "terminated")
 
 

@@ -5,12 +5,11 @@ The schema (every key, unit and default) is the tables below and is documented i
 
 import math
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
 
-from hexarotor.controllers.allocation import ALLOCATORS
-from hexarotor.controllers.backstepping import BacksteppingGains
+from hexarotor.disturbances import Disturbance, NoDisturbance
 from hexarotor.faults import Fault, FaultSchedule
 from hexarotor.model import (
     MAX_ARM_LENGTH,
@@ -21,7 +20,8 @@ from hexarotor.model import (
     VehicleError,
     VehicleOverrides,
 )
-from hexarotor.references import Reference, Sinusoid, Steps, circle, hover
+from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
+from hexarotor.references import Reference
 from hexarotor.schema import Field, ScenarioError, Validator
 
 #: The shipped scenarios (the repository's scenarios/, installed as the package data `hexarotor.scenarios`).
@@ -61,48 +61,6 @@ INITIAL = {
     "attitude_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
     "angular_velocity": Field("vector", default=(0.0, 0.0, 0.0), unit="rad/s"),
 }
-REFERENCE_TYPES = {
-    "hover": {"position": Field("vector", default=(0.0, 0.0, 1.0), unit="m")},
-    "step": {
-        "position": Field("vector", default=(0.0, 0.0, 1.0), unit="m"),
-        "times": Field("numbers", default=(), low=0.0, unit="s"),
-        "positions": Field("vectors", default=(), unit="m"),
-    },
-    "circle": {
-        "radius": Field("number", default=1.0, low=0.0, low_open=True, unit="m"),
-        "period": Field("number", default=10.0, low=0.0, low_open=True, unit="s"),
-        "altitude": Field("number", default=1.0, unit="m"),
-        "center": Field("vector", default=(0.0, 0.0), length=2, unit="m"),
-    },
-    "lissajous": {
-        "amplitude": Field("vector", default=(1.0, 1.0, 0.0), unit="m"),
-        "frequency": Field("vector", default=(0.1, 0.2, 0.0), low=0.0, unit="Hz"),
-        "phase_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
-        "offset": Field("vector", default=(0.0, 0.0, 1.0), unit="m"),
-    },
-}
-ATTITUDE_TYPES = {
-    "constant": {"value_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg")},
-    "lissajous": {
-        "amplitude_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
-        "frequency": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, unit="Hz"),
-        "phase_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
-        "offset_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
-    },
-}
-GAIN = {"low": 0.0, "low_open": True, "scalar_ok": True}
-CONTROLLER = {
-    "type": Field("string", default="backstepping", choices=("backstepping",)),
-    "k1": Field("vector", default=(2.0,) * 3, **GAIN),
-    "k2": Field("vector", default=(8.0,) * 3, **GAIN),
-    "k3": Field("vector", default=(6.0,) * 3, **GAIN),
-    "k4": Field("vector", default=(0.6,) * 3, **GAIN),
-    "attitude_cross_term": Field("string", default="transpose", choices=("transpose", "thesis")),
-}
-ALLOCATION = {
-    "type": Field("string", default="adaptive", choices=ALLOCATORS),
-    "gain": Field("number", default=0.1, low=0.0, low_open=True, doc="adaptation gain δ (adaptive only)"),
-}
 SENSORS = {
     "position_noise_std": Field("number", default=0.0, low=0.0, unit="m"),
     "velocity_noise_std": Field("number", default=0.0, low=0.0, unit="m/s"),
@@ -116,7 +74,13 @@ FAULT = {
     "ramp": Field("number", default=0.0, low=0.0, high=MAX_DURATION, unit="s"),
     "end": Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True, doc="inf = never"),
 }
-SECTIONS = ("simulation", "vehicle", "initial", "reference", "attitude", "controller", "allocation", "sensors")
+SECTIONS = ("simulation", "vehicle", "initial", "reference", "attitude", "controller", "allocation", "sensors",
+            "disturbance")
+#: The default plug-in of each stage whose table may be left out (a [reference] table is required).
+DEFAULT_TYPES = {"controller": "backstepping", "allocation": "adaptive", "attitude": "constant",
+                 "disturbance": "none"}
+#: Stages whose table may hold the keys of all their plug-ins (so `compare` flies each allocator with its own).
+SHARED_OPTIONS = ("controller", "allocation")
 
 
 @dataclass(frozen=True)
@@ -138,19 +102,21 @@ class Scenario:
     initial_angular_velocity: tuple[float, float, float]
     position_reference: Reference
     attitude_reference: Reference
-    gains: BacksteppingGains
-    thesis_cross_term: bool
+    controller: str
+    controller_options: dict
     allocation: str
-    adaptation_gain: float
+    allocation_options: dict
     sensor_noise: tuple[float, ...]
     faults: FaultSchedule
+    disturbance: Disturbance = field(default_factory=NoDisturbance)
     path: Path | None = None
     text: str = ""
 
     def with_allocation(self, allocation: str) -> "Scenario":
-        """The same scenario flown with another allocator."""
-        if allocation not in ALLOCATORS:
-            raise ScenarioError(f"--allocation: unknown allocation {allocation!r} (allowed: {', '.join(ALLOCATORS)})")
+        """The same scenario flown with another allocator (with the [allocation] keys the file gave for it)."""
+        allowed = plugins("allocation")
+        if allocation not in allowed:
+            raise ScenarioError(f"--allocation: unknown allocation {allocation!r} (allowed: {', '.join(allowed)})")
         return replace(self, allocation=allocation)
 
     def with_duration(self, duration: float) -> "Scenario":
@@ -180,38 +146,28 @@ def _radians(values: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(math.radians(v) for v in values)
 
 
-def _typed_section(check: Validator, table: dict, key: str, types: dict, default_type: str | None) -> tuple:
-    section = check.table(table, key)
-    kind_field = Field("string", default=default_type or None, choices=tuple(types))
-    if "type" not in section and default_type is None:
-        check.fail(f"{key}.type", f"missing; must be {kind_field.describe()}")
-    kind = check.value(section.get("type", default_type), f"{key}.type", kind_field)
+def _plugin_table(check: Validator, document: dict, stage: str) -> tuple[str, dict]:
+    """The plug-in a stage's table selects with `type` and its validated keys. A table of a SHARED_OPTIONS stage
+    may hold the keys of every plug-in of the stage; the others only those of the selected one."""
+    table = STAGES[stage]
+    section = check.table(document.get(table), table)
+    default = DEFAULT_TYPES.get(stage)
+    choices = tuple(plugins(stage))
+    kind_field = Field("string", default=default, choices=choices)
+    if "type" not in section and default is None:
+        check.fail(f"{table}.type", f"missing; must be {kind_field.describe()}")
+    kind = check.value(section.get("type", default), f"{table}.type", kind_field)
+    fields = options_fields(stage) if stage in SHARED_OPTIONS else dict(plugins(stage)[kind].fields)
     body = {k: v for k, v in section.items() if k != "type"}
-    return kind, check.section(body, f"{key}.", types[kind])
+    return kind, check.section(body, f"{table}.", fields)
 
 
-def _position_reference(check: Validator, table: dict) -> Reference:
-    kind, v = _typed_section(check, table, "reference", REFERENCE_TYPES, None)
-    if kind == "hover":
-        return hover(v["position"])
-    if kind == "step":
-        if len(v["times"]) != len(v["positions"]):
-            check.fail("reference.positions", f"needs one position per time ({len(v['times'])} times)")
-        if any(b <= a for a, b in zip(v["times"], v["times"][1:], strict=False)):
-            check.fail("reference.times", "must increase strictly")
-        return Steps(v["position"], v["times"], v["positions"])
-    if kind == "circle":
-        return circle(v["radius"], v["period"], v["altitude"], v["center"])
-    return Sinusoid(v["amplitude"], v["frequency"], _radians(v["phase_deg"]), v["offset"])
-
-
-def _attitude_reference(check: Validator, table: dict) -> Reference:
-    kind, v = _typed_section(check, table, "attitude", ATTITUDE_TYPES, "constant")
-    if kind == "constant":
-        return hover(_radians(v["value_deg"]))
-    return Sinusoid(
-        _radians(v["amplitude_deg"]), v["frequency"], _radians(v["phase_deg"]), _radians(v["offset_deg"])
-    )
+def _built(check: Validator, stage: str, kind: str, values: dict) -> object:
+    """The plug-in object of a stage that needs no vehicle (references, disturbances)."""
+    try:
+        return plugins(stage)[kind].build(values, None)
+    except OptionError as error:
+        check.fail(f"{STAGES[stage]}.{error.key}", error.reason)
 
 
 def _faults(check: Validator, entries: object) -> FaultSchedule:
@@ -275,11 +231,14 @@ def parse_scenario(
     except VehicleError as error:
         check.fail(f"vehicle.{error.key}" if error.key else "vehicle", error.reason)
     init = check.section(check.table(document.get("initial"), "initial"), "initial.", INITIAL)
-    ctrl = check.section(check.table(document.get("controller"), "controller"), "controller.", CONTROLLER)
-    alloc = check.section(check.table(document.get("allocation"), "allocation"), "allocation.", ALLOCATION)
+    controller, controller_options = _plugin_table(check, document, "controller")
+    allocation, allocation_options = _plugin_table(check, document, "allocation")
     sensors = check.section(check.table(document.get("sensors"), "sensors"), "sensors.", SENSORS)
     if "reference" not in document:
         check.fail("reference", "missing; a [reference] table with a type is required")
+    position_reference = _built(check, "reference", *_plugin_table(check, document, "reference"))
+    attitude_reference = _built(check, "attitude", *_plugin_table(check, document, "attitude"))
+    disturbance = _built(check, "disturbance", *_plugin_table(check, document, "disturbance"))
     noise = (
         (sensors["position_noise_std"],) * 3
         + (sensors["velocity_noise_std"],) * 3
@@ -300,14 +259,15 @@ def parse_scenario(
         initial_velocity=init["velocity"],
         initial_attitude=_radians(init["attitude_deg"]),
         initial_angular_velocity=init["angular_velocity"],
-        position_reference=_position_reference(check, document["reference"]),
-        attitude_reference=_attitude_reference(check, document.get("attitude")),
-        gains=BacksteppingGains(ctrl["k1"], ctrl["k2"], ctrl["k3"], ctrl["k4"]),
-        thesis_cross_term=ctrl["attitude_cross_term"] == "thesis",
-        allocation=alloc["type"],
-        adaptation_gain=alloc["gain"],
+        position_reference=position_reference,
+        attitude_reference=attitude_reference,
+        controller=controller,
+        controller_options=controller_options,
+        allocation=allocation,
+        allocation_options=allocation_options,
         sensor_noise=noise,
         faults=_faults(check, document.get("faults")),
+        disturbance=disturbance,
         text=text,
     )
 

@@ -1,15 +1,12 @@
 """Assemble a runnable Simulation from a Scenario: model + controller + allocator + references + faults."""
 
 import mujoco
-import numpy as np
 
-from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
-from hexarotor.controllers.allocation.base import Allocator
-from hexarotor.controllers.backstepping import BacksteppingController
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
+from hexarotor.plugins import BuildContext, options_for, plugin
 from hexarotor.scenario import Scenario
 from hexarotor.schema import ScenarioError
-from hexarotor.simulation import InitialState, Simulation, SimulationSettings, Workspace
+from hexarotor.simulation import InitialState, Simulation, SimulationSettings
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
 INTEGRATORS = {
@@ -17,17 +14,6 @@ INTEGRATORS = {
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
-
-
-def make_allocator(name: str, allocation_matrix: np.ndarray, effectiveness: np.ndarray, gain: float) -> Allocator:
-    """An allocator by name; `effectiveness` is the true Λ array (only the oracle reads it)."""
-    if name == "nominal":
-        return NominalAllocator(allocation_matrix)
-    if name == "adaptive":
-        return AdaptiveAllocator(allocation_matrix, gain)
-    if name == "oracle":
-        return OracleAllocator(allocation_matrix, effectiveness)
-    raise ValueError(f"unknown allocation {name!r}")
 
 
 def checked_vehicle(model: mujoco.MjModel, overrides: VehicleOverrides) -> VehicleProperties:
@@ -58,12 +44,11 @@ def build_model_for(scenario: Scenario) -> mujoco.MjModel:
 def build_simulation(scenario: Scenario) -> Simulation:
     """A fresh Simulation (own model and workspace) for one run of `scenario`."""
     model = build_model_for(scenario)
-    vehicle = read_vehicle(model)
-    workspace = Workspace()
-    controller = BacksteppingController(vehicle.mass, vehicle.inertia, scenario.gains, scenario.thesis_cross_term)
-    allocator = make_allocator(
-        scenario.allocation, vehicle.allocation_matrix, workspace.effectiveness, scenario.adaptation_gain
-    )
+    context = BuildContext(read_vehicle(model), 1.0 / scenario.control_rate)
+    controller = plugin("controller", scenario.controller).build(
+        options_for("controller", scenario.controller, scenario.controller_options), context)
+    allocator = plugin("allocation", scenario.allocation).build(
+        options_for("allocation", scenario.allocation, scenario.allocation_options), context)
     return Simulation(
         model=model,
         controller=controller,
@@ -82,7 +67,7 @@ def build_simulation(scenario: Scenario) -> Simulation:
             seed=scenario.seed,
             sensor_noise=scenario.sensor_noise,
         ),
-        workspace=workspace,
         parameter_energy=getattr(allocator, "parameter_error_energy", None),
+        disturbance=scenario.disturbance,
         name=scenario.name,
     )

@@ -17,10 +17,12 @@ from numba import njit
 from hexarotor.actuation import apply_thrust
 from hexarotor.controllers.allocation.base import Allocator
 from hexarotor.controllers.backstepping import BacksteppingController
+from hexarotor.disturbances import Disturbance, NoDisturbance
 from hexarotor.events import Event, EventRecord
 from hexarotor.faults import FaultSchedule
 from hexarotor.log import ERROR_FIELDS, REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import Metrics, MetricsAccumulator
+from hexarotor.model import VEHICLE_BODY
 from hexarotor.references import Reference
 from hexarotor.state import SINGULARITY_COS_THETA, euler_from_quaternion, quaternion_from_euler, sense
 from hexarotor.stopping import STOP
@@ -158,6 +160,7 @@ class Simulation:
     settings: SimulationSettings
     workspace: Workspace = field(default_factory=Workspace)
     parameter_energy: Callable[[np.ndarray], float] | None = None
+    disturbance: Disturbance = field(default_factory=NoDisturbance)
     name: str = "run"
 
     def __post_init__(self) -> None:
@@ -177,6 +180,10 @@ class Simulation:
                 f"({self.control_period:g} s at {self.settings.control_rate:g} Hz)"
             )
         self.layout = LogLayout(self.allocator.internal_state().size)
+        if getattr(self.allocator, "knows_effectiveness", False):  # the oracle: the true Λ, as injected
+            self.allocator.observe_effectiveness(self.workspace.effectiveness)
+        if not self.disturbance.constant:
+            raise ValueError("time-varying disturbances need the batched engine (not yet available)")
         # NaNs propagate to our divergence check instead of MuJoCo silently resetting the state.
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
         self.data = mujoco.MjData(self.model)
@@ -193,6 +200,7 @@ class Simulation:
             # Motors start spinning at hover thrust.
             hover = np.clip(self.vehicle.hover_thrust(), self.vehicle.thrust_min, self.vehicle.thrust_max)
             data.act[self.model.actuator_actadr[self.vehicle.actuator_ids]] = hover
+        self.disturbance.wrench(0.0, data.xfrc_applied[self.model.body(VEHICLE_BODY).id])
         mujoco.mj_forward(model, data)
         self.allocator.reset()
 

@@ -3,10 +3,12 @@
 import math
 from dataclasses import asdict
 
+from hexarotor.plugins import options_for
 from hexarotor.scenario import Scenario
 from hexarotor.simulation import RunResult
 
-SCHEMA_VERSION = 1
+#: 2: `allocation_settings` (the flown allocator's own keys) replaces `adaptation_gain`; `events_omitted` added.
+SCHEMA_VERSION = 2
 
 
 def _finite_or_none(value: object) -> object:
@@ -25,7 +27,7 @@ def run_summary(scenario: Scenario, result: RunResult) -> dict:
         "scenario": scenario.name,
         "scenario_file": str(scenario.path) if scenario.path else None,
         "allocation": scenario.allocation,
-        "adaptation_gain": scenario.adaptation_gain if scenario.allocation == "adaptive" else None,
+        "allocation_settings": options_for("allocation", scenario.allocation, scenario.allocation_options),
         "seed": scenario.seed,
         "duration_s": scenario.duration,
         "simulated_s": result.sim_time_s,

@@ -22,12 +22,23 @@ def test_ci_runs_the_readme_test_command() -> None:
 
 def test_every_scenario_key_is_documented() -> None:
     documented = (ROOT / "scenarios" / "README.md").read_text()
-    tables = [schema.TOP, schema.SIMULATION, schema.VEHICLE, schema.INITIAL, schema.CONTROLLER, schema.ALLOCATION,
-              schema.SENSORS, schema.FAULT, *schema.REFERENCE_TYPES.values(), *schema.ATTITUDE_TYPES.values()]
+    tables = [schema.TOP, schema.SIMULATION, schema.VEHICLE, schema.INITIAL, schema.SENSORS, schema.FAULT]
     missing = [key for table in tables for key in table if f"`{key}`" not in documented]
     assert not missing
-    for kind in (*schema.REFERENCE_TYPES, *schema.ATTITUDE_TYPES):
-        assert f'`"{kind}"`' in documented
+    for section in schema.SECTIONS:
+        assert f"`[{section}]`" in documented, section
+
+
+def test_the_plugin_tables_are_generated_from_the_registry() -> None:
+    from hexarotor.plugins import STAGES, plugins
+    from hexarotor.schema_doc import replaced
+
+    documented = (ROOT / "scenarios" / "README.md").read_text()
+    assert replaced(documented) == documented, "run: python -m hexarotor.schema_doc --write"
+    for stage in STAGES:
+        for name, registered in plugins(stage).items():
+            assert f'`"{name}"`' in documented
+            assert all(f"`{key}`" in documented for key in registered.fields)
 
 
 def test_controllers_do_not_import_the_simulator() -> None:

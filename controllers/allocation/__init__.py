@@ -5,6 +5,4 @@ from .base import Allocator
 from .nominal import NominalAllocator
 from .oracle import OracleAllocator
 
-ALLOCATORS = ("nominal", "adaptive", "oracle")
-
-__all__ = ["ALLOCATORS", "AdaptiveAllocator", "Allocator", "NominalAllocator", "OracleAllocator"]
+__all__ = ["AdaptiveAllocator", "Allocator", "NominalAllocator", "OracleAllocator"]

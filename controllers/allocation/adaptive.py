@@ -62,6 +62,7 @@ class AdaptiveAllocator:
 
     name = "adaptive"
     has_estimate = True
+    knows_effectiveness = False
 
     def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
         if not (np.isfinite(gain) and gain > 0.0):

@@ -16,6 +16,9 @@ class Allocator(Protocol):
     name: str
     #: True when `allocate` writes an effectiveness estimate Λ̂ (else it writes NaN).
     has_estimate: bool
+    #: True only for an allocator allowed to know the true Λ (the oracle): the simulation then calls its
+    #: `observe_effectiveness(array)` with the live array it injects into the physics.
+    knows_effectiveness: bool
 
     def reset(self) -> None:
         """Return to the initial internal state (Θ̂ = 0 for the adaptive law)."""
@@ -39,6 +42,7 @@ class StatelessAllocator:
 
     name = "stateless"
     has_estimate = False
+    knows_effectiveness = False
     _EMPTY = np.empty(0)
     _EMPTY.flags.writeable = False
 

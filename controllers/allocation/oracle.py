@@ -22,13 +22,22 @@ def oracle_thrust(
 
 
 class OracleAllocator(StatelessAllocator):
-    """Knows the true effectiveness: reads `effectiveness` (6, shared with whoever injects the faults) each call."""
+    """Knows the true effectiveness: reads the live array of Λ (6) that the simulation injects into the physics,
+    handed to it with `observe_effectiveness` (every simulation does so for an allocator that `knows_effectiveness`);
+    until then Λ = 1."""
 
     name = "oracle"
     has_estimate = True
+    knows_effectiveness = True
 
-    def __init__(self, allocation_matrix: np.ndarray, effectiveness: np.ndarray) -> None:
+    def __init__(self, allocation_matrix: np.ndarray, effectiveness: np.ndarray | None = None) -> None:
         super().__init__(allocation_matrix)
+        self.effectiveness = np.ones(6)
+        if effectiveness is not None:
+            self.observe_effectiveness(effectiveness)
+
+    def observe_effectiveness(self, effectiveness: np.ndarray) -> None:
+        """Read Λ from `effectiveness` (a float64 array of 6, updated in place by whoever injects the faults)."""
         if effectiveness.shape != (6,) or effectiveness.dtype != np.float64:
             raise ValueError("effectiveness must be a float64 array of 6 values")
         self.effectiveness = effectiveness

@@ -1,0 +1,136 @@
+"""The shipped plug-ins, registered with their scenario keys: one `register(...)` each.
+
+Controllers and allocators live in hexarotor.controllers (which never imports the simulator); references and
+disturbances in the testbed. The docs' tables (scenarios/README.md) are generated from these declarations.
+"""
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
+from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
+from hexarotor.disturbances import ConstantWrench, NoDisturbance
+from hexarotor.plugins import BuildContext, OptionError, Plugin, register
+from hexarotor.references import Sinusoid, Steps, circle, hover
+from hexarotor.schema import Field
+
+
+def _radians(values: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(math.radians(v) for v in values)
+
+
+# Controllers -------------------------------------------------------------------------------------------------
+
+GAIN = {"low": 0.0, "low_open": True, "scalar_ok": True}
+
+
+def _backstepping(v: Mapping[str, Any], context: BuildContext) -> BacksteppingController:
+    gains = BacksteppingGains(v["k1"], v["k2"], v["k3"], v["k4"])
+    return BacksteppingController(context.vehicle.mass, context.vehicle.inertia, gains,
+                                  v["attitude_cross_term"] == "thesis")
+
+
+register(Plugin(
+    "controller", "backstepping", "the thesis's backstepping position and attitude controller (docs/equations.md)",
+    _backstepping,
+    {
+        "k1": Field("vector", default=(2.0,) * 3, doc="position gain K₁ (1/s)", **GAIN),
+        "k2": Field("vector", default=(8.0,) * 3, doc="velocity-error gain K₂ (N·s/m)", **GAIN),
+        "k3": Field("vector", default=(6.0,) * 3, doc="attitude gain K₃ (1/s)", **GAIN),
+        "k4": Field("vector", default=(0.6,) * 3, doc="body-rate-error gain K₄ (N·m·s)", **GAIN),
+        "attitude_cross_term": Field("string", default="transpose", choices=("transpose", "thesis"),
+                                     doc='"thesis" reproduces the erratum T e_η instead of Tᵀe_η'),
+    },
+))
+
+# Allocators --------------------------------------------------------------------------------------------------
+
+register(Plugin(
+    "allocation", "nominal", "λ = B⁻¹ W_des: exact for a healthy vehicle, blind to faults",
+    lambda v, context: NominalAllocator(context.vehicle.allocation_matrix),
+))
+register(Plugin(
+    "allocation", "adaptive", "the thesis's λ = (B⁻¹ + Θ̂) W_des with Θ̂̇ = δ Bᵀ ξ W_desᵀ",
+    lambda v, context: AdaptiveAllocator(context.vehicle.allocation_matrix, v["gain"]),
+    {"gain": Field("number", default=0.1, low=0.0, low_open=True,
+                   doc="adaptation gain δ; 0.1 suits the realistic vehicle, 0.5–2 need ideal actuators")},
+))
+register(Plugin(
+    "allocation", "oracle", "λ = (BΛ)⁻¹ W_des with the true Λ: the best any allocator can do",
+    lambda v, context: OracleAllocator(context.vehicle.allocation_matrix),
+))
+
+# Position references (world frame) ---------------------------------------------------------------------------
+
+
+def _steps(v: Mapping[str, Any], context: BuildContext) -> Steps:
+    if len(v["times"]) != len(v["positions"]):
+        raise OptionError("positions", f"needs one position per time ({len(v['times'])} times)")
+    if any(b <= a for a, b in zip(v["times"], v["times"][1:], strict=False)):
+        raise OptionError("times", "must increase strictly")
+    return Steps(v["position"], v["times"], v["positions"])
+
+
+register(Plugin(
+    "reference", "hover", "a set point", lambda v, context: hover(v["position"]),
+    {"position": Field("vector", default=(0.0, 0.0, 1.0), unit="m")},
+))
+register(Plugin(
+    "reference", "step", "`position` until `times[0]`, then `positions[k]` from `times[k]` on", _steps,
+    {
+        "position": Field("vector", default=(0.0, 0.0, 1.0), unit="m"),
+        "times": Field("numbers", default=(), low=0.0, unit="s", doc="increasing strictly"),
+        "positions": Field("vectors", default=(), unit="m", doc="one 3-vector per time"),
+    },
+))
+register(Plugin(
+    "reference", "circle", "counter-clockwise seen from above, starting at (cx + r, cy)",
+    lambda v, context: circle(v["radius"], v["period"], v["altitude"], v["center"]),
+    {
+        "radius": Field("number", default=1.0, low=0.0, low_open=True, unit="m"),
+        "period": Field("number", default=10.0, low=0.0, low_open=True, unit="s"),
+        "altitude": Field("number", default=1.0, unit="m"),
+        "center": Field("vector", default=(0.0, 0.0), length=2, unit="m"),
+    },
+))
+register(Plugin(
+    "reference", "lissajous", "per axis `offset + amplitude sin(2π frequency t + phase)`",
+    lambda v, context: Sinusoid(v["amplitude"], v["frequency"], _radians(v["phase_deg"]), v["offset"]),
+    {
+        "amplitude": Field("vector", default=(1.0, 1.0, 0.0), unit="m"),
+        "frequency": Field("vector", default=(0.1, 0.2, 0.0), low=0.0, unit="Hz"),
+        "phase_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
+        "offset": Field("vector", default=(0.0, 0.0, 1.0), unit="m"),
+    },
+))
+
+# Attitude references (ZYX Euler) -----------------------------------------------------------------------------
+
+register(Plugin(
+    "attitude", "constant", "a fixed attitude", lambda v, context: hover(_radians(v["value_deg"])),
+    {"value_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg")},
+))
+register(Plugin(
+    "attitude", "lissajous", "per axis sinusoid `offset + amplitude sin(2π frequency t + phase)`",
+    lambda v, context: Sinusoid(_radians(v["amplitude_deg"]), v["frequency"], _radians(v["phase_deg"]),
+                                _radians(v["offset_deg"])),
+    {
+        "amplitude_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
+        "frequency": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, unit="Hz"),
+        "phase_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
+        "offset_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
+    },
+))
+
+# Disturbances (an external wrench on the body) ---------------------------------------------------------------
+
+register(Plugin("disturbance", "none", "no external wrench", lambda v, context: NoDisturbance()))
+register(Plugin(
+    "disturbance", "constant", "a constant force and torque on the vehicle, world frame, at its centre of mass",
+    lambda v, context: ConstantWrench(v["force"], v["torque"]),
+    {
+        "force": Field("vector", default=(0.0, 0.0, 0.0), unit="N", doc="world frame"),
+        "torque": Field("vector", default=(0.0, 0.0, 0.0), unit="N·m", doc="world frame, about the centre of mass"),
+    },
+))

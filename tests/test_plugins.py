@@ -1,0 +1,115 @@
+"""The plug-in registry: a new plug-in is one registration away from being validated, documented and flown; the
+disturbance stage moves the vehicle as F/m predicts; the oracle sees Λ however its simulation was built."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import KeepLog, scenario_from
+
+from hexarotor import plugins as registry
+from hexarotor.controllers.allocation import NominalAllocator, OracleAllocator
+from hexarotor.plugins import Plugin, options_fields, plugins, register
+from hexarotor.scenario import parse_scenario
+from hexarotor.schema import Field, ScenarioError
+from hexarotor.schema_doc import stage_markdown
+from hexarotor.setup import build_simulation
+
+HOVER = """
+duration = 0.2
+[initial]
+position = [0.0, 0.0, 1.0]
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[allocation]
+type = "nominal"
+"""
+
+
+class ScaledNominal(NominalAllocator):
+    """A deliberately simple new allocator: nominal thrusts times a factor."""
+
+    name = "scaled"
+
+    def __init__(self, allocation_matrix: np.ndarray, factor: float) -> None:
+        super().__init__(allocation_matrix)
+        self.factor = factor
+
+    def allocate(self, wrench_desired, adaptation_signal, dt, thrust_out, estimate_out) -> None:
+        super().allocate(wrench_desired, adaptation_signal, dt, thrust_out, estimate_out)
+        thrust_out *= self.factor
+
+
+def test_a_new_plugin_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> None:
+    scaled = Plugin("allocation", "scaled", "nominal thrusts times a factor",
+                    lambda v, context: ScaledNominal(context.vehicle.allocation_matrix, v["factor"]),
+                    {"factor": Field("number", default=1.0, low=0.0, low_open=True, doc="thrust factor")})
+    shipped = plugins("allocation")  # (loads the shipped plug-ins first)
+    monkeypatch.setitem(registry._REGISTRY, "allocation", shipped)  # a copy: restored after the test
+    register(scaled)
+    # Validated: its key is accepted, typed and ranged; its name is a valid type.
+    scenario = parse_scenario(HOVER.replace('"nominal"', '"scaled"\nfactor = 2.0'), "s.toml")
+    assert scenario.allocation == "scaled" and scenario.allocation_options["factor"] == 2.0
+    with pytest.raises(ScenarioError, match=r"allocation\.factor: -1\.0 is out of range; must be a number > 0"):
+        parse_scenario(HOVER.replace('"nominal"', '"scaled"\nfactor = -1.0'), "s.toml")
+    # Documented: the generated table has its row.
+    assert '`"scaled"` | nominal thrusts times a factor | `factor` | a number > 0 | 1 | thrust factor' in (
+        stage_markdown("allocation"))
+    # Flown: twice the nominal thrust at the first step.
+    keep = KeepLog()
+    build_simulation(scenario).run([keep])
+    nominal = KeepLog()
+    build_simulation(scenario.with_allocation("nominal")).run([nominal])
+    np.testing.assert_allclose(keep.log.thrust_command[0], 2.0 * nominal.log.thrust_command[0], rtol=1e-12)
+
+
+def test_the_registry_refuses_ambiguity() -> None:
+    existing = plugins("allocation")["adaptive"]
+    with pytest.raises(ValueError, match="registered twice"):
+        register(existing)
+    clash = Plugin("allocation", "clash", "", lambda v, c: None, {"gain": Field("integer", default=1)})
+    with pytest.raises(ValueError, match="means different things"):
+        register(clash)
+    with pytest.raises(ValueError, match="unknown stage"):
+        register(Plugin("wind", "gusty", "", lambda v, c: None))
+    assert "clash" not in plugins("allocation")
+    assert set(options_fields("allocation")) == {"gain"}
+
+
+def disturbed(force: np.ndarray, torque: np.ndarray):
+    text = HOVER + f"[disturbance]\ntype = \"constant\"\nforce = {force.tolist()}\ntorque = {torque.tolist()}\n"
+    simulation = build_simulation(scenario_from(text))
+    keep = KeepLog()
+    simulation.run([keep])
+    return simulation.vehicle, keep.log
+
+
+def test_a_constant_disturbance_accelerates_the_vehicle_by_f_over_m() -> None:
+    # At hover equilibrium every error is zero, so the controller's wrench is exactly the hover wrench during the
+    # first control step, and the external wrench alone accelerates the vehicle: a = F/m, ω̇ = J⁻¹τ.
+    dt = 0.001
+    force = np.array([0.6, -0.4, 0.3])
+    vehicle, log = disturbed(force, np.zeros(3))
+    np.testing.assert_allclose(log.velocity[1], force / vehicle.mass * dt, rtol=1e-9)
+    np.testing.assert_allclose(log.position[1] - log.position[0], 0.5 * force / vehicle.mass * dt**2, rtol=1e-6)
+    assert np.abs(log.angular_velocity[1]).max() < 1e-12
+    torque = np.array([0.002, -0.001, 0.0005])
+    vehicle, log = disturbed(np.zeros(3), torque)
+    np.testing.assert_allclose(log.angular_velocity[1], np.linalg.solve(vehicle.inertia, torque) * dt, rtol=1e-6)
+    # Without it the vehicle stays put.
+    quiet = KeepLog()
+    build_simulation(scenario_from(HOVER)).run([quiet])
+    assert np.abs(quiet.log.velocity).max() < 1e-12
+
+
+def test_the_oracle_sees_the_fault_when_its_simulation_is_built_by_hand() -> None:
+    text = HOVER.replace('"nominal"', '"oracle"') + ('[vehicle]\nmotor_time_constant = 0.0\n[[faults]]\n'
+                                                    'rotors = [2]\neffectiveness = 0.5\nstart = 0.1\n')
+    simulation = build_simulation(scenario_from(text))
+    by_hand = replace(simulation, allocator=OracleAllocator(simulation.vehicle.allocation_matrix))
+    keep = KeepLog()
+    by_hand.run([keep])
+    np.testing.assert_array_equal(keep.log.effectiveness_estimate[-1], [1, 0.5, 1, 1, 1, 1])
+    np.testing.assert_allclose(keep.log.thrust_delivered[-1], keep.log.thrust_command[-1] * keep.log.effectiveness[-1],
+                               rtol=1e-12)
