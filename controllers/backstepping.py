@@ -20,8 +20,6 @@ from .kinematics import (
     wrap_angle,
 )
 
-GRAVITY = 9.81  # m/s², as in control.md
-
 
 def _as_gain(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
     gain = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
@@ -81,12 +79,13 @@ def backstepping_wrench(
     k4: np.ndarray,
     mass: float,
     inertia: np.ndarray,
+    gravity: float,
     transpose_cross_term: bool,
     wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray,
     errors_out: np.ndarray,
 ) -> float:
-    """One control step. Layouts: controllers.state_layout. Returns V₀.
+    """One control step (gravity: g in m/s², along −z of the world). Layouts: controllers.state_layout. Returns V₀.
 
     transpose_cross_term=False reproduces the thesis's erratum (T e_η instead of Tᵀe_η).
     """
@@ -99,7 +98,7 @@ def backstepping_wrench(
         errors_out[i] = e_x
         errors_out[3 + i] = e_1
         f_world[i] = mass * reference[6 + i] + mass * k1[i] * e_x_dot + e_x + k2[i] * e_1
-    f_world[2] += mass * GRAVITY
+    f_world[2] += mass * gravity
     for i in range(3):
         wrench_out[i] = rotation[0, i] * f_world[0] + rotation[1, i] * f_world[1] + rotation[2, i] * f_world[2]
         adaptation_signal_out[i] = (
@@ -155,7 +154,8 @@ def backstepping_wrench(
 
 
 class BacksteppingController:
-    """Backstepping position + attitude controller for a fully actuated vehicle of mass m (kg), inertia J (kg·m²).
+    """Backstepping position + attitude controller for a fully actuated vehicle of mass m (kg), inertia J (kg·m²),
+    under gravity g (m/s², the model's: 9.81 by default).
 
     `compute` writes W_des (body frame), ξ and the errors into caller arrays and returns V₀.
     """
@@ -168,10 +168,14 @@ class BacksteppingController:
         inertia: np.ndarray,
         gains: BacksteppingGains = BacksteppingGains(),
         thesis_cross_term: bool = False,
+        gravity: float = 9.81,
     ) -> None:
         if not (np.isfinite(mass) and mass > 0.0):
             raise ValueError(f"mass must be positive, got {mass!r}")
         self.mass = float(mass)
+        if not (np.isfinite(gravity) and gravity >= 0.0):
+            raise ValueError(f"gravity must be a non-negative number (m/s²), got {gravity!r}")
+        self.gravity = float(gravity)
         self.inertia = np.ascontiguousarray(inertia, dtype=np.float64).reshape(3, 3)
         self.gains = gains
         self.thesis_cross_term = thesis_cross_term
@@ -192,5 +196,5 @@ class BacksteppingController:
         """state (12), rotation R body→world (3×3), reference (18) → W_des (6), ξ (6), errors (12); returns V₀."""
         return backstepping_wrench(
             state, rotation, reference, self._k1, self._k2, self._k3, self._k4, self.mass, self.inertia,
-            not self.thesis_cross_term, wrench_out, adaptation_signal_out, errors_out,
+            self.gravity, not self.thesis_cross_term, wrench_out, adaptation_signal_out, errors_out,
         )

@@ -7,7 +7,7 @@ All functions are numba-compiled and write into caller-owned arrays, so a contro
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, vectorize
 
 
 @njit(cache=True)
@@ -60,7 +60,8 @@ def rotation_from_euler(eta: np.ndarray, out: np.ndarray) -> None:
     out[2, 2] = ctheta * cphi
 
 
-@njit(cache=True)
+@vectorize(["float64(float64)"], cache=True)
 def wrap_angle(angle: float) -> float:
-    """Wrap an angle (rad) to (−π, π]."""
+    """An angle (rad) wrapped to (−π, π]: the one wrapping of the project, for a number in a kernel and for arrays
+    (it is a NumPy ufunc) in the metrics and the recording alike."""
     return angle - 2.0 * math.pi * math.ceil((angle - math.pi) / (2.0 * math.pi))

@@ -1,7 +1,8 @@
 """Closed-loop speed as a ratio to raw MuJoCo stepping, both measured in the same process on the same model.
 
 throughput_ratio = raw_step_us / closed_loop_step_us (per physics step): 1.0 would mean the controller,
-allocator, fault injection and logging cost nothing; higher is better. recording_overhead = recorded /
+allocator, fault injection and logging cost nothing; higher is better. Model builds are excluded from every
+per-step figure (they are a per-run cost of ≈40 ms). recording_overhead = recorded /
 closed-loop wall time − 1. Each figure is the best of `repeats` interleaved measurements (as timeit does): on a
 shared 2-core machine the same run's wall time varies by tens of percent, and noise only ever adds time.
 """
@@ -55,9 +56,9 @@ def _recorded_run(scenario, folder: Path) -> tuple[float, float, int]:
     from hexarotor.recording import Recording
 
     path = folder / f"bench-{time.perf_counter_ns()}.rrd"
+    simulation = build_simulation(scenario)  # the model build (≈40 ms) is not part of any per-step figure
     start = time.perf_counter()
     with Recording(scenario, [scenario.allocation], path=path) as recording:
-        simulation = build_simulation(scenario)
         result = simulation.run([recording.run(scenario.allocation, simulation.model, scenario.control_rate)])
     elapsed = time.perf_counter() - start
     size = path.stat().st_size
@@ -79,8 +80,8 @@ def benchmark(
     steps = 0
     with tempfile.TemporaryDirectory() as folder:
         for _ in range(repeats):
+            simulation = build_simulation(scenario)  # not timed: the model build is not a per-step cost
             start = time.perf_counter()
-            simulation = build_simulation(scenario)
             result = simulation.run()
             steps = result.steps * simulation.substeps
             if steps == 0:

@@ -28,7 +28,7 @@ GAIN = {"low": 0.0, "low_open": True, "scalar_ok": True}
 def _backstepping(v: Mapping[str, Any], context: BuildContext) -> BacksteppingController:
     gains = BacksteppingGains(v["k1"], v["k2"], v["k3"], v["k4"])
     return BacksteppingController(context.vehicle.mass, context.vehicle.inertia, gains,
-                                  v["attitude_cross_term"] == "thesis")
+                                  v["attitude_cross_term"] == "thesis", context.vehicle.gravity)
 
 
 register(Plugin(

@@ -1,7 +1,8 @@
 """Tracking and actuation metrics, accumulated chunk by chunk (bounded memory for any run length).
 
 Position and attitude errors are computed from the true state and the reference (not the controller's view):
-e_x = X_d − X (m) and e_η = η_d − η (yaw wrapped, reported in degrees). RMS values are over control steps.
+e_x = X_d − X (m) and e_η = η_d − η (each angle wrapped to (−π, π], reported in degrees). RMS values are over
+control steps.
 """
 
 import math
@@ -9,6 +10,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from hexarotor.controllers.kinematics import wrap_angle
 from hexarotor.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
@@ -38,11 +40,6 @@ class Metrics:
         return asdict(self)
 
 
-def wrap_angles(angle: np.ndarray) -> np.ndarray:
-    """Angles (rad) wrapped to [−π, π)."""
-    return np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
-
-
 class MetricsAccumulator:
     """A log sink: feed it every chunk in order, then call `result()`."""
 
@@ -69,7 +66,7 @@ class MetricsAccumulator:
             return
         position_error = chunk.reference_position - chunk.position
         position_sq = np.einsum("ij,ij->i", position_error, position_error)
-        attitude_error = wrap_angles(chunk.reference_attitude - chunk.attitude)
+        attitude_error = wrap_angle(chunk.reference_attitude - chunk.attitude)
         attitude_sq = np.einsum("ij,ij->i", attitude_error, attitude_error)
         self._steps += chunk.rows
         self._position_sq += float(position_sq.sum())

@@ -27,12 +27,13 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from hexarotor.controllers.kinematics import wrap_angle
 from hexarotor.errors import RecordingError
 from hexarotor.events import Event
 from hexarotor.log import LogChunk
-from hexarotor.metrics import wrap_angles
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario
+from hexarotor.state import quaternion_from_euler
 from hexarotor.vehicle import rotor_frames
 
 TIMELINE = "sim_time"
@@ -69,7 +70,7 @@ PLOTS: tuple[Plot, ...] = (
     Plot("position_error", ("position_error_m",),
          lambda c: np.linalg.norm(c.reference_position - c.position, axis=1)[:, None]),
     Plot("attitude_error", ("attitude_error_deg",),
-         lambda c: np.degrees(np.linalg.norm(wrap_angles(c.reference_attitude - c.attitude), axis=1))[:, None]),
+         lambda c: np.degrees(np.linalg.norm(wrap_angle(c.reference_attitude - c.attitude), axis=1))[:, None]),
     Plot("wrench", tuple(f"{w}_desired" for w in WRENCH) + tuple(f"{w}_delivered" for w in WRENCH),
          lambda c: np.hstack([c.wrench_desired, c.wrench_delivered])),
     Plot("thrust", tuple(f"{r}_command" for r in ROTORS) + tuple(f"{r}_delivered" for r in ROTORS),
@@ -96,17 +97,8 @@ def run_root(allocation: str) -> str:
 
 
 def quaternion_xyzw(attitude: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (n × 3, rad) → unit quaternions (n × 4) in Rerun's x, y, z, w order."""
-    half = attitude / 2.0
-    cr, sr = np.cos(half[:, 0]), np.sin(half[:, 0])
-    cp, sp = np.cos(half[:, 1]), np.sin(half[:, 1])
-    cy, sy = np.cos(half[:, 2]), np.sin(half[:, 2])
-    return np.column_stack([
-        cy * cp * sr - sy * sp * cr,
-        cy * sp * cr + sy * cp * sr,
-        sy * cp * cr - cy * sp * sr,
-        cy * cp * cr + sy * sp * sr,
-    ])
+    """ZYX Euler angles (n × 3, rad) → unit quaternions (n × 4) in Rerun's x, y, z, w order (MuJoCo's is w first)."""
+    return np.roll(quaternion_from_euler(attitude), -1, axis=-1)
 
 
 def blueprint(allocations: Sequence[str]) -> rrb.Blueprint:

@@ -29,17 +29,18 @@ def euler_from_quaternion(quat: np.ndarray, out: np.ndarray) -> None:
 
 
 def quaternion_from_euler(eta: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ)."""
-    phi, theta, psi = (float(a) / 2.0 for a in eta)
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    ctheta, stheta = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
-    return np.array([
+    """Unit quaternion(s) (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ): η (3,) → (4,), or (n, 3) → (n, 4). The one
+    Euler → quaternion conversion of the project (initial states, recordings, tests)."""
+    half = np.asarray(eta, dtype=np.float64) / 2.0
+    cphi, sphi = np.cos(half[..., 0]), np.sin(half[..., 0])
+    ctheta, stheta = np.cos(half[..., 1]), np.sin(half[..., 1])
+    cpsi, spsi = np.cos(half[..., 2]), np.sin(half[..., 2])
+    return np.stack([
         cpsi * ctheta * cphi + spsi * stheta * sphi,
         cpsi * ctheta * sphi - spsi * stheta * cphi,
         cpsi * stheta * cphi + spsi * ctheta * sphi,
         spsi * ctheta * cphi - cpsi * stheta * sphi,
-    ])
+    ], axis=-1)
 
 
 @njit(cache=True)

@@ -8,7 +8,8 @@ import numpy as np
 
 from hexarotor.model import ROTOR_COUNT, VEHICLE_BODY, rotor_actuator, rotor_spin
 
-GRAVITY = 9.81  # m/s²
+#: Standard gravity (m/s²): the model's option, and the value a test compares with.
+GRAVITY = 9.81
 #: Largest condition number of the length-normalised B (see `normalised_condition_number`) the testbed flies: the
 #: default vehicle has 1.33; at zero tilt B has rank 4 (not fully actuated); at 1° the number is already ≈ 80.
 MAX_CONDITION_NUMBER = 100.0
@@ -18,8 +19,8 @@ MAX_CONDITION_NUMBER = 100.0
 class VehicleProperties:
     """Mass (kg), inertia about the CoM (3×3, body frame, kg·m²), allocation matrix B (6×6: body force in N and
     moment about the CoM in N·m per newton of rotor thrust), per-rotor thrust range (N; ±inf when unlimited),
-    motor time constant (s, 0 = none), the actuator ids of rotors 1…6, and each rotor's position relative to the
-    CoM (m) and unit thrust axis, both in the body frame (6×3)."""
+    motor time constant (s, 0 = none), the actuator ids of rotors 1…6, each rotor's position relative to the
+    CoM (m) and unit thrust axis, both in the body frame (6×3), and gravity g (m/s², from the model's option)."""
 
     mass: float
     inertia: np.ndarray
@@ -30,6 +31,12 @@ class VehicleProperties:
     actuator_ids: np.ndarray
     rotor_positions: np.ndarray
     rotor_axes: np.ndarray
+    gravity: float = GRAVITY
+
+    @property
+    def rotor_count(self) -> int:
+        """Number of rotors (thrust actuators)."""
+        return int(self.actuator_ids.size)
 
     @property
     def thrust_limited(self) -> bool:
@@ -38,7 +45,7 @@ class VehicleProperties:
 
     def hover_thrust(self) -> np.ndarray:
         """λ = B⁻¹ [0, 0, m g, 0, 0, 0] (N per rotor) at level hover."""
-        wrench = np.array([0.0, 0.0, self.mass * GRAVITY, 0.0, 0.0, 0.0])
+        wrench = np.array([0.0, 0.0, self.mass * self.gravity, 0.0, 0.0, 0.0])
         return np.linalg.solve(self.allocation_matrix, wrench)
 
     def arm_length(self) -> float:
@@ -134,6 +141,9 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
     lagged = model.actuator_dyntype[ids] != mujoco.mjtDyn.mjDYN_NONE
     time_constant = float(model.actuator_dynprm[ids[0], 0]) if lagged[0] else 0.0
     positions, axes = rotor_frames(model)
+    gravity = np.asarray(model.opt.gravity, dtype=float)
+    if gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] > 0.0:
+        raise ValueError(f"gravity must point along −z of the world, got {gravity.tolist()}")
     return VehicleProperties(
         mass=float(body.mass[0]),
         inertia=inertia,
@@ -144,4 +154,5 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
         actuator_ids=ids,
         rotor_positions=positions,
         rotor_axes=axes,
+        gravity=float(-gravity[2]),
     )

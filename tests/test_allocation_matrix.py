@@ -124,3 +124,19 @@ def test_vehicle_composes_into_an_arena_with_dm_control() -> None:
         physics.data.ctrl[i] = 1.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
         np.testing.assert_allclose(physics.data.qfrc_actuator[:6], own[:, i], atol=1e-9)
+
+
+def test_gravity_is_read_from_the_model() -> None:
+    # On Mars the hover thrust is m g / (6 cos α) with g = 3.71, and it holds the vehicle still there.
+    model = build_model(IDEAL)
+    model.opt.gravity[:] = (0.0, 0.0, -3.71)
+    vehicle = read_vehicle(model)
+    assert vehicle.gravity == 3.71 and vehicle.rotor_count == 6
+    np.testing.assert_allclose(vehicle.hover_thrust(), 2.0 * 3.71 / (6 * math.cos(math.radians(47.0))), rtol=1e-12)
+    data = mujoco.MjData(model)
+    data.ctrl[:] = vehicle.hover_thrust()
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.qacc, 0.0, atol=1e-9)
+    model.opt.gravity[:] = (1.0, 0.0, -9.81)
+    with pytest.raises(ValueError, match="gravity must point along −z"):
+        read_vehicle(model)

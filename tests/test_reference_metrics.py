@@ -1,6 +1,7 @@
 """Every shipped scenario with every allocator gives the metrics recorded in tests/data/reference_metrics.json
-(produced before the batched engine replaced the single-vehicle loop) to 1e-9 relative: the safety net for
-rewrites of the engine. Regenerate the table only for a deliberate change of behaviour, and say so."""
+(produced before the batched engine replaced the single-vehicle loop) to 1e-9 relative (1e-12 absolute for
+figures that are zero but for round-off): the safety net for rewrites of the engine. Regenerate the table only
+for a deliberate change of behaviour, and say so."""
 
 import json
 import math
@@ -30,7 +31,9 @@ def assert_close(actual: object, expected: object, where: str) -> None:
         if math.isnan(expected):
             assert math.isnan(actual), where
         else:
-            assert actual == pytest.approx(expected, rel=1e-9, abs=1e-15), where
+            # 1e-12 absolute: metrics that are zero but for round-off (a hover's attitude RMS, ≈1e-14 deg) differ
+            # in their round-off only when a summation or the angle wrapping changes.
+            assert actual == pytest.approx(expected, rel=1e-9, abs=1e-12), where
 
 
 @pytest.mark.parametrize("run", sorted(TABLE))
