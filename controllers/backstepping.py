@@ -30,7 +30,7 @@ def _as_gain(name: str, value: float | tuple[float, float, float]) -> np.ndarray
 
 @dataclass(frozen=True)
 class BacksteppingGains:
-    """Diagonal gains K₁…K₄ (a scalar or three per-axis values each). Defaults from control.md."""
+    """Diagonal gains K₁…K₄ (a scalar or three per-axis values each). Defaults from docs/equations.md."""
 
     k1: float | tuple[float, float, float] = 2.0
     k2: float | tuple[float, float, float] = 8.0
@@ -161,6 +161,9 @@ class BacksteppingController:
     """
 
     name = "backstepping"
+    #: The tracking errors `compute` writes, in order (name, width): e_x, e₁ = u₁ − v, e_η, e₂ = u₂ − ω.
+    error_fields = (("position_error", 3), ("velocity_error", 3), ("attitude_error", 3),
+                    ("angular_velocity_error", 3))
 
     def __init__(
         self,

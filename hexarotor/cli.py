@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
+from hexarotor.events import MAX_PER_KIND
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
 from hexarotor.outputs import Outputs, plan_outputs, write_json
 from hexarotor.plugins import plugins
@@ -116,7 +117,7 @@ def _events_text(summary: dict) -> str:
     hidden = len(shown) - len(lines) + sum(summary.get("events_omitted", {}).values())
     if hidden:
         lines.append(f"  … and {hidden} more (every event is in the recording; the summary keeps the first "
-                     "of each kind)")
+                     f"{MAX_PER_KIND} of each kind)")
     return "\n".join(lines)
 
 

@@ -9,7 +9,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: (name, width) of every logged quantity, in row order; `allocator_state` has the allocator's width.
+#: (name, width) of the controller's tracking errors, as the default controller (backstepping) declares them; a
+#: controller names its own with `error_fields`, and they take this place in the row.
+DEFAULT_ERROR_FIELDS: tuple[tuple[str, int], ...] = (
+    ("position_error", 3),  # e_x = X_d − X (controller's view)
+    ("velocity_error", 3),  # e₁ = u₁ − v
+    ("attitude_error", 3),  # e_η = η_d − η, yaw wrapped
+    ("angular_velocity_error", 3),  # e₂ = u₂ − ω
+)
+
+#: (name, width) of every logged quantity, in row order (the controller's error fields stand where
+#: DEFAULT_ERROR_FIELDS are); `allocator_state` has the allocator's width.
 FIELDS: tuple[tuple[str, int], ...] = (
     ("time", 1),  # s
     ("position", 3),  # world, m
@@ -22,10 +32,7 @@ FIELDS: tuple[tuple[str, int], ...] = (
     ("reference_attitude", 3),
     ("reference_attitude_rate", 3),
     ("reference_attitude_acceleration", 3),
-    ("position_error", 3),  # e_x = X_d − X (controller's view)
-    ("velocity_error", 3),  # e₁ = u₁ − v
-    ("attitude_error", 3),  # e_η = η_d − η, yaw wrapped
-    ("angular_velocity_error", 3),  # e₂ = u₂ − ω
+    *DEFAULT_ERROR_FIELDS,
     ("wrench_desired", 6),  # W_des = [F; M], N and N·m
     ("wrench_delivered", 6),  # B · delivered thrust
     ("thrust_command", 6),  # allocator output before limits, N
@@ -41,19 +48,25 @@ FIELDS: tuple[tuple[str, int], ...] = (
 # Contiguous groups the control step writes in place (their order in FIELDS is relied on).
 STATE_FIELDS = ("position", "velocity", "attitude", "angular_velocity")
 REFERENCE_FIELDS = tuple(name for name, _ in FIELDS if name.startswith("reference_"))
-ERROR_FIELDS = ("position_error", "velocity_error", "attitude_error", "angular_velocity_error")
 
 
 @dataclass(frozen=True)
 class LogLayout:
-    """Column slices of a log row; `allocator_state_size` extra columns hold the allocator's parameters."""
+    """Column slices of a log row; `allocator_state_size` extra columns hold the allocator's parameters and
+    `error_fields` are the controller's own tracking-error columns."""
 
     allocator_state_size: int = 0
+    error_fields: tuple[tuple[str, int], ...] = DEFAULT_ERROR_FIELDS
     columns: dict[str, slice] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        default = {name for name, _ in DEFAULT_ERROR_FIELDS}
+        before = [f for f in FIELDS if f[0] not in default][: FIELDS.index(DEFAULT_ERROR_FIELDS[0])]
+        after = [f for f in FIELDS if f[0] not in default][len(before):]
         columns, start = {}, 0
-        for name, width in (*FIELDS, ("allocator_state", self.allocator_state_size)):
+        for name, width in (*before, *self.error_fields, *after, ("allocator_state", self.allocator_state_size)):
+            if name in columns:
+                raise ValueError(f"log column {name!r} is declared twice (a controller's error field?)")
             columns[name] = slice(start, start + width)
             start += width
         object.__setattr__(self, "columns", columns)

@@ -208,6 +208,8 @@ def parse_scenario(
         raise ScenarioError(f"{where}: not a scenario: arrays or tables nested too deeply") from None
     top = {k: v for k, v in document.items() if k not in (*SECTIONS, "faults")}
     top_fields = TOP if duration is None else {**TOP, "duration": replace(TOP["duration"], default=duration)}
+    if duration is None and "duration" not in top:
+        check.fail("duration", f"missing; must be {TOP['duration'].describe()} (s), in the file or as --duration")
     v = check.section(top, "", top_fields, tables=(*SECTIONS, "[faults]"))
     if duration is not None:
         v["duration"] = check.value(duration, "--duration", TOP["duration"])

@@ -16,11 +16,11 @@ from numba import njit
 
 from hexarotor.actuation import apply_thrust
 from hexarotor.controllers.allocation.base import Allocator
-from hexarotor.controllers.backstepping import BacksteppingController
+from hexarotor.controllers.controller import Controller
 from hexarotor.disturbances import Disturbance, NoDisturbance
 from hexarotor.events import Event, EventRecord
 from hexarotor.faults import FaultSchedule
-from hexarotor.log import ERROR_FIELDS, REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
+from hexarotor.log import DEFAULT_ERROR_FIELDS, REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import Metrics, MetricsAccumulator
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.references import Reference
@@ -88,8 +88,8 @@ class LogSink(Protocol):
 class Workspace:
     """One log row, shared in place by the step kernels, plus the scratch they need."""
 
-    def __init__(self) -> None:
-        self.layout = LogLayout()
+    def __init__(self, error_fields: tuple[tuple[str, int], ...] = DEFAULT_ERROR_FIELDS) -> None:
+        self.layout = LogLayout(error_fields=error_fields)
         self.row = np.zeros(self.layout.width)
         for name, columns in self.layout.columns.items():
             setattr(self, name, self.row[columns])
@@ -97,7 +97,7 @@ class Workspace:
         self.reference = self.row[self.layout.span(REFERENCE_FIELDS)]
         self.position_reference = self.reference[0:9]
         self.attitude_reference = self.reference[9:18]
-        self.errors = self.row[self.layout.span(ERROR_FIELDS)]
+        self.errors = self.row[self.layout.span(name for name, _ in error_fields)]
         self.measured_state = np.zeros(12)
         self.rotation = np.zeros((3, 3))
         self.adaptation_signal = np.zeros(6)
@@ -151,7 +151,7 @@ class Simulation:
     """One closed-loop run of the vehicle in `model` (each run needs its own model: faults edit its gains)."""
 
     model: mujoco.MjModel
-    controller: BacksteppingController
+    controller: Controller
     allocator: Allocator
     position_reference: Reference
     attitude_reference: Reference
@@ -179,7 +179,10 @@ class Simulation:
                 f"duration {self.settings.duration:g} s is shorter than one control period "
                 f"({self.control_period:g} s at {self.settings.control_rate:g} Hz)"
             )
-        self.layout = LogLayout(self.allocator.internal_state().size)
+        error_fields = getattr(self.controller, "error_fields", DEFAULT_ERROR_FIELDS)
+        if self.workspace.layout.error_fields != error_fields:  # the controller names its own error columns
+            self.workspace = Workspace(error_fields)
+        self.layout = LogLayout(self.allocator.internal_state().size, error_fields)
         if getattr(self.allocator, "knows_effectiveness", False):  # the oracle: the true Λ, as injected
             self.allocator.observe_effectiveness(self.workspace.effectiveness)
         if not self.disturbance.constant:
@@ -348,7 +351,7 @@ class Simulation:
                     flush()
                 if not error <= limit:
                     status = "diverged"
-                    emit(t, "diverged", f"position error {error:.3g} m exceeds the limit of {limit:g} m")
+                    emit(t, "diverged", f"position error {error:.6g} m exceeds the limit of {limit:g} m")
                     break
                 if progress is not None and steps_done % report_every == 0:
                     progress(steps_done / self.steps)

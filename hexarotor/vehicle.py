@@ -114,7 +114,7 @@ def allocation_matrix(model: mujoco.MjModel) -> np.ndarray:
 
 
 def allocation_matrix_formula(arm_length: float, tilt: float, drag_coefficient: float) -> np.ndarray:
-    """B from control.md: column i = [zᵢ; pᵢ × zᵢ − σᵢγzᵢ], zᵢ = cos α e₃ + σᵢ sin α tᵢ (tilt α in rad)."""
+    """B from docs/equations.md: column i = [zᵢ; pᵢ × zᵢ − σᵢγzᵢ], zᵢ = cos α e₃ + σᵢ sin α tᵢ (tilt α in rad)."""
     matrix = np.zeros((6, ROTOR_COUNT))
     for column in range(ROTOR_COUNT):
         psi = column * math.pi / 3.0

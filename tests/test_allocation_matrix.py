@@ -1,4 +1,4 @@
-"""B read from the compiled model against the wrench MuJoCo applies, the formula of control.md, and hover."""
+"""B read from the compiled model against the wrench MuJoCo applies, the formula of docs/equations.md, and hover."""
 
 import math
 from dataclasses import replace
@@ -53,7 +53,7 @@ def test_b_equals_the_formula(overrides: VehicleOverrides) -> None:
 def test_b_has_full_rank_and_the_documented_conditioning() -> None:
     matrix = read_vehicle(build_model()).allocation_matrix
     assert np.linalg.matrix_rank(matrix) == 6
-    # control.md: at 47 deg the length-normalised B is best conditioned, cond ≈ 1.33.
+    # docs/equations.md: at 47 deg the length-normalised B is best conditioned, cond ≈ 1.33.
     normalised = np.diag([1, 1, 1, 1 / 0.25, 1 / 0.25, 1 / 0.25]) @ matrix
     assert np.linalg.cond(normalised) == pytest.approx(1.33, abs=0.01)
     vehicle = read_vehicle(build_model())

@@ -100,7 +100,7 @@ def test_model_json(capsys: pytest.CaptureFixture) -> None:
     report = json.loads(capsys.readouterr().out)
     assert len(report["B"]) == 6 and all(len(row) == 6 for row in report["B"])
     assert report["hover_thrust_n"] == pytest.approx([4.7947] * 6, abs=1e-4)
-    assert report["condition_number_normalized"] == pytest.approx(1.33, abs=0.01)  # the design note's value at 47°
+    assert report["condition_number_normalized"] == pytest.approx(1.33, abs=0.01)  # docs/equations.md: 1.33 at 47°
     assert report["effectiveness_floor"] == pytest.approx([0.47947] * 6, abs=1e-5)
     assert main(["model", "--tilt-deg", "30", "--arm-length", "0.3"]) == 0
     assert "condition number" in capsys.readouterr().out

@@ -12,7 +12,8 @@ from hexarotor.setup import build_simulation
 
 GAIN = 1.0
 # Ideal actuators (the proof's assumptions), a large initial attitude error and weak attitude gains: the
-# conditions under which control.md shows the T e_η erratum raising V (K₄ ≥ 0.05 keeps integration error small).
+# conditions under which the reference simulation (docs/equations.md) shows the T e_η erratum raising V
+# (K₄ ≥ 0.05 keeps integration error small).
 SCENARIO = f"""
 duration = 4.0
 [vehicle]

@@ -113,3 +113,21 @@ def test_the_oracle_sees_the_fault_when_its_simulation_is_built_by_hand() -> Non
     np.testing.assert_array_equal(keep.log.effectiveness_estimate[-1], [1, 0.5, 1, 1, 1, 1])
     np.testing.assert_allclose(keep.log.thrust_delivered[-1], keep.log.thrust_command[-1] * keep.log.effectiveness[-1],
                                rtol=1e-12)
+
+
+def test_the_log_carries_the_controllers_own_error_columns() -> None:
+    from hexarotor.controllers.backstepping import BacksteppingController
+
+    class Renamed(BacksteppingController):
+        error_fields = (("e_x", 3), ("e_1", 3), ("e_eta", 3), ("e_2", 3))
+
+    simulation = build_simulation(scenario_from(HOVER))
+    controller = simulation.controller
+    renamed = replace(simulation, controller=Renamed(controller.mass, controller.inertia, controller.gains))
+    default, own = KeepLog(), KeepLog()
+    simulation.run([default])
+    renamed.run([own])
+    assert "e_x" in own.log.layout.columns and "position_error" not in own.log.layout.columns
+    np.testing.assert_array_equal(own.log.e_x, default.log.position_error)
+    np.testing.assert_array_equal(own.log.e_2, default.log.angular_velocity_error)
+    np.testing.assert_array_equal(own.log.wrench_desired, default.log.wrench_desired)

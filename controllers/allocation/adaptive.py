@@ -1,4 +1,4 @@
-"""Adaptive control allocation of the thesis (control.md): λ = (B⁻¹ + Θ̂) W_des, Θ̂̇ = δ Bᵀ ξ W_desᵀ, Θ̂(0) = 0.
+"""Adaptive control allocation of the thesis (docs/equations.md): λ = (B⁻¹ + Θ̂) W_des, Θ̂̇ = δ Bᵀ ξ W_desᵀ, Θ̂(0) = 0.
 
 With the true effectiveness Λ, Θ* = (Λ⁻¹ − I)B⁻¹ and Θ̃ = Θ̂ − Θ*, V = V₀ + (1/2δ) tr(Θ̃ᵀΛΘ̃) is non-increasing
 for a constant fault. Read-out of the effectiveness: Λ̂ᵢ = 1 / ((B⁻¹ + Θ̂)B)ᵢᵢ.
