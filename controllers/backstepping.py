@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .kernel import KernelSpec
 from .kinematics import (
     body_rate_matrix,
     body_rate_matrix_derivative,
@@ -153,6 +154,18 @@ def backstepping_wrench(
     return v0
 
 
+@njit(cache=True)
+def backstepping_kernel(
+    measured: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
+    adaptation_signal_out: np.ndarray, errors_out: np.ndarray,
+) -> float:
+    """The controller stage kernel. p = [m, J (9, row-major), K₁, K₂, K₃, K₄ (3 each), g, 1 if Tᵀe_η else 0]."""
+    return backstepping_wrench(
+        measured, rotation, reference, p[10:13], p[13:16], p[16:19], p[19:22], p[0], p[1:10].reshape((3, 3)),
+        p[22], p[23] > 0.5, wrench_out, adaptation_signal_out, errors_out,
+    )
+
+
 class BacksteppingController:
     """Backstepping position + attitude controller for a fully actuated vehicle of mass m (kg), inertia J (kg·m²),
     under gravity g (m/s², the model's: 9.81 by default).
@@ -186,6 +199,12 @@ class BacksteppingController:
         self._k2 = _as_gain("k2", gains.k2)
         self._k3 = _as_gain("k3", gains.k3)
         self._k4 = _as_gain("k4", gains.k4)
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernel and this controller's parameter row."""
+        parameters = np.concatenate([[self.mass], self.inertia.ravel(), self._k1, self._k2, self._k3, self._k4,
+                                     [self.gravity, 0.0 if self.thesis_cross_term else 1.0]])
+        return KernelSpec(backstepping_kernel, parameters)
 
     def compute(
         self,

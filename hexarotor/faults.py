@@ -52,6 +52,14 @@ def effectiveness_at(
 
 
 @njit(cache=True)
+def fault_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
+    """Λ(t) (6) from a flat fault table p = [n, targets (6n, row-major), starts (n), ramps (n), ends (n)]."""
+    n = int(p[0])
+    effectiveness_at(t, p[1 : 1 + 6 * n].reshape((n, ROTORS)), p[1 + 6 * n : 1 + 7 * n],
+                     p[1 + 7 * n : 1 + 8 * n], p[1 + 8 * n : 1 + 9 * n], out)
+
+
+@njit(cache=True)
 def inject_effectiveness(
     t: float, targets: np.ndarray, starts: np.ndarray, ramps: np.ndarray, ends: np.ndarray,
     actuator_ids: np.ndarray, effectiveness_out: np.ndarray, actuator_gainprm: np.ndarray,
@@ -89,6 +97,11 @@ class FaultSchedule:
     def first_start(self) -> float | None:
         """Start time (s) of the earliest fault, None without faults."""
         return min((f.start for f in self.faults), default=None)
+
+    def kernel_parameters(self) -> np.ndarray:
+        """The flat table `fault_kernel` reads."""
+        targets, starts, ramps, ends = self._table
+        return np.concatenate([[len(self.faults)], targets.ravel(), starts, ramps, ends])
 
     def effectiveness(self, t: float) -> np.ndarray:
         """Λ(t), 6 values."""

@@ -11,6 +11,8 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
+from hexarotor.controllers.kernel import KernelSpec
+
 
 class Reference(Protocol):
     """A smooth (or piecewise constant) reference signal of three components."""
@@ -45,6 +47,19 @@ def step_reference(t: float, times: np.ndarray, values: np.ndarray, out: np.ndar
         out[6 + i] = 0.0
 
 
+@njit(cache=True)
+def sinusoid_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
+    """The reference stage kernel of `Sinusoid`: p = [A, 2πf, φ, offset] (3 each)."""
+    sinusoid_reference(t, p[0:3], p[3:6], p[6:9], p[9:12], out)
+
+
+@njit(cache=True)
+def steps_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
+    """The reference stage kernel of `Steps`: p = [n, times (n, the first −inf), values (3n, row-major)]."""
+    n = int(p[0])
+    step_reference(t, p[1 : 1 + n], p[1 + n : 1 + 4 * n].reshape((n, 3)), out)
+
+
 def _vector(value: tuple[float, ...] | np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)))
 
@@ -69,6 +84,10 @@ class Sinusoid:
         """Write [value, rate, acceleration] at t (s)."""
         amplitude, angular_frequency, phase, offset = self._arrays
         sinusoid_reference(t, amplitude, angular_frequency, phase, offset, out)
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernel and parameters."""
+        return KernelSpec(sinusoid_kernel, np.concatenate(self._arrays))
 
 
 def hover(position: tuple[float, float, float]) -> Sinusoid:
@@ -111,3 +130,8 @@ class Steps:
         """Write [value, 0, 0] at t (s)."""
         times, values = self._arrays
         step_reference(t, times, values, out)
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernel and parameters."""
+        times, values = self._arrays
+        return KernelSpec(steps_kernel, np.concatenate([[times.size], times, values.ravel()]))

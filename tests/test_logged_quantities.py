@@ -11,11 +11,10 @@ from conftest import KeepLog, scenario_from
 from test_recording import Recorded, assert_closed
 
 from hexarotor.actuation import apply_thrust
-from hexarotor.log import LogChunk, LogLayout
+from hexarotor.log import LogChunk
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.recording import POSE_RATE, Recording
 from hexarotor.setup import build_simulation
-from hexarotor.simulation import ROW_OFFSET_FIELDS, complete_row
 
 GAIN = 0.5
 # From the ground to 1 m (the rotors saturate at the start), a fault at 0.2 s, adaptive allocation, Euler
@@ -41,24 +40,31 @@ start = 0.2
 
 
 class MujocoAtEachStep(KeepLog):
-    """Keeps the log (one-row chunks) and, with each row, what MuJoCo's data holds after that control step."""
+    """Keeps the log (one-row chunks) and, with each row, what MuJoCo's data holds after that control step (the
+    engine hands each row over right after the physics step it describes)."""
+
+    NAMES = (("force", "actuator_force"), ("qfrc", "qfrc_actuator"), ("xmat", "xmat"), ("xpos", "xpos"),
+             ("xquat", "xquat"))
 
     def __init__(self, simulation) -> None:
         super().__init__()
-        self.data = simulation.data
         self.body = simulation.model.body(VEHICLE_BODY).id
         self.ids = simulation.vehicle.actuator_ids
-        self.captured: dict[str, list] = {"force": [], "qfrc": [], "xmat": [], "xpos": [], "xquat": []}
+        self.captured: dict[str, list] = {name: [] for name, _ in self.NAMES}
+
+    def attach(self, batch, vehicle: int) -> None:
+        self.vehicle = vehicle
+        self.bound = {name: batch.bind(field) for name, field in self.NAMES}
 
     def add(self, chunk: LogChunk) -> None:
         assert chunk.rows == 1
         super().add(chunk)
-        data = self.data
-        self.captured["force"].append(data.actuator_force[self.ids].copy())
-        self.captured["qfrc"].append(data.qfrc_actuator[:6].copy())
-        self.captured["xmat"].append(data.xmat[self.body].reshape(3, 3).copy())
-        self.captured["xpos"].append(data.xpos[self.body].copy())
-        self.captured["xquat"].append(data.xquat[self.body].copy())
+        bound, v, body = self.bound, self.vehicle, self.body
+        self.captured["force"].append(bound["force"][v, self.ids].copy())
+        self.captured["qfrc"].append(bound["qfrc"][v, :6].copy())
+        self.captured["xmat"].append(bound["xmat"][v, body].reshape(3, 3).copy())
+        self.captured["xpos"].append(bound["xpos"][v, body].copy())
+        self.captured["xquat"].append(bound["xquat"][v, body].copy())
 
     def array(self, name: str) -> np.ndarray:
         return np.array(self.captured[name])
@@ -166,27 +172,3 @@ def test_apply_thrust_known_answer() -> None:
         ctrl[:] = -7.0
         assert apply_thrust(np.array([1.0, 1.0, bad, 1.0, 1.0, 1.0]), low, high, ids, ctrl, saturated) == -1
         assert (ctrl == -7.0).all()  # nothing written for a non-finite command
-
-
-def test_complete_row_known_answer() -> None:
-    rng = np.random.default_rng(2)
-    layout = LogLayout(4)
-    row = np.zeros(layout.width - 4)
-    row[layout.columns["position"]] = (1.0, 2.0, 2.0)
-    row[layout.columns["reference_position"]] = (4.0, 6.0, 2.0)  # |X_d − X| = 5
-    matrix = rng.normal(size=(6, 6))  # not symmetric: B and Bᵀ differ
-    force = rng.normal(size=8)
-    ids = np.array([7, 1, 3, 0, 5, 2])
-    state = np.array([1.0, 2.0, 2.0, 4.0])  # Frobenius norm 5
-    chunk = np.zeros((3, layout.width))
-    offsets = np.array([layout.columns[name].start for name in ROW_OFFSET_FIELDS], dtype=np.int64)
-    error = complete_row(row, offsets, 1.25, matrix, force, ids, 3.0, 0.5, state, chunk, 1)
-    assert error == pytest.approx(5.0, rel=1e-15)
-    assert row[layout.columns["time"]][0] == 1.25
-    np.testing.assert_array_equal(row[layout.columns["thrust_delivered"]], force[ids])
-    np.testing.assert_allclose(row[layout.columns["wrench_delivered"]], matrix @ force[ids], rtol=1e-14)
-    assert row[layout.columns["lyapunov_baseline"]][0] == 3.0 and row[layout.columns["lyapunov"]][0] == 3.5
-    assert row[layout.columns["adaptation_norm"]][0] == pytest.approx(5.0, rel=1e-15)
-    np.testing.assert_array_equal(chunk[1, : row.size], row)
-    np.testing.assert_array_equal(chunk[1, row.size:], state)
-    assert not chunk[0].any() and not chunk[2].any()

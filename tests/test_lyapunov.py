@@ -7,7 +7,6 @@ import numpy as np
 from conftest import KeepLog, scenario_from
 
 from hexarotor.controllers.allocation import AdaptiveAllocator
-from hexarotor.controllers.allocation.adaptive import adaptive_allocate
 from hexarotor.setup import build_simulation
 
 GAIN = 1.0
@@ -42,11 +41,13 @@ TOLERANCE = 1e-5  # largest allowed increase of V per step, relative to V(0)
 
 
 class FlippedAdaptive(AdaptiveAllocator):
-    """The adaptive law with the sign of Θ̂̇ flipped (a wrong law the test must catch)."""
+    """The adaptive law with the sign of Θ̂̇ flipped (a wrong law the test must catch): its kernel runs with −δ."""
 
-    def allocate(self, wrench_desired, adaptation_signal, dt, thrust_out, estimate_out) -> None:
-        adaptive_allocate(self.allocation_matrix, self.allocation_inverse, self.theta, wrench_desired,
-                          adaptation_signal, -self.gain * dt, thrust_out, estimate_out)
+    def kernel(self):
+        spec = super().kernel()
+        parameters = spec.parameters.copy()
+        parameters[72] = -self.gain  # [B, B⁻¹, δ]
+        return replace(spec, parameters=parameters)
 
 
 def lyapunov_from_log(simulation, log) -> np.ndarray:

@@ -6,9 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
+from numba import njit
 
 from hexarotor import plugins as registry
 from hexarotor.controllers.allocation import NominalAllocator, OracleAllocator
+from hexarotor.controllers.allocation.base import no_energy
+from hexarotor.controllers.allocation.nominal import nominal_kernel
+from hexarotor.controllers.kernel import KernelSpec
 from hexarotor.plugins import Plugin, options_fields, plugins, register
 from hexarotor.scenario import parse_scenario
 from hexarotor.schema import Field, ScenarioError
@@ -27,6 +31,14 @@ type = "nominal"
 """
 
 
+@njit(cache=True)
+def scaled_kernel(wrench, xi, dt, p, state, effectiveness, thrust_out, estimate_out) -> None:
+    """The allocation stage kernel of ScaledNominal: p = [factor, B⁻¹ (36)]."""
+    nominal_kernel(wrench, xi, dt, p[1:], state, effectiveness, thrust_out, estimate_out)
+    for i in range(thrust_out.shape[0]):
+        thrust_out[i] *= p[0]
+
+
 class ScaledNominal(NominalAllocator):
     """A deliberately simple new allocator: nominal thrusts times a factor."""
 
@@ -39,6 +51,10 @@ class ScaledNominal(NominalAllocator):
     def allocate(self, wrench_desired, adaptation_signal, dt, thrust_out, estimate_out) -> None:
         super().allocate(wrench_desired, adaptation_signal, dt, thrust_out, estimate_out)
         thrust_out *= self.factor
+
+    def kernel(self) -> KernelSpec:
+        parameters = np.concatenate([[self.factor], self.allocation_inverse.ravel()])
+        return KernelSpec(scaled_kernel, parameters, energy=no_energy)
 
 
 def test_a_new_plugin_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -164,29 +164,40 @@ def test_divergence_leaves_a_closed_recording(tmp_path: Path) -> None:
 
 
 def test_an_exception_leaves_a_closed_recording(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    real = cli.build_simulation
+    class BrokenSink:
+        """A log sink that fails on the second chunk (after 10 000 rows)."""
 
-    def failing(scenario):
-        simulation = real(scenario)
-        allocate, calls = simulation.allocator.allocate, [0]
+        def __init__(self) -> None:
+            self.chunks = 0
 
-        def allocate_then_fail(*args) -> None:
-            calls[0] += 1
-            if calls[0] > 7500:
-                raise RuntimeError("allocator broke")
-            allocate(*args)
+        def add(self, chunk) -> None:
+            self.chunks += 1
+            if self.chunks == 2:
+                raise RuntimeError("sink broke")
 
-        simulation.allocator.allocate = allocate_then_fail
-        return simulation
+        def event(self, event) -> None:
+            pass
 
-    monkeypatch.setattr(cli, "build_simulation", failing)
+    real = cli._fly
+
+    def fly_with_a_broken_sink(scenario, recording):
+        simulation = build_simulation(scenario)
+        recorder = recording.run(scenario.allocation, simulation.model, scenario.control_rate)
+        try:
+            simulation.run([recorder, BrokenSink()])
+        except BaseException as error:
+            recorder.fail(error)
+            raise
+        return real(scenario, recording)
+
+    monkeypatch.setattr(cli, "_fly", fly_with_a_broken_sink)
     rrd = tmp_path / "e.rrd"
-    with pytest.raises(RuntimeError, match="allocator broke"):
+    with pytest.raises(RuntimeError, match="sink broke"):
         cli.main(["run", "hover", "--rrd", str(rrd), "--summary", str(tmp_path / "e.json")])
     assert_closed(rrd)
     recorded = Recorded(rrd)
-    assert recorded.rows("/runs/nominal/plots/position") == 7500
-    assert recorded.events("/runs/nominal")[-1] == "error: RuntimeError: allocator broke"
+    assert recorded.rows("/runs/nominal/plots/position") == 10000  # the recorder had the chunk the sink broke on
+    assert recorded.events("/runs/nominal")[-1] == "error: RuntimeError: sink broke"
 
 
 def test_no_record_writes_no_recording(tmp_path: Path) -> None:

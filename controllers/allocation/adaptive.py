@@ -7,6 +7,8 @@ for a constant fault. Read-out of the effectiveness: Λ̂ᵢ = 1 / ((B⁻¹ + Θ
 import numpy as np
 from numba import njit
 
+from ..kernel import KernelSpec
+
 
 @njit(cache=True)
 def adaptive_allocate(
@@ -57,6 +59,22 @@ def parameter_error_energy(
     return total / (2.0 * gain)
 
 
+@njit(cache=True)
+def adaptive_kernel(
+    wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
+    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+) -> None:
+    """The allocation stage kernel. p = [B (36), B⁻¹ (36), δ]; state = Θ̂ (36, row-major)."""
+    adaptive_allocate(p[0:36].reshape((6, 6)), p[36:72].reshape((6, 6)), state[0:36].reshape((6, 6)),
+                      wrench_desired, adaptation_signal, p[72] * dt, thrust_out, estimate_out)
+
+
+@njit(cache=True)
+def adaptive_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray) -> float:
+    """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the kernel's parameters and state."""
+    return parameter_error_energy(state[0:36].reshape((6, 6)), p[36:72].reshape((6, 6)), effectiveness, p[72])
+
+
 class AdaptiveAllocator:
     """The thesis's adaptive allocation with gain δ > 0 (units: 1/(N² s) per unit of ξ; scales with |W_des|²)."""
 
@@ -95,6 +113,11 @@ class AdaptiveAllocator:
     def internal_state(self) -> np.ndarray:
         """Θ̂ flattened row-major (36 values)."""
         return self._theta_view
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernels, parameters [B, B⁻¹, δ] and initial state Θ̂ = 0."""
+        parameters = np.concatenate([self.allocation_matrix.ravel(), self.allocation_inverse.ravel(), [self.gain]])
+        return KernelSpec(adaptive_kernel, parameters, np.zeros(36), adaptive_energy)
 
     def parameter_error_energy(self, effectiveness: np.ndarray) -> float:
         """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the true effectiveness Λ."""

@@ -3,6 +3,13 @@
 from typing import Protocol
 
 import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def no_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray) -> float:
+    """The parameter-error energy of an allocator without adaptive parameters: 0."""
+    return 0.0
 
 
 class Allocator(Protocol):

@@ -3,7 +3,8 @@
 import numpy as np
 from numba import njit
 
-from .base import StatelessAllocator
+from ..kernel import KernelSpec
+from .base import StatelessAllocator, no_energy
 
 
 @njit(cache=True)
@@ -14,6 +15,16 @@ def matrix_vector(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> No
         for j in range(matrix.shape[1]):
             acc += matrix[i, j] * vector[j]
         out[i] = acc
+
+
+@njit(cache=True)
+def nominal_kernel(
+    wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
+    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+) -> None:
+    """The allocation stage kernel: λ = B⁻¹ W_des. p = B⁻¹ (36, row-major)."""
+    matrix_vector(p[0:36].reshape((6, 6)), wrench_desired, thrust_out)
+    estimate_out[:] = np.nan
 
 
 class NominalAllocator(StatelessAllocator):
@@ -33,3 +44,7 @@ class NominalAllocator(StatelessAllocator):
         """λ = B⁻¹ W_des; no estimate (NaN)."""
         matrix_vector(self.allocation_inverse, wrench_desired, thrust_out)
         estimate_out[:] = np.nan
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernel and parameters (B⁻¹)."""
+        return KernelSpec(nominal_kernel, self.allocation_inverse.ravel().copy(), energy=no_energy)

@@ -3,7 +3,8 @@
 import numpy as np
 from numba import njit
 
-from .base import StatelessAllocator
+from ..kernel import KernelSpec
+from .base import StatelessAllocator, no_energy
 
 #: Effectiveness below which a rotor is treated as this small (a lost rotor cannot be inverted).
 EFFECTIVENESS_FLOOR = 1e-6
@@ -19,6 +20,16 @@ def oracle_thrust(
         for j in range(6):
             acc += allocation_inverse[i, j] * wrench_desired[j]
         thrust_out[i] = acc / max(effectiveness[i], EFFECTIVENESS_FLOOR)
+
+
+@njit(cache=True)
+def oracle_kernel(
+    wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
+    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+) -> None:
+    """The allocation stage kernel: λ = Λ⁻¹B⁻¹W_des with the true Λ. p = B⁻¹ (36, row-major)."""
+    oracle_thrust(p[0:36].reshape((6, 6)), effectiveness, wrench_desired, thrust_out)
+    estimate_out[:] = effectiveness
 
 
 class OracleAllocator(StatelessAllocator):
@@ -53,3 +64,7 @@ class OracleAllocator(StatelessAllocator):
         """λ = Λ⁻¹ B⁻¹ W_des; the estimate is the truth."""
         oracle_thrust(self.allocation_inverse, self.effectiveness, wrench_desired, thrust_out)
         estimate_out[:] = self.effectiveness
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernel and parameters (B⁻¹); the engine hands it the true Λ."""
+        return KernelSpec(oracle_kernel, self.allocation_inverse.ravel().copy(), energy=no_energy)

@@ -1,0 +1,95 @@
+"""The batched engine: a vehicle's log is bit for bit the one it flies alone, whatever else is in its batch (other
+faults, allocators, references, seeds), the batch's size and its thread count; a vehicle that diverges stops on
+its own while the others fly on."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import KeepLog, scenario_from
+
+from hexarotor.engine import BatchFlight
+from hexarotor.faults import Fault, FaultSchedule
+from hexarotor.scenario import load_scenario
+from hexarotor.setup import build_simulation
+
+BASE = load_scenario("circle_fault").with_duration(1.5)
+ALLOCATIONS = ("nominal", "adaptive", "oracle")
+
+
+def variant(i: int):
+    """Vehicle i of a mixed batch: its own allocator, fault, initial position and sensor-noise seed."""
+    rng = np.random.default_rng(i)
+    fault = Fault((int(rng.integers(1, 7)),), (float(rng.uniform(0.5, 1.0)),), float(rng.uniform(0.1, 1.0)))
+    scenario = replace(BASE.with_allocation(ALLOCATIONS[i % 3]), faults=FaultSchedule.of([fault]), seed=i,
+                       initial_position=tuple(rng.normal(0.0, 0.2, 3)),
+                       sensor_noise=(0.001,) * 3 + (0.0,) * 9 if i % 2 else (0.0,) * 12)
+    return scenario
+
+
+def fly(scenarios, threads: int = 1):
+    sinks = [[KeepLog()] for _ in scenarios]
+    results = BatchFlight([build_simulation(s) for s in scenarios], threads=threads).run(sinks)
+    return results, [s[0] for s in sinks]
+
+
+def same(a: KeepLog, b: KeepLog) -> bool:
+    return np.array_equal(a.log.data, b.log.data, equal_nan=True) and (
+        [(e.time_s, e.kind, e.message) for e in a.events] == [(e.time_s, e.kind, e.message) for e in b.events])
+
+
+@pytest.fixture(scope="module")
+def alone():
+    return {i: fly([variant(i)])[1][0] for i in (0, 1, 2, 5, 30)}
+
+
+def test_a_vehicle_flies_the_same_alone_and_in_a_mixed_batch(alone) -> None:
+    _, logs = fly([variant(i) for i in range(32)])
+    for i, log in alone.items():
+        assert same(log, logs[i]), i
+
+
+def test_the_thread_count_changes_nothing(alone) -> None:
+    _, logs = fly([variant(i) for i in range(8)], threads=2)
+    for i in (0, 1, 2, 5):
+        assert same(alone[i], logs[i]), i
+
+
+def test_a_batch_of_256_flies_each_vehicle_as_alone(alone) -> None:
+    scenarios = [replace(variant(i), duration=0.3) for i in range(256)]
+    _, logs = fly(scenarios, threads=2)
+    for i in (0, 5, 30):
+        short = fly([replace(variant(i), duration=0.3)])[1][0]
+        assert same(short, logs[i]), i
+    assert all(log.log.data.shape[0] == 300 for log in logs)
+
+
+def test_compare_is_one_batch_with_the_logs_of_three_single_runs() -> None:
+    _, together = fly([BASE.with_allocation(a) for a in ALLOCATIONS])
+    for allocation, log in zip(ALLOCATIONS, together, strict=True):
+        assert same(fly([BASE.with_allocation(allocation)])[1][0], log), allocation
+
+
+def test_a_diverging_vehicle_stops_alone() -> None:
+    lose_two = scenario_from('duration = 1.5\n[simulation]\ndivergence_limit = 0.2\n[initial]\nposition = [0, 0, 1]\n'
+                             '[reference]\ntype = "hover"\nposition = [0, 0, 1]\n[allocation]\ntype = "nominal"\n'
+                             '[[faults]]\nrotors = [1, 2]\neffectiveness = 0.0\nstart = 0.2\n')
+    healthy = BASE.with_allocation("adaptive")
+    results, logs = fly([healthy, lose_two, healthy])
+    assert [r.status for r in results] == ["completed", "diverged", "completed"]
+    assert results[1].steps < 1500 and results[0].steps == results[2].steps == 1500
+    assert same(logs[0], logs[2]) and same(logs[0], fly([healthy])[1][0])
+    assert logs[1].log.data.shape[0] == results[1].steps
+    assert [e.kind for e in results[1].events][-2:] == ["diverged", "run_end"]
+
+
+def test_vehicles_of_different_durations_each_fly_their_own() -> None:
+    results, logs = fly([BASE.with_duration(0.4), BASE.with_duration(1.0)])
+    assert [r.steps for r in results] == [400, 1000]
+    assert np.array_equal(logs[0].log.data, logs[1].log.data[:400], equal_nan=True)
+
+
+def test_a_batch_refuses_vehicles_of_different_physics() -> None:
+    heavy = replace(BASE, vehicle=replace(BASE.vehicle, mass=3.0))
+    with pytest.raises(ValueError, match="share their model's physics"):
+        BatchFlight([build_simulation(BASE), build_simulation(heavy)])
