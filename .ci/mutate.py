@@ -166,8 +166,13 @@ def copy_tree(destination: Path) -> Path:
 
 def pytest_passes(tree: Path, targets: list[str]) -> tuple[bool, str]:
     # PYTHONPATH: tests that start `python -m hexarotor` in another folder must import the mutated copy too.
+    # XDG_CACHE_HOME: the engine's generated kernels of the copy, apart from the user's.
     environment = {**os.environ, "HEXAROTOR_SKIP_WHEEL_TEST": "1", "PYTHONDONTWRITEBYTECODE": "1",
-                   "PYTHONPATH": str(tree)}
+                   "PYTHONPATH": str(tree), "XDG_CACHE_HOME": str(tree / ".cache")}
+    # numba's cache checks only a function's own file: a kernel calling a mutated function in another file would
+    # keep its old machine code. Every run starts without compiled kernels.
+    for cached in [*tree.rglob("*.nbi"), *tree.rglob("*.nbc")]:
+        cached.unlink()
     done = subprocess.run([sys.executable, "-m", "pytest", *PYTEST, *targets], cwd=tree, env=environment,
                           capture_output=True, text=True, timeout=1800)
     lines = done.stdout.splitlines()

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hexarotor.engine import BatchFlight
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.events import MAX_PER_KIND
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
@@ -45,25 +46,27 @@ def _progress(label: str):
     return report
 
 
-def _fly(scenario: Scenario, recording: "Recording | None") -> tuple[RunResult, dict]:
-    """Run one scenario (recording it if asked) and return its result and JSON summary."""
-    label = f"{scenario.name} / {scenario.allocation}"
+def _fly(scenarios: list[Scenario], recording: "Recording | None") -> tuple[list[RunResult], list[dict]]:
+    """Fly the scenarios as one batch (one vehicle each, recording each into its subtree if asked); return their
+    results and JSON summaries, in order."""
+    label = f"{scenarios[0].name} / {', '.join(s.allocation for s in scenarios)}"
     progress = _progress(label)
-    simulation = build_simulation(scenario)
-    recorder = recording.run(scenario.allocation, simulation.model, scenario.control_rate) if recording else None
+    simulations = [build_simulation(scenario) for scenario in scenarios]
+    recorders = [recording.run(scenario.allocation, simulation.model, scenario.control_rate)
+                 for scenario, simulation in zip(scenarios, simulations, strict=True)] if recording else []
     try:
-        result = simulation.run(sinks=[recorder] if recorder else [], progress=progress)
+        results = BatchFlight(simulations).run([[r] for r in recorders] or [[] for _ in scenarios], progress)
     except BaseException as error:
-        if recorder is not None:
+        for recorder in recorders:
             recorder.fail(error)
         raise
     finally:
         if progress is not None:
             print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
-    summary = run_summary(scenario, result)
-    if recorder is not None:
+    summaries = [run_summary(scenario, result) for scenario, result in zip(scenarios, results, strict=True)]
+    for recorder, summary in zip(recorders, summaries, strict=False):  # no recorders without a recording
         recorder.finish(summary)
-    return result, summary
+    return results, summaries
 
 
 def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> "Recording | None":
@@ -122,11 +125,10 @@ def _events_text(summary: dict) -> str:
 
 
 def _warm_up(scenarios: list[Scenario]) -> float:
-    """Compile (or load from the cache) the numba kernels of every allocator about to fly, by flying each for two
-    control steps, so that the wall times reported afterwards are the flights' own. Returns seconds taken."""
+    """Compile (or load from the cache) the batch's step kernel by flying the same batch for two control steps, so
+    that the wall times reported afterwards are the flights' own. Returns seconds taken."""
     start = time.perf_counter()
-    for scenario in scenarios:
-        build_simulation(scenario.with_duration(2.0 / scenario.control_rate)).run()
+    BatchFlight([build_simulation(s.with_duration(2.0 / s.control_rate)) for s in scenarios]).run()
     return time.perf_counter() - start
 
 
@@ -175,7 +177,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     # The summary is written and shown before the recording closes: a viewer that cannot be reached must not
     # cost the user the run.
     with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
-        result, summary = _fly(scenario, recording)
+        (result,), (summary,) = _fly([scenario], recording)
         written = _report(outputs, summary, scenario, _table([summary]), startup, _events_text(summary))
     return _exit_code([result]) or written
 
@@ -193,16 +195,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     scenario = _prepare(args)
     variants = [scenario.with_allocation(name) for name in names]
     outputs, startup = _flight_plan(args, variants, scenario.name + "-compare")
-    results, summaries = [], []
     with _recording(scenario, names, outputs) or nullcontext() as recording:
-        for variant in variants:
-            if STOP.requested:  # stopped between two flights: the next one is not started
-                break
-            result, summary = _fly(variant, recording)
-            results.append(result)
-            summaries.append(summary)
-            if result.status in STOPPED:
-                break
+        results, summaries = _fly(variants, recording)  # one batch: a vehicle per allocation, in lockstep
         written = _report(outputs, {"scenario": scenario.name, "runs": summaries}, scenario, _table(summaries),
                           startup, "")
     return _exit_code(results) or written

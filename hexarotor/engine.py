@@ -200,6 +200,40 @@ def _cache_folder() -> Path:
 
 
 _LOADED: dict[str, object] = {}
+_SOURCES: dict[str, str] = {}
+#: Generated kernels kept in the cache folder (each source change of the testbed makes new ones).
+KEPT_KERNELS = 64
+
+
+def _prune(folder: Path) -> None:
+    """Delete all but the KEPT_KERNELS newest generated kernels and their compiled caches."""
+    generated = sorted(folder.glob("step_*.py"), key=lambda p: p.stat().st_mtime, reverse=True)
+    for old in generated[KEPT_KERNELS:]:
+        for compiled in (folder / "__pycache__").glob(f"{old.stem}.*"):
+            compiled.unlink(missing_ok=True)
+        old.unlink(missing_ok=True)
+
+
+def _source_digest(modules: list[str]) -> str:
+    """A digest of the source of the testbed and of the plug-in modules: numba's cache checks only the generated
+    file's own time stamp, not the kernels it calls, so any change to their source must give a new file."""
+    import hexarotor
+    import hexarotor.controllers
+
+    files: set[Path] = set()
+    for package in (hexarotor, hexarotor.controllers):
+        files.update(Path(package.__file__).resolve().parent.rglob("*.py"))
+    for module in modules:
+        found = sys.modules.get(module)
+        if found is not None and getattr(found, "__file__", None):
+            files.add(Path(found.__file__).resolve())
+    key = "\n".join(sorted(str(f) for f in files))
+    if key not in _SOURCES:
+        digest = hashlib.sha256()
+        for path in sorted(files):
+            digest.update(str(path).encode() + b"\0" + path.read_bytes())
+        _SOURCES[key] = digest.hexdigest()
+    return _SOURCES[key]
 
 
 def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]) -> Callable:
@@ -226,14 +260,18 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]) -> Callabl
         energy_dispatch=_dispatch([f"{a}_energy" for a in allocation],
                                   "energy = {f}(p, astate, effectiveness)"),
     )
+    modules = sorted({module for kernels in stages.values() for names in kernels for module, _ in names})
+    source += f"\n# sources: {_source_digest(modules)}\n"
     digest = hashlib.sha256(source.encode()).hexdigest()[:16]
     if digest in _LOADED:
         return _LOADED[digest]
-    path = _cache_folder() / f"step_{digest}.py"
+    folder = _cache_folder()
+    path = folder / f"step_{digest}.py"
     if not path.exists() or path.read_text() != source:
         temporary = path.with_suffix(f".{os.getpid()}.tmp")
         temporary.write_text(source)
         os.replace(temporary, path)
+        _prune(folder)
     module_name = f"hexarotor_generated_step_{digest}"
     spec = importlib.util.spec_from_file_location(module_name, path)
     module = importlib.util.module_from_spec(spec)

@@ -178,9 +178,8 @@ def test_an_exception_leaves_a_closed_recording(tmp_path: Path, monkeypatch: pyt
         def event(self, event) -> None:
             pass
 
-    real = cli._fly
-
-    def fly_with_a_broken_sink(scenario, recording):
+    def fly_with_a_broken_sink(scenarios, recording):
+        (scenario,) = scenarios
         simulation = build_simulation(scenario)
         recorder = recording.run(scenario.allocation, simulation.model, scenario.control_rate)
         try:
@@ -188,7 +187,7 @@ def test_an_exception_leaves_a_closed_recording(tmp_path: Path, monkeypatch: pyt
         except BaseException as error:
             recorder.fail(error)
             raise
-        return real(scenario, recording)
+        raise AssertionError("the sink should have raised")
 
     monkeypatch.setattr(cli, "_fly", fly_with_a_broken_sink)
     rrd = tmp_path / "e.rrd"
