@@ -1,16 +1,19 @@
 """Closed-loop speed as a ratio to raw MuJoCo stepping, both measured in the same process on the same model.
 
 throughput_ratio = raw_step_us / closed_loop_step_us (per physics step): 1.0 would mean the controller,
-allocator, fault injection and logging cost nothing; higher is better. Model builds are excluded from every
-per-step figure (they are a per-run cost of ≈40 ms). recording_overhead = recorded /
-closed-loop wall time − 1. Each figure is the best of `repeats` interleaved measurements (as timeit does): on a
-shared 2-core machine the same run's wall time varies by tens of percent, and noise only ever adds time.
+allocator, fault injection and logging cost nothing; higher is better. recording_overhead = recorded /
+closed-loop wall time − 1. batch_ratio = batch_raw_vehicle_step_us / batch_vehicle_step_us: a batch of copies of
+the scenario against the open-loop `Batch.step` of the same model, size and threads. Model builds (≈40 ms a run)
+are excluded from every per-step figure. Each figure is the best of `repeats` interleaved measurements (as timeit
+does): on a shared 2-core machine the same run's wall time varies by tens of percent, and noise only ever adds
+time.
 """
 
+import os
 import statistics
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -34,6 +37,11 @@ class BenchmarkResult:
     recorded_step_us: float | None = None
     recording_overhead: float | None = None
     recording_mb_per_sim_minute: float | None = None
+    batch_size: int | None = None
+    batch_threads: int | None = None
+    batch_raw_vehicle_step_us: float | None = None
+    batch_vehicle_step_us: float | None = None
+    batch_ratio: float | None = None
 
     def to_json(self) -> dict:
         """Plain dict."""
@@ -66,12 +74,46 @@ def _recorded_run(scenario, folder: Path) -> tuple[float, float, int]:
     return elapsed, size, result.steps * simulation.substeps
 
 
+def _batch_figures(scenario, size: int, threads: int, duration: float, repeats: int) -> dict:
+    """µs per vehicle-step of `size` copies of the scenario flown as one batch on `threads` threads, and of the
+    open-loop `Batch.step` of the same model, size and threads (controls at hover), best of `repeats` each."""
+    from mujoco.batch import Batch
+
+    from hexarotor.engine import BatchFlight
+
+    flight_scenario = scenario.with_duration(duration)
+    one = build_simulation(flight_scenario)
+    BatchFlight([replace(one) for _ in range(size)], threads).run()  # compile/load the batch's kernel
+    closed, raw = [], []
+    steps = 0
+    for _ in range(repeats):
+        flight = BatchFlight([replace(one) for _ in range(size)], threads)  # shares one model: no build timed
+        start = time.perf_counter()
+        results = flight.run()
+        elapsed = time.perf_counter() - start
+        steps = sum(r.steps for r in results) * one.substeps
+        closed.append(elapsed / steps * 1e6)
+        batch = Batch(one.model, size, threads)
+        batch.bind("ctrl")[:] = one.vehicle.hover_thrust()
+        per_vehicle = steps // size
+        start = time.perf_counter()
+        for _ in range(per_vehicle):
+            batch.step()
+        raw.append((time.perf_counter() - start) / (per_vehicle * size) * 1e6)
+    raw_us, closed_us = min(raw), min(closed)
+    return {"batch_size": size, "batch_threads": threads, "batch_raw_vehicle_step_us": raw_us,
+            "batch_vehicle_step_us": closed_us, "batch_ratio": raw_us / closed_us}
+
+
 def benchmark(
     scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float | None = None,
-    repeats: int = 3, recording: bool = True,
+    repeats: int = 3, recording: bool = True, batch_size: int = 256, batch_threads: int | None = None,
+    batch_duration: float = 1.0,
 ) -> BenchmarkResult:
     """Time `repeats` closed-loop runs (of `duration` s, default the scenario's) and as many raw mj_step loops of
-    the same length, interleaved; with `recording`, also as many runs recorded to a temporary .rrd file."""
+    the same length, interleaved; with `recording`, also as many runs recorded to a temporary .rrd file; with
+    `batch_size` > 0, a batch of that many copies flown for `batch_duration` s on `batch_threads` threads
+    (default: the machine's cores) against the open-loop Batch.step of the same size and threads."""
     scenario = load_scenario(scenario_name).with_allocation(allocation)
     if duration is not None:
         scenario = scenario.with_duration(duration)
@@ -94,11 +136,14 @@ def benchmark(
                 recorded.append(elapsed / steps * 1e6)
                 sizes.append(size)
     raw_us, closed_us = min(raw), min(closed)
-    result = BenchmarkResult(scenario.name, allocation, steps, repeats, raw_us, closed_us, raw_us / closed_us)
-    if not recording:
-        return result
-    recorded_us = min(recorded)
-    megabytes_per_minute = statistics.median(sizes) / 1e6 / (scenario.duration / 60.0)
-    return BenchmarkResult(**{**result.to_json(), "recorded_step_us": recorded_us,
-                              "recording_overhead": recorded_us / closed_us - 1.0,
-                              "recording_mb_per_sim_minute": megabytes_per_minute})
+    figures = BenchmarkResult(scenario.name, allocation, steps, repeats, raw_us, closed_us,
+                              raw_us / closed_us).to_json()
+    if recording:
+        recorded_us = min(recorded)
+        figures.update(recorded_step_us=recorded_us, recording_overhead=recorded_us / closed_us - 1.0,
+                       recording_mb_per_sim_minute=statistics.median(sizes) / 1e6 / (scenario.duration / 60.0))
+    if batch_size > 0:
+        threads = batch_threads or os.cpu_count() or 1
+        figures.update(_batch_figures(scenario, batch_size, threads, min(batch_duration, scenario.duration),
+                                      repeats))
+    return BenchmarkResult(**figures)

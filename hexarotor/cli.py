@@ -270,7 +270,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--duration: must be a positive number of seconds, got {args.duration:g}")
     if not 1 <= args.repeats <= MAX_REPEATS:
         raise UsageError(f"--repeats: must be 1 to {MAX_REPEATS}, got {args.repeats}")
-    result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record)
+    if not 0 <= args.batch_size <= 100_000:
+        raise UsageError(f"--batch-size: must be 0 (no batch figures) to 100000, got {args.batch_size}")
+    if args.batch_threads is not None and not 1 <= args.batch_threads <= 1024:
+        raise UsageError(f"--batch-threads: must be 1 to 1024, got {args.batch_threads}")
+    result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record,
+                       batch_size=args.batch_size, batch_threads=args.batch_threads)
     if args.json:
         print(json.dumps(result.to_json(), indent=2))
     else:
@@ -283,6 +288,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"recorded_step_us     {result.recorded_step_us:.2f}")
             print(f"recording_overhead   {result.recording_overhead:.1%}")
             print(f"recording size       {result.recording_mb_per_sim_minute:.1f} MB per simulated minute")
+        if result.batch_size:
+            print(f"batch                {result.batch_size} vehicles on {result.batch_threads} thread(s)")
+            print(f"batch_raw_vehicle_step_us  {result.batch_raw_vehicle_step_us:.2f}")
+            print(f"batch_vehicle_step_us      {result.batch_vehicle_step_us:.2f}")
+            print(f"batch_ratio                {result.batch_ratio:.3f}")
     return EXIT_OK
 
 
@@ -343,6 +353,8 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", type=float, help="simulated seconds per measurement (default: the scenario's)")
     bench.add_argument("--repeats", type=int, default=5, help="measurements of each kind; the best is reported")
     bench.add_argument("--no-record", action="store_true", help="skip the recording-overhead measurement")
+    bench.add_argument("--batch-size", type=int, default=256, help="vehicles in the batch measurement (0: none)")
+    bench.add_argument("--batch-threads", type=int, help="threads of the batch (default: the machine's cores)")
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=cmd_bench)
     return parser

@@ -128,19 +128,18 @@ def test_mujoco_warnings_become_events_not_stderr(capfd: pytest.CaptureFixture,
     # The testbed's own checks stop a diverging flight before MuJoCo sees a bad value; to reach MuJoCo's warning,
     # the physics step itself is made to meet a NaN velocity at t = 0.2 s.
     import mujoco
-    from mujoco.batch import Batch
 
     from hexarotor.scenario import load_scenario
     from hexarotor.setup import build_simulation
 
-    real_step = Batch.step
+    real_step = mujoco.mj_step  # a batch of one steps an MjData with mj_step
 
-    def step_into_nan(self, *args, **kwargs) -> None:
-        if self.bind("time")[0] >= 0.2:
-            self.bind("qvel")[0, 0] = float("nan")
-        real_step(self, *args, **kwargs)
+    def step_into_nan(model, data) -> None:
+        if data.time >= 0.2:
+            data.qvel[0] = float("nan")
+        real_step(model, data)
 
-    monkeypatch.setattr(Batch, "step", step_into_nan)
+    monkeypatch.setattr(mujoco, "mj_step", step_into_nan)
     before = mujoco.get_mju_user_warning()  # None, or dm_control's handler once it has been imported
     result = build_simulation(load_scenario("hover").with_duration(1.0)).run()
     captured = capfd.readouterr()
