@@ -52,12 +52,26 @@ def attitude_virtual_control(
     u2_dot: np.ndarray,
 ) -> None:
     """u₂ = W(η)(η̇_d + K₃e_η) and u̇₂ = Ẇ(η̇_d + K₃e_η) + W(η̈_d + K₃(η̇_d − η̇)); e_η given (yaw wrapped)."""
-    w = np.empty((3, 3))
-    w_dot = np.empty((3, 3))
+    _attitude_virtual_control(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, attitude_error, k3, u2, u2_dot,
+                              np.empty(SCRATCH))
+
+
+#: Floats of scratch `backstepping_wrench` uses (30 of its own, then 24 for the attitude virtual control).
+SCRATCH = 54
+
+
+@njit(cache=True)
+def _attitude_virtual_control(
+    eta: np.ndarray, eta_dot: np.ndarray, eta_d: np.ndarray, eta_d_dot: np.ndarray, eta_d_ddot: np.ndarray,
+    attitude_error: np.ndarray, k3: np.ndarray, u2: np.ndarray, u2_dot: np.ndarray, scratch: np.ndarray,
+) -> None:
+    """`attitude_virtual_control` with its temporaries in `scratch` (24 floats): no allocation per step."""
+    w = scratch[0:9].reshape((3, 3))
+    w_dot = scratch[9:18].reshape((3, 3))
     body_rate_matrix(eta, w)
     body_rate_matrix_derivative(eta, eta_dot, w_dot)
-    a = np.empty(3)
-    b = np.empty(3)
+    a = scratch[18:21]
+    b = scratch[21:24]
     for i in range(3):
         a[i] = eta_d_dot[i] + k3[i] * attitude_error[i]
         b[i] = eta_d_ddot[i] + k3[i] * (eta_d_dot[i] - eta_dot[i])
@@ -85,13 +99,15 @@ def backstepping_wrench(
     wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray,
     errors_out: np.ndarray,
+    scratch: np.ndarray,
 ) -> float:
     """One control step (gravity: g in m/s², along −z of the world). Layouts: controllers.state_layout. Returns V₀.
+    `scratch` (SCRATCH floats) holds the temporaries, so a step allocates nothing.
 
     transpose_cross_term=False reproduces the thesis's erratum (T e_η instead of Tᵀe_η).
     """
     # Position loop.
-    f_world = np.empty(3)
+    f_world = scratch[0:3]
     for i in range(3):
         e_x = reference[i] - state[i]
         e_x_dot = reference[3 + i] - state[3 + i]
@@ -109,23 +125,23 @@ def backstepping_wrench(
     # Attitude loop.
     eta = state[6:9]
     omega = state[9:12]
-    t = np.empty((3, 3))
+    t = scratch[3:12].reshape((3, 3))
     euler_rate_matrix(eta, t)
-    eta_dot = np.empty(3)
-    e_eta = np.empty(3)
+    eta_dot = scratch[12:15]
+    e_eta = scratch[15:18]
     for i in range(3):
         eta_dot[i] = t[i, 0] * omega[0] + t[i, 1] * omega[1] + t[i, 2] * omega[2]
         e_eta[i] = reference[9 + i] - eta[i]
     e_eta[2] = wrap_angle(e_eta[2])
-    u2 = np.empty(3)
-    u2_dot = np.empty(3)
-    attitude_virtual_control(
-        eta, eta_dot, reference[9:12], reference[12:15], reference[15:18], e_eta, k3, u2, u2_dot
+    u2 = scratch[18:21]
+    u2_dot = scratch[21:24]
+    _attitude_virtual_control(
+        eta, eta_dot, reference[9:12], reference[12:15], reference[15:18], e_eta, k3, u2, u2_dot, scratch[30:54]
     )
-    j_omega = np.empty(3)
+    j_omega = scratch[24:27]
     for i in range(3):
         j_omega[i] = inertia[i, 0] * omega[0] + inertia[i, 1] * omega[1] + inertia[i, 2] * omega[2]
-    gyroscopic = np.empty(3)
+    gyroscopic = scratch[27:30]
     gyroscopic[0] = omega[1] * j_omega[2] - omega[2] * j_omega[1]
     gyroscopic[1] = omega[2] * j_omega[0] - omega[0] * j_omega[2]
     gyroscopic[2] = omega[0] * j_omega[1] - omega[1] * j_omega[0]
@@ -159,10 +175,11 @@ def backstepping_kernel(
     measured: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray, errors_out: np.ndarray,
 ) -> float:
-    """The controller stage kernel. p = [m, J (9, row-major), K₁, K₂, K₃, K₄ (3 each), g, 1 if Tᵀe_η else 0]."""
+    """The controller stage kernel. p = [m, J (9, row-major), K₁, K₂, K₃, K₄ (3 each), g, 1 if Tᵀe_η else 0,
+    scratch (SCRATCH)]."""
     return backstepping_wrench(
         measured, rotation, reference, p[10:13], p[13:16], p[16:19], p[19:22], p[0], p[1:10].reshape((3, 3)),
-        p[22], p[23] > 0.5, wrench_out, adaptation_signal_out, errors_out,
+        p[22], p[23] > 0.5, wrench_out, adaptation_signal_out, errors_out, p[24:24 + SCRATCH],
     )
 
 
@@ -199,11 +216,12 @@ class BacksteppingController:
         self._k2 = _as_gain("k2", gains.k2)
         self._k3 = _as_gain("k3", gains.k3)
         self._k4 = _as_gain("k4", gains.k4)
+        self._scratch = np.zeros(SCRATCH)
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernel and this controller's parameter row."""
         parameters = np.concatenate([[self.mass], self.inertia.ravel(), self._k1, self._k2, self._k3, self._k4,
-                                     [self.gravity, 0.0 if self.thesis_cross_term else 1.0]])
+                                     [self.gravity, 0.0 if self.thesis_cross_term else 1.0], np.zeros(SCRATCH)])
         return KernelSpec(backstepping_kernel, parameters)
 
     def compute(
@@ -218,5 +236,5 @@ class BacksteppingController:
         """state (12), rotation R body→world (3×3), reference (18) → W_des (6), ξ (6), errors (12); returns V₀."""
         return backstepping_wrench(
             state, rotation, reference, self._k1, self._k2, self._k3, self._k4, self.mass, self.inertia,
-            self.gravity, not self.thesis_cross_term, wrench_out, adaptation_signal_out, errors_out,
+            self.gravity, not self.thesis_cross_term, wrench_out, adaptation_signal_out, errors_out, self._scratch,
         )
