@@ -93,3 +93,16 @@ def test_a_batch_refuses_vehicles_of_different_physics() -> None:
     heavy = replace(BASE, vehicle=replace(BASE.vehicle, mass=3.0))
     with pytest.raises(ValueError, match="share their model's physics"):
         BatchFlight([build_simulation(BASE), build_simulation(heavy)])
+
+
+def test_numba_stepping_a_batch_of_one_is_the_python_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    # A batch of one calls MuJoCo's mj_step by its C symbol from numba (hexarotor.engine.run_steps). That relies on
+    # libmujoco's symbols being loadable, which the bindings do not promise: if this fails, the fast path is gone.
+    from hexarotor import engine
+
+    noisy = replace(variant(1), duration=12.0)  # noise, a fault, saturation: every reason to return to Python
+    fast = fly([noisy])[1][0]
+    assert engine.FAST_SINGLE, "libmujoco's symbols could not be loaded: a batch of one steps from Python"
+    monkeypatch.setattr(engine, "FAST_SINGLE", False)
+    slow = fly([noisy])[1][0]
+    assert same(fast, slow) and fast.log.data.shape[0] == 12000
