@@ -28,7 +28,7 @@ import numpy as np
 from mujoco.batch import Batch
 
 from hexarotor.events import Event, EventRecord
-from hexarotor.log import LogChunk, LogLayout
+from hexarotor.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import MetricsAccumulator
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.state import SINGULARITY_COS_THETA, quaternion_from_euler
@@ -397,7 +397,7 @@ class BatchFlight:
             if (other.substeps, other.control_period, other.settings.chunk_rows) != (
                     first.substeps, first.control_period, first.settings.chunk_rows):
                 raise ValueError("vehicles of one batch must share the control period and the chunk size")
-            if other.workspace.layout.error_fields != first.workspace.layout.error_fields:
+            if other.layout.error_fields != first.layout.error_fields:
                 raise ValueError("vehicles of one batch must log the same controller error columns")
         self.threads = threads
         n = len(self.simulations)
@@ -413,7 +413,7 @@ class BatchFlight:
         self.kernels = step_kernel(stages, parallel=threads > 1 and n >= PARALLEL_FROM)
         self.step_kernel = self.kernels.step_batch
 
-        base = first.workspace.layout  # the row without the allocator's state
+        base = LogLayout(0, first.layout.error_fields)  # the row without the allocator's state
         self.base = base
         columns = base.columns
         width = base.width
@@ -456,7 +456,7 @@ class BatchFlight:
             width, columns["time"].start, columns["position"].start, columns["reference_position"].start,
             columns["wrench_delivered"].start, columns["thrust_delivered"].start,
             columns["lyapunov_baseline"].start, columns["lyapunov"].start, columns["adaptation_norm"].start,
-            columns["position"].start, columns["reference_position"].start,
+            base.span(STATE_FIELDS).start, base.span(REFERENCE_FIELDS).start,  # (spans: contiguous, as sensing needs)
             base.span(name for name, _ in base.error_fields).start, columns["wrench_desired"].start,
             columns["thrust_command"].start, columns["effectiveness_estimate"].start, columns["saturated"].start,
             columns["effectiveness"].start, scratch_at, consts_at,

@@ -2,7 +2,8 @@
 
 Each fault acts on some rotors from `start` (s): abrupt (ramp = 0) or ramped linearly over `ramp` seconds to its
 effectiveness, held until `end` (s; the rotor then recovers at once) or forever. Overlapping faults multiply.
-Injected into MuJoCo through the actuator gain (`actuator_gainprm[i, 0]`), which scales thrust and drag torque.
+Injected into MuJoCo through the actuator gain (`actuator_gainprm[i, 0]`, per vehicle in a batch), which scales
+thrust and drag torque; the engine's kernel evaluates the table (`fault_kernel`) at every control step.
 """
 
 import math
@@ -59,17 +60,6 @@ def fault_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
                      p[1 + 7 * n : 1 + 8 * n], p[1 + 8 * n : 1 + 9 * n], out)
 
 
-@njit(cache=True)
-def inject_effectiveness(
-    t: float, targets: np.ndarray, starts: np.ndarray, ramps: np.ndarray, ends: np.ndarray,
-    actuator_ids: np.ndarray, effectiveness_out: np.ndarray, actuator_gainprm: np.ndarray,
-) -> None:
-    """Λ(t) into `effectiveness_out` and into the MuJoCo actuator gains."""
-    effectiveness_at(t, targets, starts, ramps, ends, effectiveness_out)
-    for i in range(ROTORS):
-        actuator_gainprm[actuator_ids[i], 0] = effectiveness_out[i]
-
-
 @dataclass(frozen=True)
 class FaultSchedule:
     """An ordered list of faults, compiled to flat arrays for the per-step kernel."""
@@ -108,10 +98,6 @@ class FaultSchedule:
         out = np.empty(ROTORS)
         effectiveness_at(t, *self._table, out)
         return out
-
-    def inject(self, t: float, actuator_ids: np.ndarray, effectiveness_out: np.ndarray, gainprm: np.ndarray) -> None:
-        """Write Λ(t) into `effectiveness_out` and the model's actuator gains (per-step hot path)."""
-        inject_effectiveness(t, *self._table, actuator_ids, effectiveness_out, gainprm)
 
     def events(self) -> list[tuple[float, str, str]]:
         """(time_s, kind, message) for every fault start, ramp end and recovery, in time order."""

@@ -67,7 +67,6 @@ def build_simulation(scenario: Scenario) -> Simulation:
             seed=scenario.seed,
             sensor_noise=scenario.sensor_noise,
         ),
-        parameter_energy=getattr(allocator, "parameter_error_energy", None),
         disturbance=scenario.disturbance,
         name=scenario.name,
     )

@@ -16,7 +16,7 @@ from hexarotor.controllers.controller import Controller
 from hexarotor.disturbances import Disturbance, NoDisturbance
 from hexarotor.events import Event
 from hexarotor.faults import FaultSchedule
-from hexarotor.log import DEFAULT_ERROR_FIELDS, REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
+from hexarotor.log import DEFAULT_ERROR_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import Metrics
 from hexarotor.references import Reference
 from hexarotor.state import euler_from_quaternion
@@ -79,28 +79,11 @@ class LogSink(Protocol):
         """An event, in time order with the chunks."""
 
 
-class Workspace:
-    """One log row, shared in place by the step kernels, plus the scratch they need."""
-
-    def __init__(self, error_fields: tuple[tuple[str, int], ...] = DEFAULT_ERROR_FIELDS) -> None:
-        self.layout = LogLayout(error_fields=error_fields)
-        self.row = np.zeros(self.layout.width)
-        for name, columns in self.layout.columns.items():
-            setattr(self, name, self.row[columns])
-        self.state = self.row[self.layout.span(STATE_FIELDS)]
-        self.reference = self.row[self.layout.span(REFERENCE_FIELDS)]
-        self.position_reference = self.reference[0:9]
-        self.attitude_reference = self.reference[9:18]
-        self.errors = self.row[self.layout.span(name for name, _ in error_fields)]
-        self.measured_state = np.zeros(12)
-        self.rotation = np.zeros((3, 3))
-        self.adaptation_signal = np.zeros(6)
-        self.effectiveness[:] = 1.0
-
-
 @dataclass
 class Simulation:
-    """One closed-loop run of the vehicle in `model` (each run needs its own model: faults edit its gains)."""
+    """One vehicle's flight, described: its model (physics shared with the rest of its batch), plug-ins, faults,
+    initial state and settings. `run` flies it as a batch of one. The true effectiveness reaches an allocator that
+    `knows_effectiveness` inside the engine's kernel."""
 
     model: mujoco.MjModel
     controller: Controller
@@ -110,8 +93,6 @@ class Simulation:
     faults: FaultSchedule
     initial: InitialState
     settings: SimulationSettings
-    workspace: Workspace = field(default_factory=Workspace)
-    parameter_energy: Callable[[np.ndarray], float] | None = None
     disturbance: Disturbance = field(default_factory=NoDisturbance)
     name: str = "run"
 
@@ -131,14 +112,11 @@ class Simulation:
                 f"duration {self.settings.duration:g} s is shorter than one control period "
                 f"({self.control_period:g} s at {self.settings.control_rate:g} Hz)"
             )
+        # The log's columns: the controller names its own error fields; the allocator's state follows the row.
         error_fields = getattr(self.controller, "error_fields", DEFAULT_ERROR_FIELDS)
-        if self.workspace.layout.error_fields != error_fields:  # the controller names its own error columns
-            self.workspace = Workspace(error_fields)
         self.layout = LogLayout(self.allocator.internal_state().size, error_fields)
-        if getattr(self.allocator, "knows_effectiveness", False):  # the oracle: the true Λ, as injected
-            self.allocator.observe_effectiveness(self.workspace.effectiveness)
         if not self.disturbance.constant:
-            raise ValueError("time-varying disturbances need the batched engine (not yet available)")
+            raise ValueError("time-varying disturbances are not supported by the engine yet")
         # NaNs propagate to our divergence check instead of MuJoCo silently resetting the state.
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 

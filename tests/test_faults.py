@@ -72,7 +72,8 @@ def test_effectiveness_scales_drag_torque_and_caps_a_weak_rotor() -> None:
     import mujoco
 
     data = mujoco.MjData(model)
-    FaultSchedule.of([Fault((1,), (0.5,), 0.0)]).inject(0.0, vehicle.actuator_ids, np.ones(6), model.actuator_gainprm)
+    effectiveness = FaultSchedule.of([Fault((1,), (0.5,), 0.0)]).effectiveness(0.0)
+    model.actuator_gainprm[vehicle.actuator_ids, 0] = effectiveness  # as the engine injects it
     data.ctrl[0] = 25.0
     mujoco.mj_forward(model, data)
     assert data.actuator_force[0] == pytest.approx(0.5 * vehicle.thrust_max[0])

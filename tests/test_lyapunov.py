@@ -70,7 +70,7 @@ def fly(scenario, allocator_class=AdaptiveAllocator, must_complete=True):
     simulation = build_simulation(scenario)
     if allocator_class is not AdaptiveAllocator:
         allocator = allocator_class(simulation.vehicle.allocation_matrix, GAIN)
-        simulation = replace(simulation, allocator=allocator, parameter_energy=allocator.parameter_error_energy)
+        simulation = replace(simulation, allocator=allocator)
     keep = KeepLog()
     result = simulation.run([keep])
     assert result.status == "completed" or not must_complete
