@@ -80,7 +80,7 @@ def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> 
 
 
 def _mm(value: float | None) -> str:
-    return "—" if value is None else f"{value * 1e3:.3f}"
+    return _number(value, "{:.3f}", 1e3)
 
 
 def _number(value: float | None, form: str, scale: float = 1.0) -> str:

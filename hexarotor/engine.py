@@ -368,9 +368,6 @@ def _kinds(specs: list[tuple[tuple[str, str], ...]]) -> tuple[list[tuple[tuple[s
     return distinct, kinds
 
 
-_MJ_STEP = mujoco.mj_step  # a test that patches mujoco.mj_step gets the Python loop
-
-
 class _DataView:
     """A batch of one MjData, with Batch's `bind(name)` → (1, …) arrays."""
 
@@ -608,11 +605,19 @@ class BatchFlight:
         ints, work, layout, force, gain, chunk = self.ints, self.work, self.layout, self.force, self.gain, self.chunk
         qpos, qvel, ctrl = self.qpos, self.qvel, self.ctrl
         step_batch, physics_step = self.step_kernel, self._physics_step(substeps)
-        fast = self.kernels.run_steps if (self.batch is None and FAST_SINGLE and mujoco.mj_step is _MJ_STEP) else None
+        fast = self.kernels.run_steps if (self.batch is None and FAST_SINGLE) else None
         model_address = simulations[0].model._address if fast else 0
         data_address = self.data._address if fast else 0
         every = report_every if progress is not None else 1 << 62
         ran = None
+
+        def report_warnings(t: float, vehicles: list[int]) -> None:
+            """MuJoCo's warnings of the last physics step (the first three) as events of `vehicles`."""
+            for message in warnings[:3]:
+                for v in vehicles:
+                    emit(v, t, "mujoco_warning", message)
+            warnings.clear()
+
         wall_start = time.perf_counter()
         stop.install()
         stop.finishing = False
@@ -648,20 +653,14 @@ class BatchFlight:
                     break
                 physics_step()
                 if warnings:
-                    for message in warnings[:3]:
-                        for v in range(n):
-                            if ints[v, ACTIVE]:
-                                emit(v, t, "mujoco_warning", message)
-                    warnings.clear()
+                    report_warnings(t, [v for v in range(n) if ints[v, ACTIVE]])
                 k += 1
                 if fast is not None and stop.signum is None:
                     k, result = fast(k, max_steps, dt, next_fault, every, POLL_STEPS, substeps, model_address,
                                      data_address, ints, work, layout, qpos, qvel, ctrl, force, gain, chunk, noise,
                                      events)
                     if warnings:  # raised by a step inside numba: at the last physics step's time
-                        for message in warnings[:3]:
-                            emit(0, (k - 1) * dt, "mujoco_warning", message)
-                        warnings.clear()
+                        report_warnings((k - 1) * dt, [0])
                     if result >= 0:
                         ran = result
         except KeyboardInterrupt:

@@ -129,16 +129,18 @@ def test_mujoco_warnings_become_events_not_stderr(capfd: pytest.CaptureFixture,
     # the physics step itself is made to meet a NaN velocity at t = 0.2 s.
     import mujoco
 
+    from hexarotor import engine
     from hexarotor.scenario import load_scenario
     from hexarotor.setup import build_simulation
 
-    real_step = mujoco.mj_step  # a batch of one steps an MjData with mj_step
+    real_step = mujoco.mj_step  # a batch of one steps an MjData with mj_step (from Python, here)
 
     def step_into_nan(model, data) -> None:
         if data.time >= 0.2:
             data.qvel[0] = float("nan")
         real_step(model, data)
 
+    monkeypatch.setattr(engine, "FAST_SINGLE", False)  # numba's stepping would call MuJoCo's C mj_step itself
     monkeypatch.setattr(mujoco, "mj_step", step_into_nan)
     before = mujoco.get_mju_user_warning()  # None, or dm_control's handler once it has been imported
     result = build_simulation(load_scenario("hover").with_duration(1.0)).run()
