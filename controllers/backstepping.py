@@ -8,6 +8,7 @@ Adaptation signal ξ = [Rᵀe₁; e₂]; baseline Lyapunov function
 V₀ = ½|e_x|² + (m/2)|e₁|² + ½|e_η|² + ½e₂ᵀJe₂.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,9 +16,9 @@ from numba import njit
 
 from .kernel import KernelSpec
 from .kinematics import (
-    body_rate_matrix,
-    body_rate_matrix_derivative,
-    euler_rate_matrix,
+    body_rate_derivative_entries,
+    body_rate_entries,
+    euler_rate_entries,
     wrap_angle,
 )
 
@@ -39,6 +40,26 @@ class BacksteppingGains:
     k4: float | tuple[float, float, float] = 0.6
 
 
+@njit(cache=True, inline="always")
+def _virtual_control(sphi: float, cphi: float, stheta: float, ctheta: float, eta_dot: tuple, eta_d_dot: tuple,
+                     eta_d_ddot: tuple, attitude_error: tuple, k3: tuple) -> tuple:
+    """(u₂, u̇₂) as 6 floats: u₂ = W(η)(η̇_d + K₃e_η), u̇₂ = Ẇ(η̇_d + K₃e_η) + W(η̈_d + K₃(η̇_d − η̇))."""
+    w = body_rate_entries(sphi, cphi, stheta, ctheta)
+    w_dot = body_rate_derivative_entries(sphi, cphi, stheta, ctheta, eta_dot[0], eta_dot[1])
+    a0 = eta_d_dot[0] + k3[0] * attitude_error[0]
+    a1 = eta_d_dot[1] + k3[1] * attitude_error[1]
+    a2 = eta_d_dot[2] + k3[2] * attitude_error[2]
+    b0 = eta_d_ddot[0] + k3[0] * (eta_d_dot[0] - eta_dot[0])
+    b1 = eta_d_ddot[1] + k3[1] * (eta_d_dot[1] - eta_dot[1])
+    b2 = eta_d_ddot[2] + k3[2] * (eta_d_dot[2] - eta_dot[2])
+    return (w[0] * a0 + w[1] * a1 + w[2] * a2,
+            w[3] * a0 + w[4] * a1 + w[5] * a2,
+            w[6] * a0 + w[7] * a1 + w[8] * a2,
+            w_dot[0] * a0 + w_dot[1] * a1 + w_dot[2] * a2 + w[0] * b0 + w[1] * b1 + w[2] * b2,
+            w_dot[3] * a0 + w_dot[4] * a1 + w_dot[5] * a2 + w[3] * b0 + w[4] * b1 + w[5] * b2,
+            w_dot[6] * a0 + w_dot[7] * a1 + w_dot[8] * a2 + w[6] * b0 + w[7] * b1 + w[8] * b2)
+
+
 @njit(cache=True)
 def attitude_virtual_control(
     eta: np.ndarray,
@@ -52,70 +73,40 @@ def attitude_virtual_control(
     u2_dot: np.ndarray,
 ) -> None:
     """u₂ = W(η)(η̇_d + K₃e_η) and u̇₂ = Ẇ(η̇_d + K₃e_η) + W(η̈_d + K₃(η̇_d − η̇)); e_η given (yaw wrapped)."""
-    _attitude_virtual_control(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, attitude_error, k3, u2, u2_dot,
-                              np.empty(SCRATCH))
+    u = _virtual_control(math.sin(eta[0]), math.cos(eta[0]), math.sin(eta[1]), math.cos(eta[1]),
+                         (eta_dot[0], eta_dot[1], eta_dot[2]), (eta_d_dot[0], eta_d_dot[1], eta_d_dot[2]),
+                         (eta_d_ddot[0], eta_d_ddot[1], eta_d_ddot[2]),
+                         (attitude_error[0], attitude_error[1], attitude_error[2]), (k3[0], k3[1], k3[2]))
+    for i in range(3):
+        u2[i] = u[i]
+        u2_dot[i] = u[3 + i]
 
 
-#: Floats of scratch `backstepping_wrench` uses (30 of its own, then 24 for the attitude virtual control).
-SCRATCH = 54
+# The controller's parameter row (BacksteppingController.kernel): m, J (row-major), K₁…K₄, g, Tᵀe_η flag.
+MASS, INERTIA, K1, K2, K3, K4, GRAVITY, TRANSPOSE_CROSS_TERM = 0, 1, 10, 13, 16, 19, 22, 23
+PARAMETERS = 24
 
 
 @njit(cache=True)
-def _attitude_virtual_control(
-    eta: np.ndarray, eta_dot: np.ndarray, eta_d: np.ndarray, eta_d_dot: np.ndarray, eta_d_ddot: np.ndarray,
-    attitude_error: np.ndarray, k3: np.ndarray, u2: np.ndarray, u2_dot: np.ndarray, scratch: np.ndarray,
-) -> None:
-    """`attitude_virtual_control` with its temporaries in `scratch` (24 floats): no allocation per step."""
-    w = scratch[0:9].reshape((3, 3))
-    w_dot = scratch[9:18].reshape((3, 3))
-    body_rate_matrix(eta, w)
-    body_rate_matrix_derivative(eta, eta_dot, w_dot)
-    a = scratch[18:21]
-    b = scratch[21:24]
-    for i in range(3):
-        a[i] = eta_d_dot[i] + k3[i] * attitude_error[i]
-        b[i] = eta_d_ddot[i] + k3[i] * (eta_d_dot[i] - eta_dot[i])
-    for i in range(3):
-        u2[i] = w[i, 0] * a[0] + w[i, 1] * a[1] + w[i, 2] * a[2]
-        u2_dot[i] = (
-            w_dot[i, 0] * a[0] + w_dot[i, 1] * a[1] + w_dot[i, 2] * a[2]
-            + w[i, 0] * b[0] + w[i, 1] * b[1] + w[i, 2] * b[2]
-        )
-
-
-@njit(cache=True)
-def backstepping_wrench(
-    state: np.ndarray,
-    rotation: np.ndarray,
-    reference: np.ndarray,
-    k1: np.ndarray,
-    k2: np.ndarray,
-    k3: np.ndarray,
-    k4: np.ndarray,
-    mass: float,
-    inertia: np.ndarray,
-    gravity: float,
-    transpose_cross_term: bool,
-    wrench_out: np.ndarray,
-    adaptation_signal_out: np.ndarray,
-    errors_out: np.ndarray,
-    scratch: np.ndarray,
+def backstepping_kernel(
+    state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
+    adaptation_signal_out: np.ndarray, errors_out: np.ndarray,
 ) -> float:
-    """One control step (gravity: g in m/s², along −z of the world). Layouts: controllers.state_layout. Returns V₀.
-    `scratch` (SCRATCH floats) holds the temporaries, so a step allocates nothing.
-
-    transpose_cross_term=False reproduces the thesis's erratum (T e_η instead of Tᵀe_η).
-    """
-    # Position loop.
-    f_world = scratch[0:3]
+    """One control step: state (12), R body→world, reference (18), parameter row p → W_des (body frame), ξ, the
+    errors (layouts: controllers.state_layout); returns V₀. Gravity g (m/s²) acts along −z of the world. Reads p by
+    index and keeps its temporaries in registers (array views cost ≈ 20 ns each here: more than the arithmetic).
+    p[TRANSPOSE_CROSS_TERM] = 0 reproduces the thesis's erratum (T e_η instead of Tᵀe_η)."""
+    mass = p[MASS]
+    # Position loop: e_x, e₁ into the error row, then F_des in the world frame.
     for i in range(3):
-        e_x = reference[i] - state[i]
-        e_x_dot = reference[3 + i] - state[3 + i]
-        e_1 = reference[3 + i] + k1[i] * e_x - state[3 + i]
-        errors_out[i] = e_x
-        errors_out[3 + i] = e_1
-        f_world[i] = mass * reference[6 + i] + mass * k1[i] * e_x_dot + e_x + k2[i] * e_1
-    f_world[2] += mass * gravity
+        errors_out[i] = reference[i] - state[i]
+        errors_out[3 + i] = reference[3 + i] + p[K1 + i] * errors_out[i] - state[3 + i]
+    f_world = (
+        mass * reference[6] + mass * p[K1] * (reference[3] - state[3]) + errors_out[0] + p[K2] * errors_out[3],
+        mass * reference[7] + mass * p[K1 + 1] * (reference[4] - state[4]) + errors_out[1] + p[K2 + 1] * errors_out[4],
+        mass * reference[8] + mass * p[K1 + 2] * (reference[5] - state[5]) + errors_out[2] + p[K2 + 2] * errors_out[5]
+        + mass * p[GRAVITY],
+    )
     for i in range(3):
         wrench_out[i] = rotation[0, i] * f_world[0] + rotation[1, i] * f_world[1] + rotation[2, i] * f_world[2]
         adaptation_signal_out[i] = (
@@ -123,64 +114,46 @@ def backstepping_wrench(
         )
 
     # Attitude loop.
-    eta = state[6:9]
-    omega = state[9:12]
-    t = scratch[3:12].reshape((3, 3))
-    euler_rate_matrix(eta, t)
-    eta_dot = scratch[12:15]
-    e_eta = scratch[15:18]
+    sphi, cphi = math.sin(state[6]), math.cos(state[6])
+    stheta, ctheta = math.sin(state[7]), math.cos(state[7])
+    t = euler_rate_entries(sphi, cphi, ctheta, math.tan(state[7]))
+    omega = (state[9], state[10], state[11])
+    eta_dot = (t[0] * omega[0] + t[1] * omega[1] + t[2] * omega[2],
+               t[3] * omega[0] + t[4] * omega[1] + t[5] * omega[2],
+               t[6] * omega[0] + t[7] * omega[1] + t[8] * omega[2])
+    e_eta = (reference[9] - state[6], reference[10] - state[7], wrap_angle(reference[11] - state[8]))
+    u = _virtual_control(sphi, cphi, stheta, ctheta, eta_dot, (reference[12], reference[13], reference[14]),
+                         (reference[15], reference[16], reference[17]), e_eta, (p[K3], p[K3 + 1], p[K3 + 2]))
+    j = (p[INERTIA], p[INERTIA + 1], p[INERTIA + 2], p[INERTIA + 3], p[INERTIA + 4], p[INERTIA + 5],
+         p[INERTIA + 6], p[INERTIA + 7], p[INERTIA + 8])
+    j_omega = (j[0] * omega[0] + j[1] * omega[1] + j[2] * omega[2],
+               j[3] * omega[0] + j[4] * omega[1] + j[5] * omega[2],
+               j[6] * omega[0] + j[7] * omega[1] + j[8] * omega[2])
+    gyroscopic = (omega[1] * j_omega[2] - omega[2] * j_omega[1],
+                  omega[2] * j_omega[0] - omega[0] * j_omega[2],
+                  omega[0] * j_omega[1] - omega[1] * j_omega[0])
+    transpose = p[TRANSPOSE_CROSS_TERM] > 0.5
     for i in range(3):
-        eta_dot[i] = t[i, 0] * omega[0] + t[i, 1] * omega[1] + t[i, 2] * omega[2]
-        e_eta[i] = reference[9 + i] - eta[i]
-    e_eta[2] = wrap_angle(e_eta[2])
-    u2 = scratch[18:21]
-    u2_dot = scratch[21:24]
-    _attitude_virtual_control(
-        eta, eta_dot, reference[9:12], reference[12:15], reference[15:18], e_eta, k3, u2, u2_dot, scratch[30:54]
-    )
-    j_omega = scratch[24:27]
-    for i in range(3):
-        j_omega[i] = inertia[i, 0] * omega[0] + inertia[i, 1] * omega[1] + inertia[i, 2] * omega[2]
-    gyroscopic = scratch[27:30]
-    gyroscopic[0] = omega[1] * j_omega[2] - omega[2] * j_omega[1]
-    gyroscopic[1] = omega[2] * j_omega[0] - omega[0] * j_omega[2]
-    gyroscopic[2] = omega[0] * j_omega[1] - omega[1] * j_omega[0]
-    for i in range(3):
-        e_2 = u2[i] - omega[i]
+        e_2 = u[i] - omega[i]
         errors_out[6 + i] = e_eta[i]
         errors_out[9 + i] = e_2
         adaptation_signal_out[3 + i] = e_2
-        if transpose_cross_term:
-            cross = t[0, i] * e_eta[0] + t[1, i] * e_eta[1] + t[2, i] * e_eta[2]
+        if transpose:
+            cross = t[i] * e_eta[0] + t[3 + i] * e_eta[1] + t[6 + i] * e_eta[2]
         else:
-            cross = t[i, 0] * e_eta[0] + t[i, 1] * e_eta[1] + t[i, 2] * e_eta[2]
+            cross = t[3 * i] * e_eta[0] + t[3 * i + 1] * e_eta[1] + t[3 * i + 2] * e_eta[2]
         wrench_out[3 + i] = (
-            inertia[i, 0] * u2_dot[0] + inertia[i, 1] * u2_dot[1] + inertia[i, 2] * u2_dot[2]
-            + gyroscopic[i] + cross + k4[i] * e_2
+            j[3 * i] * u[3] + j[3 * i + 1] * u[4] + j[3 * i + 2] * u[5]
+            + gyroscopic[i] + cross + p[K4 + i] * e_2
         )
 
     # Baseline Lyapunov function V₀.
     v0 = 0.0
     for i in range(3):
-        e_2j = 0.0
-        for j in range(3):
-            e_2j += inertia[i, j] * errors_out[9 + j]
+        e_2j = j[3 * i] * errors_out[9] + j[3 * i + 1] * errors_out[10] + j[3 * i + 2] * errors_out[11]
         v0 += 0.5 * errors_out[i] ** 2 + 0.5 * mass * errors_out[3 + i] ** 2
         v0 += 0.5 * errors_out[6 + i] ** 2 + 0.5 * errors_out[9 + i] * e_2j
     return v0
-
-
-@njit(cache=True)
-def backstepping_kernel(
-    measured: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
-    adaptation_signal_out: np.ndarray, errors_out: np.ndarray,
-) -> float:
-    """The controller stage kernel. p = [m, J (9, row-major), K₁, K₂, K₃, K₄ (3 each), g, 1 if Tᵀe_η else 0,
-    scratch (SCRATCH)]."""
-    return backstepping_wrench(
-        measured, rotation, reference, p[10:13], p[13:16], p[16:19], p[19:22], p[0], p[1:10].reshape((3, 3)),
-        p[22], p[23] > 0.5, wrench_out, adaptation_signal_out, errors_out, p[24:24 + SCRATCH],
-    )
 
 
 class BacksteppingController:
@@ -216,13 +189,16 @@ class BacksteppingController:
         self._k2 = _as_gain("k2", gains.k2)
         self._k3 = _as_gain("k3", gains.k3)
         self._k4 = _as_gain("k4", gains.k4)
-        self._scratch = np.zeros(SCRATCH)
+        self._parameters = self.parameters()
+
+    def parameters(self) -> np.ndarray:
+        """The parameter row `backstepping_kernel` reads (offsets MASS … TRANSPOSE_CROSS_TERM)."""
+        return np.concatenate([[self.mass], self.inertia.ravel(), self._k1, self._k2, self._k3, self._k4,
+                               [self.gravity, 0.0 if self.thesis_cross_term else 1.0]])
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernel and this controller's parameter row."""
-        parameters = np.concatenate([[self.mass], self.inertia.ravel(), self._k1, self._k2, self._k3, self._k4,
-                                     [self.gravity, 0.0 if self.thesis_cross_term else 1.0], np.zeros(SCRATCH)])
-        return KernelSpec(backstepping_kernel, parameters)
+        return KernelSpec(backstepping_kernel, self.parameters())
 
     def compute(
         self,
@@ -234,7 +210,5 @@ class BacksteppingController:
         errors_out: np.ndarray,
     ) -> float:
         """state (12), rotation R body→world (3×3), reference (18) → W_des (6), ξ (6), errors (12); returns V₀."""
-        return backstepping_wrench(
-            state, rotation, reference, self._k1, self._k2, self._k3, self._k4, self.mass, self.inertia,
-            self.gravity, not self.thesis_cross_term, wrench_out, adaptation_signal_out, errors_out, self._scratch,
-        )
+        return backstepping_kernel(state, rotation, reference, self._parameters, wrench_out,
+                                   adaptation_signal_out, errors_out)

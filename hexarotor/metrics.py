@@ -9,6 +9,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numba import njit
 
 from hexarotor.controllers.kinematics import wrap_angle
 from hexarotor.log import LogChunk
@@ -40,69 +41,130 @@ class Metrics:
         return asdict(self)
 
 
-class MetricsAccumulator:
-    """A log sink: feed it every chunk in order, then call `result()`."""
+# Running sums of one run (MetricsAccumulator.sums), in this order; then the last row's Λ and Λ̂ (6 each).
+STEPS, POSITION_SQ, POSITION_MAX_SQ, ATTITUDE_SQ, ATTITUDE_MAX_SQ, POST_STEPS, POST_X, POST_Y, POST_Z, \
+    POST_MAX_SQ, MAX_THRUST, SATURATED_STEPS, FINAL_COUNT = range(13)
+LAST_TRUE, LAST_ESTIMATE = 13, 19
+SUMS = 25
+#: Columns `_accumulate` reads, in the order of its `at` argument.
+READ = ("time", "position", "reference_position", "attitude", "reference_attitude", "thrust_command", "saturated",
+        "effectiveness", "effectiveness_estimate")
 
-    def __init__(self, control_rate: float, fault_start: float | None) -> None:
+
+@njit(cache=True)
+def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float, sums: np.ndarray,
+                final: np.ndarray) -> None:
+    """Add `rows` log rows to the running sums (one compiled pass: a batch flushes hundreds of chunks a second).
+    `at` holds the column offsets of the READ columns; `final` is the ring buffer of squared position errors of
+    the final window."""
+    time_at, position_at, reference_at, attitude_at, attitude_reference_at, command_at, saturated_at = (
+        at[0], at[1], at[2], at[3], at[4], at[5], at[6])
+    if rows == 0:
+        return
+    size = final.shape[0]
+    count = int(sums[FINAL_COUNT])
+    for i in range(rows):
+        row = data[i]
+        ex = row[reference_at] - row[position_at]
+        ey = row[reference_at + 1] - row[position_at + 1]
+        ez = row[reference_at + 2] - row[position_at + 2]
+        position_sq = ex * ex + ey * ey + ez * ez
+        attitude_sq = 0.0
+        for j in range(3):
+            e = wrap_angle(row[attitude_reference_at + j] - row[attitude_at + j])
+            attitude_sq += e * e
+        sums[POSITION_SQ] += position_sq
+        sums[POSITION_MAX_SQ] = max(sums[POSITION_MAX_SQ], position_sq)
+        sums[ATTITUDE_SQ] += attitude_sq
+        sums[ATTITUDE_MAX_SQ] = max(sums[ATTITUDE_MAX_SQ], attitude_sq)
+        if row[time_at] >= fault_start:
+            sums[POST_STEPS] += 1.0
+            sums[POST_X] += ex * ex
+            sums[POST_Y] += ey * ey
+            sums[POST_Z] += ez * ez
+            sums[POST_MAX_SQ] = max(sums[POST_MAX_SQ], position_sq)
+        saturated = False
+        for j in range(6):
+            sums[MAX_THRUST] = max(sums[MAX_THRUST], row[command_at + j])
+            saturated = saturated or row[saturated_at + j] != 0.0
+        if saturated:
+            sums[SATURATED_STEPS] += 1.0
+        final[count % size] = position_sq
+        count += 1
+    sums[STEPS] += rows
+    sums[FINAL_COUNT] = count
+    for j in range(6):
+        sums[LAST_TRUE + j] = data[rows - 1, at[7] + j]
+        sums[LAST_ESTIMATE + j] = data[rows - 1, at[8] + j]
+
+
+@njit(cache=True)
+def accumulate_batch(chunk: np.ndarray, rows: np.ndarray, at: np.ndarray, fault_start: np.ndarray,
+                     sums: np.ndarray, final: np.ndarray) -> None:
+    """`_accumulate` for every vehicle of a batch in one call: chunk (vehicles, rows, columns), rows[v] rows of
+    vehicle v (0: none), sums (vehicles, SUMS), final (vehicles, window)."""
+    for v in range(chunk.shape[0]):
+        _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
+
+
+def metric_columns(layout) -> np.ndarray:
+    """The `at` argument of the accumulation kernels for a log layout."""
+    return np.array([layout.columns[name].start for name in READ], dtype=np.int64)
+
+
+def final_window(control_rate: float) -> int:
+    """Control steps in the final window."""
+    return max(1, round(FINAL_WINDOW * control_rate))
+
+
+class MetricsAccumulator:
+    """A log sink: feed it every chunk in order, then call `result()`. A batch hands every vehicle's accumulator a
+    row of shared arrays (`sums`, `final`) and adds whole batches of chunks at once with `accumulate_batch`."""
+
+    def __init__(self, control_rate: float, fault_start: float | None, sums: np.ndarray | None = None,
+                 final: np.ndarray | None = None) -> None:
         self.fault_start = fault_start
-        self._final = np.zeros(max(1, round(FINAL_WINDOW * control_rate)))
-        self._final_count = 0
-        self._steps = 0
-        self._position_sq = 0.0
-        self._position_max = 0.0
-        self._attitude_sq = 0.0
-        self._attitude_max = 0.0
-        self._post_steps = 0
-        self._post_axis_sq = np.zeros(3)
-        self._post_max = 0.0
-        self._max_thrust = -math.inf
-        self._saturated_steps = 0
-        self._last_true = np.ones(6)
-        self._last_estimate = np.full(6, np.nan)
+        self.final = np.zeros(final_window(control_rate)) if final is None else final
+        self.sums = np.zeros(SUMS) if sums is None else sums
+        self.sums[:] = 0.0
+        self.sums[MAX_THRUST] = -math.inf
+        self.sums[LAST_TRUE:LAST_TRUE + 6] = 1.0
+        self.sums[LAST_ESTIMATE:LAST_ESTIMATE + 6] = np.nan
+        self._at: np.ndarray | None = None
+
+    @property
+    def fault_start_or_inf(self) -> float:
+        """The first fault's start (s), infinite without faults."""
+        return math.inf if self.fault_start is None else self.fault_start
 
     def add(self, chunk: LogChunk) -> None:
         """Accumulate one chunk's rows."""
         if chunk.rows == 0:
             return
-        position_error = chunk.reference_position - chunk.position
-        position_sq = np.einsum("ij,ij->i", position_error, position_error)
-        attitude_error = wrap_angle(chunk.reference_attitude - chunk.attitude)
-        attitude_sq = np.einsum("ij,ij->i", attitude_error, attitude_error)
-        self._steps += chunk.rows
-        self._position_sq += float(position_sq.sum())
-        self._position_max = max(self._position_max, float(np.sqrt(position_sq.max())))
-        self._attitude_sq += float(attitude_sq.sum())
-        self._attitude_max = max(self._attitude_max, float(np.sqrt(attitude_sq.max())))
-        if self.fault_start is not None:
-            after = chunk.time >= self.fault_start
-            if after.any():
-                self._post_steps += int(after.sum())
-                self._post_axis_sq += (position_error[after] ** 2).sum(axis=0)
-                self._post_max = max(self._post_max, float(np.sqrt(position_sq[after].max())))
-        slots = (self._final_count + np.arange(chunk.rows)) % self._final.size
-        self._final[slots[-self._final.size :]] = position_sq[-self._final.size :]
-        self._final_count += chunk.rows
-        self._max_thrust = max(self._max_thrust, float(chunk.thrust_command.max()))
-        self._saturated_steps += int(chunk.saturated.any(axis=1).sum())
-        self._last_true = chunk.effectiveness[-1].copy()
-        self._last_estimate = chunk.effectiveness_estimate[-1].copy()
+        if self._at is None:
+            self._at = metric_columns(chunk.layout)
+        _accumulate(chunk.data, chunk.rows, self._at, self.fault_start_or_inf, self.sums, self.final)
 
     def result(self) -> Metrics:
         """The metrics of everything added so far (None where nothing was logged)."""
-        steps = self._steps
-        final_rows = min(self._final_count, self._final.size)
-        post = self._post_steps > 0
+        sums = self.sums
+        steps = int(sums[STEPS])
+        post_steps = int(sums[POST_STEPS])
+        final_rows = min(int(sums[FINAL_COUNT]), self.final.size)
+        post = post_steps > 0
+        post_axis_sq = sums[POST_X:POST_Z + 1]
         return Metrics(
-            position_rms_m=math.sqrt(self._position_sq / steps) if steps else None,
-            position_max_m=self._position_max if steps else None,
-            attitude_rms_deg=math.degrees(math.sqrt(self._attitude_sq / steps)) if steps else None,
-            attitude_max_deg=math.degrees(self._attitude_max) if steps else None,
-            post_fault_position_rms_m=math.sqrt(self._post_axis_sq.sum() / self._post_steps) if post else None,
-            post_fault_position_max_m=self._post_max if post else None,
-            post_fault_axis_rms_m=np.sqrt(self._post_axis_sq / self._post_steps).tolist() if post else None,
-            final_position_rms_m=math.sqrt(self._final[:final_rows].mean()) if final_rows else None,
-            max_thrust_n=self._max_thrust if steps else None,
-            saturated_fraction=self._saturated_steps / steps if steps else None,
-            effectiveness_true=self._last_true.tolist(),
-            effectiveness_estimate=[None if not math.isfinite(v) else float(v) for v in self._last_estimate],
+            position_rms_m=math.sqrt(sums[POSITION_SQ] / steps) if steps else None,
+            position_max_m=math.sqrt(sums[POSITION_MAX_SQ]) if steps else None,
+            attitude_rms_deg=math.degrees(math.sqrt(sums[ATTITUDE_SQ] / steps)) if steps else None,
+            attitude_max_deg=math.degrees(math.sqrt(sums[ATTITUDE_MAX_SQ])) if steps else None,
+            post_fault_position_rms_m=math.sqrt(post_axis_sq.sum() / post_steps) if post else None,
+            post_fault_position_max_m=math.sqrt(sums[POST_MAX_SQ]) if post else None,
+            post_fault_axis_rms_m=np.sqrt(post_axis_sq / post_steps).tolist() if post else None,
+            final_position_rms_m=math.sqrt(self.final[:final_rows].mean()) if final_rows else None,
+            max_thrust_n=float(sums[MAX_THRUST]) if steps else None,
+            saturated_fraction=int(sums[SATURATED_STEPS]) / steps if steps else None,
+            effectiveness_true=sums[LAST_TRUE:LAST_TRUE + 6].tolist(),
+            effectiveness_estimate=[None if not math.isfinite(v) else float(v)
+                                    for v in sums[LAST_ESTIMATE:LAST_ESTIMATE + 6]],
         )

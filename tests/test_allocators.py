@@ -68,7 +68,8 @@ def test_parameter_error_energy_is_the_trace_formula() -> None:
     gain = 0.4
     error = theta - (np.diag(1 / effectiveness) - np.eye(6)) @ np.linalg.inv(B)
     expected = np.trace(error.T @ np.diag(effectiveness) @ error) / (2 * gain)
-    assert parameter_error_energy(theta, np.linalg.inv(B), effectiveness, gain) == pytest.approx(expected, rel=1e-12)
+    energy = parameter_error_energy(theta.ravel(), np.linalg.inv(B).ravel(), effectiveness, gain)
+    assert energy == pytest.approx(expected, rel=1e-12)
 
 
 def test_adaptive_rejects_a_non_positive_gain() -> None:

@@ -21,22 +21,23 @@ def adaptive_allocate(
     thrust_out: np.ndarray,
     estimate_out: np.ndarray,
 ) -> None:
-    """λ = (B⁻¹ + Θ̂)W_des and Λ̂ from the current Θ̂, then Θ̂ += rate · Bᵀξ W_desᵀ (rate = δ·dt, explicit Euler)."""
+    """λ = (B⁻¹ + Θ̂)W_des and Λ̂ from the current Θ̂, then Θ̂ += rate · Bᵀξ W_desᵀ (rate = δ·dt, explicit Euler).
+    B, B⁻¹ and Θ̂ are flat row-major arrays of 36 (views, not 6×6 reshapes: a kernel pays for each reshape)."""
     for i in range(6):
         acc = 0.0
         diagonal = 0.0
         for j in range(6):
-            acc += (allocation_inverse[i, j] + theta[i, j]) * wrench_desired[j]
-            diagonal += (allocation_inverse[i, j] + theta[i, j]) * allocation_matrix[j, i]
+            acc += (allocation_inverse[6 * i + j] + theta[6 * i + j]) * wrench_desired[j]
+            diagonal += (allocation_inverse[6 * i + j] + theta[6 * i + j]) * allocation_matrix[6 * j + i]
         thrust_out[i] = acc
         estimate_out[i] = 1.0 / diagonal
     for i in range(6):
         b_xi = 0.0
         for j in range(6):
-            b_xi += allocation_matrix[j, i] * adaptation_signal[j]
+            b_xi += allocation_matrix[6 * j + i] * adaptation_signal[j]
         scaled = rate * b_xi
         for j in range(6):
-            theta[i, j] += scaled * wrench_desired[j]
+            theta[6 * i + j] += scaled * wrench_desired[j]
 
 
 @njit(cache=True)
@@ -45,7 +46,8 @@ def parameter_error_energy(
 ) -> float:
     """(1/2δ) tr(Θ̃ᵀΛΘ̃) with Θ̃ = Θ̂ − (Λ⁻¹ − I)B⁻¹: the adaptive part of the full Lyapunov function.
 
-    Needs the true Λ (known in simulation only); infinite when a rotor is lost (Λᵢ = 0).
+    Needs the true Λ (known in simulation only); infinite when a rotor is lost (Λᵢ = 0). Θ̂ and B⁻¹ flat
+    row-major (36).
     """
     total = 0.0
     for i in range(6):
@@ -54,7 +56,7 @@ def parameter_error_energy(
         scale = 1.0 / effectiveness[i] - 1.0
         row = 0.0
         for j in range(6):
-            row += (theta[i, j] - scale * allocation_inverse[i, j]) ** 2
+            row += (theta[6 * i + j] - scale * allocation_inverse[6 * i + j]) ** 2
         total += effectiveness[i] * row
     return total / (2.0 * gain)
 
@@ -65,14 +67,14 @@ def adaptive_kernel(
     effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel. p = [B (36), B⁻¹ (36), δ]; state = Θ̂ (36, row-major)."""
-    adaptive_allocate(p[0:36].reshape((6, 6)), p[36:72].reshape((6, 6)), state[0:36].reshape((6, 6)),
-                      wrench_desired, adaptation_signal, p[72] * dt, thrust_out, estimate_out)
+    adaptive_allocate(p[0:36], p[36:72], state, wrench_desired, adaptation_signal, p[72] * dt, thrust_out,
+                      estimate_out)
 
 
 @njit(cache=True)
 def adaptive_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray) -> float:
     """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the kernel's parameters and state."""
-    return parameter_error_energy(state[0:36].reshape((6, 6)), p[36:72].reshape((6, 6)), effectiveness, p[72])
+    return parameter_error_energy(state, p[36:72], effectiveness, p[72])
 
 
 class AdaptiveAllocator:
@@ -106,8 +108,8 @@ class AdaptiveAllocator:
     ) -> None:
         """λ = (B⁻¹ + Θ̂)W_des with the Θ̂ of this instant; then Θ̂ advances by dt (s)."""
         adaptive_allocate(
-            self.allocation_matrix, self.allocation_inverse, self.theta, wrench_desired, adaptation_signal,
-            self.gain * dt, thrust_out, estimate_out,
+            self.allocation_matrix.ravel(), self.allocation_inverse.ravel(), self.theta.reshape(36), wrench_desired,
+            adaptation_signal, self.gain * dt, thrust_out, estimate_out,
         )
 
     def internal_state(self) -> np.ndarray:
@@ -121,4 +123,4 @@ class AdaptiveAllocator:
 
     def parameter_error_energy(self, effectiveness: np.ndarray) -> float:
         """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the true effectiveness Λ."""
-        return parameter_error_energy(self.theta, self.allocation_inverse, effectiveness, self.gain)
+        return parameter_error_energy(self.theta.ravel(), self.allocation_inverse.ravel(), effectiveness, self.gain)

@@ -29,7 +29,8 @@ def oracle_kernel(
 ) -> None:
     """The allocation stage kernel: λ = Λ⁻¹B⁻¹W_des with the true Λ. p = B⁻¹ (36, row-major)."""
     oracle_thrust(p[0:36].reshape((6, 6)), effectiveness, wrench_desired, thrust_out)
-    estimate_out[:] = effectiveness
+    for i in range(6):
+        estimate_out[i] = effectiveness[i]
 
 
 class OracleAllocator(StatelessAllocator):
