@@ -11,9 +11,11 @@ from typing import Any
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.disturbances import ConstantWrench, NoDisturbance
+from hexarotor.faults import Fault
 from hexarotor.plugins import BuildContext, OptionError, Plugin, register
 from hexarotor.references import Sinusoid, Steps, circle, hover
-from hexarotor.schema import Field
+from hexarotor.schema import MAX_DURATION, Field
+from hexarotor.sensors import GaussianSensors
 
 
 def _radians(values: tuple[float, ...]) -> tuple[float, ...]:
@@ -132,5 +134,52 @@ register(Plugin(
     {
         "force": Field("vector", default=(0.0, 0.0, 0.0), unit="N", doc="world frame"),
         "torque": Field("vector", default=(0.0, 0.0, 0.0), unit="N·m", doc="world frame, about the centre of mass"),
+    },
+))
+
+# Sensors (what the controller measures) ----------------------------------------------------------------------
+
+register(Plugin(
+    "sensors", "gaussian", "the true state plus white Gaussian noise (all σ zero: exact), drawn from `seed`",
+    lambda v, context: GaussianSensors(
+        (v["position_noise_std"],) * 3 + (v["velocity_noise_std"],) * 3
+        + (math.radians(v["attitude_noise_std_deg"]),) * 3 + (v["angular_velocity_noise_std"],) * 3),
+    {
+        "position_noise_std": Field("number", default=0.0, low=0.0, unit="m", doc="σ of each world coordinate"),
+        "velocity_noise_std": Field("number", default=0.0, low=0.0, unit="m/s", doc="σ of each world component"),
+        "attitude_noise_std_deg": Field("number", default=0.0, low=0.0, unit="deg", doc="σ of each Euler angle"),
+        "angular_velocity_noise_std": Field("number", default=0.0, low=0.0, unit="rad/s",
+                                            doc="σ of each body rate"),
+    },
+))
+
+# Fault models (one per [[faults]] entry) ---------------------------------------------------------------------
+
+
+def _loss_of_effectiveness(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    rotors, effectiveness = v["rotors"], v["effectiveness"]
+    if isinstance(effectiveness, tuple):
+        if len(effectiveness) != len(rotors):
+            raise OptionError("effectiveness", f"needs one value per rotor ({len(rotors)}) or a single value")
+    else:
+        effectiveness = (effectiveness,) * len(rotors)
+    if not v["end"] > v["start"] + v["ramp"]:
+        raise OptionError("end", f"must be after start + ramp ({v['start'] + v['ramp']:g} s)")
+    return Fault(rotors, effectiveness, v["start"], v["ramp"], v["end"])
+
+
+register(Plugin(
+    "fault", "loss_of_effectiveness",
+    "rotors deliver Λ · commanded thrust from `start`, abruptly or ramped, until `end`; overlapping faults multiply",
+    _loss_of_effectiveness,
+    {
+        "rotors": Field("rotors", doc="numbering: `models/README.md`"),
+        "effectiveness": Field("number_or_numbers", low=0.0, high=1.0, doc="Λ: one value, or one per rotor"),
+        "start": Field("number", low=0.0, high=MAX_DURATION, unit="s", doc="when the fault begins"),
+        "ramp": Field("number", default=0.0, low=0.0, high=MAX_DURATION, unit="s",
+                      doc="0 = abrupt; else Λ falls linearly from 1 over this long"),
+        "end": Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True,
+                     doc="after start + ramp; the rotor recovers (Λ = 1) at once; inf = never; several entries "
+                         "make intermittent faults"),
     },
 ))

@@ -26,6 +26,7 @@ from hexarotor.events import Event, EventRecord
 from hexarotor.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import SUMS, MetricsAccumulator, accumulate_batch, final_window, metric_columns
 from hexarotor.model import VEHICLE_BODY
+from hexarotor.sensors import STATE_SIZE
 from hexarotor.state import SINGULARITY_COS_THETA, quaternion_from_euler
 from hexarotor.stopping import STOP
 
@@ -36,8 +37,10 @@ CONTROLLER_KIND, ALLOCATION_KIND, POSITION_KIND, ATTITUDE_KIND = 6, 7, 8, 9
 BLOCKS = 10  # (start, end) into work[v] of: controller, allocation, position ref, attitude ref, faults, state
 IDS = 22  # actuator ids of the rotors, 6 of them
 EVENTS = 28  # events the kernel wrote for the vehicle at this step
+SENSOR_BLOCK = 29  # (start, end) of the sensor model's parameters in work[v]
+SENSOR_KIND, FAULT_KIND = 31, 32
 ACTIVE_BASE = 1 << 24  # the step kernel returns events · ACTIVE_BASE + active vehicles
-INT_WIDTH = 29
+INT_WIDTH = 33
 
 # Event codes written by the kernel: (vehicle, step, code, rotor, value).
 EV_DIVERGED_ERROR, EV_DIVERGED_STATE, EV_SINGULAR, EV_SINGULAR_END = 0, 1, 2, 3
@@ -59,7 +62,7 @@ import numpy as np
 from numba import njit, types
 
 from hexarotor.actuation import apply_thrust as _apply_thrust
-from hexarotor.faults import fault_kernel as _fault_kernel
+from hexarotor.controllers.kinematics import rotation_from_euler as _rotation_from_euler
 from hexarotor.state import sense as _sense
 
 
@@ -70,7 +73,7 @@ def _inlined(kernel):
 
 
 apply_thrust = _inlined(_apply_thrust)
-fault_kernel = _inlined(_fault_kernel)
+rotation_from_euler = _inlined(_rotation_from_euler)
 sense = _inlined(_sense)
 {imports}
 
@@ -137,12 +140,16 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chun
         measured = r[scratch_at:scratch_at + 12]
         rotation = r[scratch_at + 12:scratch_at + 21].reshape((3, 3))
         xi = r[scratch_at + 21:scratch_at + 27]
-        cos_theta = sense(qpos[v], qvel[v], noise[v, slot],
-                          r[state_at:state_at + 12], measured, rotation)
+        true_state = r[state_at:state_at + 12]
+        cos_theta = sense(qpos[v], qvel[v], true_state)
         if cos_theta < 0.0:
             iv[0] = 0
             _event(events, iv, v, k, 1, -1, 0.0)
             continue
+        p = r[iv[29]:iv[30]]
+        kind = iv[31]
+{sensor_dispatch}
+        rotation_from_euler(measured[6:9], rotation)
         singular = 1 if cos_theta < {singularity} else 0
         if singular != iv[5]:
             iv[5] = singular
@@ -162,7 +169,9 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chun
         v0 = 0.0
 {controller_dispatch}
         effectiveness = r[effectiveness_at:effectiveness_at + 6]
-        fault_kernel(t, r[iv[16]:iv[17]], effectiveness)
+        p = r[iv[16]:iv[17]]
+        kind = iv[32]
+{fault_dispatch}
         for i in range(6):
             gain[v, ids[i], 0] = effectiveness[i]
         p = r[iv[18]:iv[19]]
@@ -331,6 +340,10 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]):
         allocation_dispatch=_dispatch(allocation, "{f}(wrench, xi, dt, p, astate, effectiveness, command, estimate)"),
         energy_dispatch=_dispatch([f"{a}_energy" for a in allocation],
                                   "energy = {f}(p, astate, effectiveness)"),
+        sensor_dispatch=_dispatch([f"sensors_{i}" for i in range(len(stages["sensors"]))],
+                                  "{f}(true_state, noise[v, slot], p, measured)"),
+        fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
+                                 "{f}(t, p, effectiveness)"),
     )
     modules = sorted({module for kernels in stages.values() for names in kernels for module, _ in names})
     source += f"\n# sources: {_source_digest(modules)}\n"
@@ -406,9 +419,11 @@ class BatchFlight:
         allocators = [s.allocator.kernel() for s in self.simulations]
         positions = [s.position_reference.kernel() for s in self.simulations]
         attitudes = [s.attitude_reference.kernel() for s in self.simulations]
+        sensors = [s.sensors.kernel() for s in self.simulations]
+        faults = [s.faults.kernel() for s in self.simulations]
         stages, kinds = {}, {}
         for stage, specs in (("controller", controllers), ("allocation", allocators), ("position", positions),
-                             ("attitude", attitudes)):
+                             ("attitude", attitudes), ("sensors", sensors), ("faults", faults)):
             stages[stage], kinds[stage] = _kinds([spec.names for spec in specs])
         # One thread: the kernel costs ≈0.5 µs a vehicle, and waking numba's threads for it cost more than they
         # saved (measured); MuJoCo's own threads step the batch.
@@ -422,9 +437,9 @@ class BatchFlight:
         scratch_at, consts_at = width, width + 29
         blocks_at = consts_at + 49
         blocks = []
-        for s, c, a, p, q in zip(self.simulations, controllers, allocators, positions, attitudes, strict=True):
-            blocks.append([c.parameters, a.parameters, p.parameters, q.parameters, s.faults.kernel_parameters(),
-                           a.state])
+        for c, a, p, q, m, f in zip(controllers, allocators, positions, attitudes, sensors, faults, strict=True):
+            blocks.append([c.parameters, a.parameters, p.parameters, q.parameters, f.parameters, a.state,
+                           m.parameters])
         row_width = blocks_at + max(sum(b.size for b in parts) for parts in blocks)
         self.work = np.zeros((n, row_width))
         self.ints = np.zeros((n, INT_WIDTH), dtype=np.int64)
@@ -443,9 +458,11 @@ class BatchFlight:
             iv[STEPS_TOTAL] = s.steps
             iv[CONTROLLER_KIND], iv[ALLOCATION_KIND] = kinds["controller"][v], kinds["allocation"][v]
             iv[POSITION_KIND], iv[ATTITUDE_KIND] = kinds["position"][v], kinds["attitude"][v]
-            # bounds: controller, allocation, position, attitude, faults, state → the kernel's order
-            c0, c1, a0, a1, p0, p1, q0, q1, f0, f1, s0, s1 = bounds
+            # bounds: controller, allocation, position, attitude, faults, state, sensors → the kernel's order
+            c0, c1, a0, a1, p0, p1, q0, q1, f0, f1, s0, s1, m0, m1 = bounds
             iv[10:22] = (c0, c1, p0, p1, q0, q1, f0, f1, a0, a1, s0, s1)
+            iv[SENSOR_BLOCK:SENSOR_BLOCK + 2] = (m0, m1)
+            iv[SENSOR_KIND], iv[FAULT_KIND] = kinds["sensors"][v], kinds["faults"][v]
             iv[IDS:IDS + 6] = vehicle.actuator_ids
         self.state_sizes = [a.state.size for a in allocators]
         self.initial_states = [a.state.copy() for a in allocators]
@@ -599,9 +616,9 @@ class BatchFlight:
         pending_faults = [list(s.faults.events()) for s in simulations]
         next_fault = min((p[0][0] for p in pending_faults if p), default=math.inf)
         generators = [np.random.default_rng(s.settings.seed) for s in simulations]
-        noise_std = [np.asarray(s.settings.sensor_noise, dtype=np.float64) for s in simulations]
-        noisy = [v for v in range(n) if np.any(noise_std[v] > 0.0)]
-        noise = np.zeros((n, rows, 12))
+        draws = [s.sensors.draws for s in simulations]
+        noisy = [v for v in range(n) if draws[v]]
+        noise = np.zeros((n, rows, max(STATE_SIZE, *draws)))  # zeros for a vehicle without draws
         events = np.zeros((n, EVENT_CAPACITY, 5))
         statuses = ["completed"] * n
         for v, s in enumerate(simulations):
@@ -651,7 +668,7 @@ class BatchFlight:
                     slot = k % rows
                     if slot == 0:
                         for v in noisy:
-                            noise[v] = generators[v].standard_normal((rows, 12)) * noise_std[v]
+                            noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
                     result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chunk, slot,
                                         noise, events)
                 else:  # numba flew up to this step and ran its kernel

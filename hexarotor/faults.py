@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from hexarotor.controllers.kernel import KernelSpec
+
 ROTORS = 6
 
 
@@ -92,6 +94,10 @@ class FaultSchedule:
         """The flat table `fault_kernel` reads."""
         targets, starts, ramps, ends = self._table
         return np.concatenate([[len(self.faults)], targets.ravel(), starts, ramps, ends])
+
+    def kernel(self) -> KernelSpec:
+        """The engine's fault-stage kernel, f(t, p, effectiveness_out[6]), and its table."""
+        return KernelSpec(fault_kernel, self.kernel_parameters())
 
     def effectiveness(self, t: float) -> np.ndarray:
         """Λ(t), 6 values."""

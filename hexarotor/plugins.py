@@ -1,7 +1,7 @@
 """The plug-in registry: every swappable stage of a flight (controller, allocation, position and attitude
-reference, disturbance) is a set of named plug-ins, each declaring its scenario keys (units, defaults, docs) and
-how to build it. The scenario schema, the scenario README's tables and the simulation setup all read these
-declarations; the core knows no plug-in by name.
+reference, disturbance, sensors, fault model) is a set of named plug-ins, each declaring its scenario keys
+(units, defaults, docs) and how to build it. The scenario schema, the scenario README's tables and the
+simulation setup all read these declarations; the core knows no plug-in by name.
 
 Adding a plug-in is one file (its implementation) and one `register(...)` call (see hexarotor/builtin_plugins.py
 and docs/architecture.md).
@@ -21,6 +21,8 @@ STAGES: dict[str, str] = {
     "reference": "reference",
     "attitude": "attitude",
     "disturbance": "disturbance",
+    "sensors": "sensors",
+    "fault": "faults",  # each [[faults]] entry selects its fault model with `type`
 }
 
 

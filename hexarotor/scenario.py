@@ -10,7 +10,7 @@ from importlib.resources import files
 from pathlib import Path
 
 from hexarotor.disturbances import Disturbance, NoDisturbance
-from hexarotor.faults import Fault, FaultSchedule
+from hexarotor.faults import FaultSchedule
 from hexarotor.model import (
     MAX_ARM_LENGTH,
     MAX_DRAG_COEFFICIENT,
@@ -22,14 +22,13 @@ from hexarotor.model import (
 )
 from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
 from hexarotor.references import Reference
-from hexarotor.schema import Field, ScenarioError, Validator
+from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator
+from hexarotor.sensors import SensorModel
 
 #: The shipped scenarios (the repository's scenarios/, installed as the package data `hexarotor.scenarios`).
 SCENARIOS_DIR = Path(str(files("hexarotor.scenarios")))
 
 VECTOR = Field("vector")
-#: Longest flight (s): about 116 simulated days, far beyond any study, short of a run that never ends.
-MAX_DURATION = 1e7
 #: Most physics steps per control step.
 MAX_SUBSTEPS = 100_000
 
@@ -61,24 +60,11 @@ INITIAL = {
     "attitude_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
     "angular_velocity": Field("vector", default=(0.0, 0.0, 0.0), unit="rad/s"),
 }
-SENSORS = {
-    "position_noise_std": Field("number", default=0.0, low=0.0, unit="m"),
-    "velocity_noise_std": Field("number", default=0.0, low=0.0, unit="m/s"),
-    "attitude_noise_std_deg": Field("number", default=0.0, low=0.0, unit="deg"),
-    "angular_velocity_noise_std": Field("number", default=0.0, low=0.0, unit="rad/s"),
-}
-FAULT = {
-    "rotors": Field("rotors"),
-    "effectiveness": Field("number_or_numbers", low=0.0, high=1.0),
-    "start": Field("number", low=0.0, high=MAX_DURATION, unit="s"),
-    "ramp": Field("number", default=0.0, low=0.0, high=MAX_DURATION, unit="s"),
-    "end": Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True, doc="inf = never"),
-}
 SECTIONS = ("simulation", "vehicle", "initial", "reference", "attitude", "controller", "allocation", "sensors",
             "disturbance")
 #: The default plug-in of each stage whose table may be left out (a [reference] table is required).
 DEFAULT_TYPES = {"controller": "backstepping", "allocation": "adaptive", "attitude": "constant",
-                 "disturbance": "none"}
+                 "disturbance": "none", "sensors": "gaussian", "fault": "loss_of_effectiveness"}
 #: Stages whose table may hold the keys of all their plug-ins (so `compare` flies each allocator with its own).
 SHARED_OPTIONS = ("controller", "allocation")
 
@@ -106,7 +92,7 @@ class Scenario:
     controller_options: dict
     allocation: str
     allocation_options: dict
-    sensor_noise: tuple[float, ...]
+    sensors: SensorModel
     faults: FaultSchedule
     disturbance: Disturbance = field(default_factory=NoDisturbance)
     path: Path | None = None
@@ -171,26 +157,29 @@ def _built(check: Validator, stage: str, kind: str, values: dict) -> object:
 
 
 def _faults(check: Validator, entries: object) -> FaultSchedule:
+    """The [[faults]] entries, each built by the fault model its `type` selects."""
     if entries is None:
         return FaultSchedule()
     if not isinstance(entries, list):
         check.fail("faults", "must be an array of tables ([[faults]])")
     faults = []
+    registered = plugins("fault")
+    kind_field = Field("string", default=DEFAULT_TYPES["fault"], choices=tuple(registered))
     for n, entry in enumerate(entries, start=1):
         key = f"faults[{n}]"
         if not isinstance(entry, dict):
             check.fail(key, f"must be a table (a [[faults]] entry), got {type(entry).__name__}")
-        v = check.section(entry, f"{key}.", FAULT)
-        rotors, effectiveness = v["rotors"], v["effectiveness"]
-        if isinstance(effectiveness, tuple):
-            if len(effectiveness) != len(rotors):
-                check.fail(f"{key}.effectiveness", f"needs one value per rotor ({len(rotors)}) or a single value")
-        else:
-            effectiveness = (effectiveness,) * len(rotors)
-        if not v["end"] > v["start"] + v["ramp"]:
-            check.fail(f"{key}.end", f"must be after start + ramp ({v['start'] + v['ramp']:g} s)")
-        faults.append(Fault(rotors, effectiveness, v["start"], v["ramp"], v["end"]))
-    return FaultSchedule.of(faults)
+        kind = check.value(entry.get("type", DEFAULT_TYPES["fault"]), f"{key}.type", kind_field)
+        values = check.section({k: v for k, v in entry.items() if k != "type"}, f"{key}.",
+                               dict(registered[kind].fields))
+        try:
+            faults.append(registered[kind].build(values, None))
+        except OptionError as error:
+            check.fail(f"{key}.{error.key}", error.reason)
+    try:
+        return FaultSchedule.of(faults)
+    except ValueError as error:
+        check.fail("faults", str(error))
 
 
 def parse_scenario(
@@ -235,18 +224,12 @@ def parse_scenario(
     init = check.section(check.table(document.get("initial"), "initial"), "initial.", INITIAL)
     controller, controller_options = _plugin_table(check, document, "controller")
     allocation, allocation_options = _plugin_table(check, document, "allocation")
-    sensors = check.section(check.table(document.get("sensors"), "sensors"), "sensors.", SENSORS)
     if "reference" not in document:
         check.fail("reference", "missing; a [reference] table with a type is required")
     position_reference = _built(check, "reference", *_plugin_table(check, document, "reference"))
     attitude_reference = _built(check, "attitude", *_plugin_table(check, document, "attitude"))
     disturbance = _built(check, "disturbance", *_plugin_table(check, document, "disturbance"))
-    noise = (
-        (sensors["position_noise_std"],) * 3
-        + (sensors["velocity_noise_std"],) * 3
-        + (math.radians(sensors["attitude_noise_std_deg"]),) * 3
-        + (sensors["angular_velocity_noise_std"],) * 3
-    )
+    sensors = _built(check, "sensors", *_plugin_table(check, document, "sensors"))
     return Scenario(
         name=v["name"] or default_name,
         description=v["description"],
@@ -267,7 +250,7 @@ def parse_scenario(
         controller_options=controller_options,
         allocation=allocation,
         allocation_options=allocation_options,
-        sensor_noise=noise,
+        sensors=sensors,
         faults=_faults(check, document.get("faults")),
         disturbance=disturbance,
         text=text,

@@ -10,6 +10,8 @@ from typing import Any
 REQUIRED = object()
 #: Largest integer accepted anywhere (TOML integers are unbounded; a float holds up to about 1.8e308).
 MAX_INTEGER = 2**63 - 1
+#: Longest flight (s): about 116 simulated days, far beyond any study, short of a run that never ends.
+MAX_DURATION = 1e7
 #: Longest piece of a bad value quoted in a message.
 SHOWN_LENGTH = 60
 

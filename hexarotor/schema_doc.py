@@ -23,8 +23,10 @@ STAGE_TEXT = {
     "controller": "the control law: state and reference → desired wrench W_des and adaptation signal ξ",
     "allocation": "W_des and ξ → rotor thrusts (`--allocation` and `compare --allocations` choose the type)",
     "disturbance": "an external wrench on the vehicle (xfrc_applied)",
+    "sensors": "what the controller measures of the true state",
+    "fault": "rotor faults: an array of tables, `[[faults]]`, each choosing its fault model with `type`",
 }
-ORDER = ("reference", "attitude", "controller", "allocation", "disturbance")
+ORDER = ("reference", "attitude", "controller", "allocation", "disturbance", "sensors", "fault")
 
 
 def _value(value: object) -> str:
@@ -50,7 +52,8 @@ def stage_markdown(stage: str) -> str:
     """The section of one stage: its types, and every key of each with type, unit, default and meaning."""
     registered = plugins(stage)
     default = DEFAULT_TYPES.get(stage)
-    lines = [f"## `[{STAGES[stage]}]` — {STAGE_TEXT[stage]}", ""]
+    table = f"[[{STAGES[stage]}]]" if stage == "fault" else f"[{STAGES[stage]}]"
+    lines = [f"## `{table}` — {STAGE_TEXT[stage]}", ""]
     choice = f'`type` is one of {", ".join(f"`{name}`" for name in registered)}'
     lines.append(choice + (f' (default `"{default}"`).' if default else " (**required**)."))
     if stage in SHARED_OPTIONS:

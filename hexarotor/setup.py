@@ -65,8 +65,8 @@ def build_simulation(scenario: Scenario) -> Simulation:
             control_rate=scenario.control_rate,
             divergence_limit=scenario.divergence_limit,
             seed=scenario.seed,
-            sensor_noise=scenario.sensor_noise,
         ),
         disturbance=scenario.disturbance,
+        sensors=scenario.sensors,
         name=scenario.name,
     )

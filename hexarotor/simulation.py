@@ -19,6 +19,7 @@ from hexarotor.faults import FaultSchedule
 from hexarotor.log import DEFAULT_ERROR_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import Metrics
 from hexarotor.references import Reference
+from hexarotor.sensors import GaussianSensors, SensorModel
 from hexarotor.state import euler_from_quaternion
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
@@ -39,14 +40,12 @@ class InitialState:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Timing (s, Hz) and run limits. `sensor_noise`: standard deviations of the 12 measured state values
-    (position m, velocity m/s, attitude rad, body rates rad/s), drawn from a generator seeded with `seed`."""
+    """Timing (s, Hz) and run limits; `seed` seeds the vehicle's generator (its sensor model's draws)."""
 
     duration: float
     control_rate: float = 1000.0
     divergence_limit: float = 50.0
     seed: int = 0
-    sensor_noise: tuple[float, ...] = (0.0,) * 12
     chunk_rows: int = CHUNK_ROWS
 
 
@@ -94,6 +93,7 @@ class Simulation:
     initial: InitialState
     settings: SimulationSettings
     disturbance: Disturbance = field(default_factory=NoDisturbance)
+    sensors: SensorModel = field(default_factory=GaussianSensors)
     name: str = "run"
 
     def __post_init__(self) -> None:

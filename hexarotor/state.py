@@ -8,8 +8,6 @@ import math
 import numpy as np
 from numba import njit
 
-from hexarotor.controllers.kinematics import rotation_from_euler
-
 #: |cos θ| below this is reported as passing the Euler singularity (θ = ±90°).
 SINGULARITY_COS_THETA = 1e-3
 
@@ -44,23 +42,15 @@ def quaternion_from_euler(eta: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def sense(
-    qpos: np.ndarray, qvel: np.ndarray, noise: np.ndarray, true_state: np.ndarray, measured_state: np.ndarray,
-    rotation: np.ndarray,
-) -> float:
-    """True state (12: position, world velocity, Euler angles, body rates) and measured = true + noise; R from
-    the measured angles. Returns |cos θ| of the true attitude, or −1 when the state is not finite."""
+def sense(qpos: np.ndarray, qvel: np.ndarray, true_state: np.ndarray) -> float:
+    """The true state (12: position, world velocity, Euler angles, body rates) from MuJoCo's qpos and qvel.
+    Returns |cos θ|, or −1 when the state is not finite. (A sensor model then makes the measured state.)"""
     for i in range(3):
         true_state[i] = qpos[i]
         true_state[3 + i] = qvel[i]
         true_state[9 + i] = qvel[3 + i]
     euler_from_quaternion(qpos[3:7], true_state[6:9])
-    finite = True
     for i in range(12):
-        measured_state[i] = true_state[i] + noise[i]
         if not math.isfinite(true_state[i]):
-            finite = False
-    if not finite:
-        return -1.0
-    rotation_from_euler(measured_state[6:9], rotation)
+            return -1.0
     return abs(math.cos(true_state[7]))

@@ -26,8 +26,10 @@ def test_two_runs_give_identical_metrics_and_logs() -> None:
 def test_sensor_noise_follows_the_seed() -> None:
     from dataclasses import replace
 
+    from hexarotor.sensors import GaussianSensors
+
     base = load_scenario("hover").with_duration(2.0)
-    noisy = replace(base, sensor_noise=(0.01,) * 3 + (0.02,) * 3 + (0.001,) * 6)
+    noisy = replace(base, sensors=GaussianSensors((0.01,) * 3 + (0.02,) * 3 + (0.001,) * 6))
     a, _ = fly(noisy)
     b, _ = fly(noisy)
     c, _ = fly(replace(noisy, seed=1))

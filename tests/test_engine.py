@@ -11,6 +11,7 @@ from conftest import KeepLog, scenario_from
 from hexarotor.engine import BatchFlight
 from hexarotor.faults import Fault, FaultSchedule
 from hexarotor.scenario import load_scenario
+from hexarotor.sensors import GaussianSensors
 from hexarotor.setup import build_simulation
 
 BASE = load_scenario("circle_fault").with_duration(1.5)
@@ -23,7 +24,7 @@ def variant(i: int):
     fault = Fault((int(rng.integers(1, 7)),), (float(rng.uniform(0.5, 1.0)),), float(rng.uniform(0.1, 1.0)))
     scenario = replace(BASE.with_allocation(ALLOCATIONS[i % 3]), faults=FaultSchedule.of([fault]), seed=i,
                        initial_position=tuple(rng.normal(0.0, 0.2, 3)),
-                       sensor_noise=(0.001,) * 3 + (0.0,) * 9 if i % 2 else (0.0,) * 12)
+                       sensors=GaussianSensors((0.001,) * 3 + (0.0,) * 9 if i % 2 else (0.0,) * 12))
     return scenario
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
+from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.model import VehicleOverrides, build_model
 from hexarotor.state import quaternion_from_euler, sense
 from hexarotor.vehicle import read_vehicle
@@ -63,10 +64,11 @@ def closed_loop_at(plant, qpos, qvel, reference):
     model, data, vehicle, controller = plant
     mujoco.mj_resetData(model, data)
     data.qpos[:], data.qvel[:] = qpos, qvel
-    state, measured, rotation = np.empty(12), np.empty(12), np.empty((3, 3))
-    sense(data.qpos, data.qvel, np.zeros(12), state, measured, rotation)
+    state, rotation = np.empty(12), np.empty((3, 3))
+    sense(data.qpos, data.qvel, state)
+    rotation_from_euler(state[6:9], rotation)
     wrench, xi, errors = np.empty(6), np.empty(6), np.empty(12)
-    controller.compute(measured, rotation, reference, wrench, xi, errors)
+    controller.compute(state, rotation, reference, wrench, xi, errors)
     data.ctrl[vehicle.actuator_ids] = np.linalg.solve(vehicle.allocation_matrix, wrench)
     mujoco.mj_forward(model, data)
     return state, errors, xi, data.qacc.copy()

@@ -147,3 +147,38 @@ def test_the_log_carries_the_controllers_own_error_columns() -> None:
     np.testing.assert_array_equal(own.log.e_x, default.log.position_error)
     np.testing.assert_array_equal(own.log.e_2, default.log.angular_velocity_error)
     np.testing.assert_array_equal(own.log.wrench_desired, default.log.wrench_desired)
+
+
+@njit(cache=True)
+def biased_kernel(true_state, draws, p, measured_out) -> None:
+    """A sensor stage kernel: the truth plus a constant bias p (12)."""
+    for i in range(12):
+        measured_out[i] = true_state[i] + p[i]
+
+
+class BiasedSensors:
+    """A deliberately simple new sensor model: a constant bias on every measured value."""
+
+    draws = 0
+
+    def __init__(self, bias: np.ndarray) -> None:
+        self.bias = np.asarray(bias, dtype=np.float64)
+
+    def kernel(self) -> KernelSpec:
+        return KernelSpec(biased_kernel, self.bias)
+
+
+def test_a_new_sensor_model_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(registry._REGISTRY, "sensors", plugins("sensors"))
+    register(Plugin("sensors", "biased", "a constant position bias",
+                    lambda v, context: BiasedSensors(np.r_[v["position_bias"], np.zeros(9)]),
+                    {"position_bias": Field("vector", default=(0.0, 0.0, 0.0), unit="m")}))
+    scenario = parse_scenario(HOVER + '[sensors]\ntype = "biased"\nposition_bias = [0.0, 0.0, 0.05]\n', "s.toml")
+    keep = KeepLog()
+    build_simulation(scenario).run([keep])
+    # The controller believes it is 5 cm high: its position error is −5 cm in z while the true one is 0.
+    np.testing.assert_allclose(keep.log.position_error[0], [0.0, 0.0, -0.05], atol=1e-12)
+    np.testing.assert_allclose(keep.log.position[0], [0.0, 0.0, 1.0], atol=1e-12)
+    assert keep.log.position[-1, 2] < 1.0 - 1e-4  # so it descends
+    with pytest.raises(ScenarioError, match=r"sensors\.type: .*gaussian.*biased"):
+        parse_scenario(HOVER + '[sensors]\ntype = "laser"\n', "s.toml")

@@ -22,7 +22,7 @@ def test_ci_runs_the_readme_test_command() -> None:
 
 def test_every_scenario_key_is_documented() -> None:
     documented = (ROOT / "scenarios" / "README.md").read_text()
-    tables = [schema.TOP, schema.SIMULATION, schema.VEHICLE, schema.INITIAL, schema.SENSORS, schema.FAULT]
+    tables = [schema.TOP, schema.SIMULATION, schema.VEHICLE, schema.INITIAL]
     missing = [key for table in tables for key in table if f"`{key}`" not in documented]
     assert not missing
     for section in schema.SECTIONS:

@@ -7,7 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.model import VEHICLE_BODY, build_model
+from hexarotor.sensors import GaussianSensors, gaussian_kernel
 from hexarotor.state import sense
 
 RNG = np.random.default_rng(5)
@@ -31,7 +33,9 @@ def test_sensed_state_matches_mujoco(model: mujoco.MjModel, seed: int) -> None:
     mujoco.mj_forward(model, data)
     body = model.body(VEHICLE_BODY).id
     state, measured, rotation = np.empty(12), np.empty(12), np.empty((3, 3))
-    cos_theta = sense(data.qpos, data.qvel, np.zeros(12), state, measured, rotation)
+    cos_theta = sense(data.qpos, data.qvel, state)
+    gaussian_kernel(state, RNG.normal(size=12), np.zeros(12), measured)  # the default sensors: exact
+    rotation_from_euler(measured[6:9], rotation)  # as the engine's kernel does
 
     np.testing.assert_allclose(state[0:3], data.xpos[body], atol=1e-12)  # world position
     np.testing.assert_allclose(rotation, data.xmat[body].reshape(3, 3), atol=1e-9)  # R body → world
@@ -48,19 +52,20 @@ def test_sensed_state_matches_mujoco(model: mujoco.MjModel, seed: int) -> None:
     np.testing.assert_array_equal(measured, state)  # no noise: measured is the truth
 
 
-def test_noise_is_added_to_the_measurement_only(model: mujoco.MjModel) -> None:
+def test_gaussian_noise_is_sigma_times_the_draws_added_to_the_truth(model: mujoco.MjModel) -> None:
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = random_state()
-    noise = RNG.normal(size=12) * 1e-3
-    state, measured, rotation = np.empty(12), np.empty(12), np.empty((3, 3))
-    sense(data.qpos, data.qvel, noise, state, measured, rotation)
-    clean = np.empty(12)
-    sense(data.qpos, data.qvel, np.zeros(12), clean, np.empty(12), np.empty((3, 3)))
-    np.testing.assert_array_equal(state, clean)
-    np.testing.assert_allclose(measured, clean + noise, atol=1e-15)
+    state = np.empty(12)
+    sense(data.qpos, data.qvel, state)
+    sensors = GaussianSensors(tuple(RNG.uniform(0.0, 1e-2, 12)))
+    spec = sensors.kernel()
+    draws, measured = RNG.normal(size=12), np.empty(12)
+    spec.function(state, draws, spec.parameters, measured)
+    np.testing.assert_allclose(measured, state + np.asarray(sensors.std) * draws, atol=1e-15)
+    assert sensors.draws == 12 and GaussianSensors().draws == 0
 
 
 def test_a_state_that_is_not_finite_is_reported(model: mujoco.MjModel) -> None:
     data = mujoco.MjData(model)
     data.qvel[4] = np.nan
-    assert sense(data.qpos, data.qvel, np.zeros(12), np.empty(12), np.empty(12), np.empty((3, 3))) == -1.0
+    assert sense(data.qpos, data.qvel, np.empty(12)) == -1.0
