@@ -1,4 +1,4 @@
-"""Command line: `hexarotor run|compare|model|list|bench`.
+"""Command line: `hexarotor run|compare|model|list|bench|campaign`.
 
 Exit codes: 0 ok; 2 bad input, an unusable output path, or a result that could not be written (it is printed
 instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (summary and recording kept).
@@ -357,6 +357,10 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--batch-threads", type=int, help="threads of the batch (default: the machine's cores)")
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=cmd_bench)
+
+    from hexarotor.campaign_cli import add_parser
+
+    add_parser(commands)
     return parser
 
 

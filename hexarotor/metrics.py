@@ -16,6 +16,8 @@ from hexarotor.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
 FINAL_WINDOW = 5.0
+#: Position error (m) below which a vehicle counts as recovered (`recovery_time_s`, the campaigns' statistics).
+RECOVERY_THRESHOLD = 0.05
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,9 @@ class Metrics:
     saturated_fraction: float | None
     effectiveness_true: list[float]
     effectiveness_estimate: list[float | None]
+    #: From the first fault's start (t = 0 without faults) until the position error stays below RECOVERY_THRESHOLD
+    #: to the end of the run (0 if it never rose above it); None if it is above at the end.
+    recovery_time_s: float | None = None
 
     def to_json(self) -> dict:
         """Plain JSON-ready dict."""
@@ -45,7 +50,8 @@ class Metrics:
 STEPS, POSITION_SQ, POSITION_MAX_SQ, ATTITUDE_SQ, ATTITUDE_MAX_SQ, POST_STEPS, POST_X, POST_Y, POST_Z, \
     POST_MAX_SQ, MAX_THRUST, SATURATED_STEPS, FINAL_COUNT = range(13)
 LAST_TRUE, LAST_ESTIMATE = 13, 19
-SUMS = 25
+LAST_ABOVE, LAST_SQ = 25, 26  # time (s) of the last row at or above the threshold from the fault on; last row's |e|²
+SUMS = 27
 #: Columns `_accumulate` reads, in the order of its `at` argument.
 READ = ("time", "position", "reference_position", "attitude", "reference_attitude", "thrust_command", "saturated",
         "effectiveness", "effectiveness_estimate")
@@ -56,7 +62,9 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
                 final: np.ndarray) -> None:
     """Add `rows` log rows to the running sums (one compiled pass: a batch flushes hundreds of chunks a second).
     `at` holds the column offsets of the READ columns; `final` is the ring buffer of squared position errors of
-    the final window."""
+    the final window. Recovery is watched from `fault_start` on (from 0 when it is infinite: no fault)."""
+    watch_from = fault_start if fault_start < math.inf else 0.0
+    threshold_sq = RECOVERY_THRESHOLD * RECOVERY_THRESHOLD
     time_at, position_at, reference_at, attitude_at, attitude_reference_at, command_at, saturated_at = (
         at[0], at[1], at[2], at[3], at[4], at[5], at[6])
     if rows == 0:
@@ -77,6 +85,8 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
         sums[POSITION_MAX_SQ] = max(sums[POSITION_MAX_SQ], position_sq)
         sums[ATTITUDE_SQ] += attitude_sq
         sums[ATTITUDE_MAX_SQ] = max(sums[ATTITUDE_MAX_SQ], attitude_sq)
+        if position_sq >= threshold_sq and row[time_at] >= watch_from:
+            sums[LAST_ABOVE] = row[time_at]
         if row[time_at] >= fault_start:
             sums[POST_STEPS] += 1.0
             sums[POST_X] += ex * ex
@@ -93,6 +103,7 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
         count += 1
     sums[STEPS] += rows
     sums[FINAL_COUNT] = count
+    sums[LAST_SQ] = final[(count - 1) % size]
     for j in range(6):
         sums[LAST_TRUE + j] = data[rows - 1, at[7] + j]
         sums[LAST_ESTIMATE + j] = data[rows - 1, at[8] + j]
@@ -130,6 +141,8 @@ class MetricsAccumulator:
         self.sums[MAX_THRUST] = -math.inf
         self.sums[LAST_TRUE:LAST_TRUE + 6] = 1.0
         self.sums[LAST_ESTIMATE:LAST_ESTIMATE + 6] = np.nan
+        self.sums[LAST_ABOVE] = -math.inf
+        self.control_period = 1.0 / control_rate
         self._at: np.ndarray | None = None
 
     @property
@@ -153,6 +166,11 @@ class MetricsAccumulator:
         final_rows = min(int(sums[FINAL_COUNT]), self.final.size)
         post = post_steps > 0
         post_axis_sq = sums[POST_X:POST_Z + 1]
+        recovery = None
+        if steps and sums[LAST_SQ] < RECOVERY_THRESHOLD ** 2:
+            start = 0.0 if self.fault_start is None else self.fault_start
+            last_above = sums[LAST_ABOVE]
+            recovery = 0.0 if last_above == -math.inf else max(0.0, last_above + self.control_period - start)
         return Metrics(
             position_rms_m=math.sqrt(sums[POSITION_SQ] / steps) if steps else None,
             position_max_m=math.sqrt(sums[POSITION_MAX_SQ]) if steps else None,
@@ -167,4 +185,5 @@ class MetricsAccumulator:
             effectiveness_true=sums[LAST_TRUE:LAST_TRUE + 6].tolist(),
             effectiveness_estimate=[None if not math.isfinite(v) else float(v)
                                     for v in sums[LAST_ESTIMATE:LAST_ESTIMATE + 6]],
+            recovery_time_s=recovery,
         )

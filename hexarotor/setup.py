@@ -41,9 +41,10 @@ def build_model_for(scenario: Scenario) -> mujoco.MjModel:
     return model
 
 
-def build_simulation(scenario: Scenario) -> Simulation:
-    """A fresh Simulation (own model and workspace) for one run of `scenario`."""
-    model = build_model_for(scenario)
+def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) -> Simulation:
+    """A fresh Simulation for one run of `scenario`, with its own model or `model` (one compiled by
+    `build_model_for` for the same vehicle, timestep and integrator: flights may share it)."""
+    model = build_model_for(scenario) if model is None else model
     context = BuildContext(read_vehicle(model), 1.0 / scenario.control_rate)
     controller = plugin("controller", scenario.controller).build(
         options_for("controller", scenario.controller, scenario.controller_options), context)

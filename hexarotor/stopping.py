@@ -23,6 +23,8 @@ class StopRequest:
         self.finishing = False
         self._previous: dict[int, object] = {}
         self._depth = 0
+        #: True in a campaign's worker process: its parent handles the signals and stops it.
+        self.disabled = False
 
     @property
     def requested(self) -> bool:
@@ -55,7 +57,7 @@ class StopRequest:
     def install(self) -> None:
         """Catch the stop signals (nested calls are counted; only the main thread can install handlers)."""
         self._depth += 1
-        if self._depth > 1 or threading.current_thread() is not threading.main_thread():
+        if self._depth > 1 or self.disabled or threading.current_thread() is not threading.main_thread():
             return
         self.signum = None
         self.finishing = False

@@ -85,3 +85,27 @@ def test_short_run_final_window_is_the_whole_run() -> None:
     accumulator.add(part)
     assert accumulator.result().final_position_rms_m == pytest.approx(5.0)
     assert accumulator.result().post_fault_position_rms_m is None  # the fault time was never reached
+
+
+@pytest.mark.parametrize("chunk_rows", [ROWS, 33])
+def test_recovery_time_is_from_the_fault_until_the_error_stays_below_the_threshold(chunk_rows: int) -> None:
+    from hexarotor.metrics import RECOVERY_THRESHOLD
+
+    log = known_log()  # |e| = 5 m before the fault at 8 s, 0.3 m after it
+    t = log.time
+    log.column("position")[t >= 12.0] = (0.0, 0.0, 0.9 * RECOVERY_THRESHOLD)  # below from t = 12 s on
+    log.column("position")[np.isclose(t, 14.0)] = (0.0, 0.0, RECOVERY_THRESHOLD)  # one row at the threshold
+    accumulator = MetricsAccumulator(RATE, FAULT)
+    for part in split(log, chunk_rows):
+        accumulator.add(part)
+    assert accumulator.result().recovery_time_s == pytest.approx(14.1 - FAULT, abs=1e-12)
+    # Above the threshold at the end: not recovered.
+    never = MetricsAccumulator(RATE, FAULT)
+    never.add(known_log())
+    assert never.result().recovery_time_s is None
+    # Without a fault it is the time to settle from t = 0; a flight that never leaves the band recovers at 0.
+    calm = known_log()
+    calm.column("position")[:] = calm.column("reference_position")
+    settled = MetricsAccumulator(RATE, None)
+    settled.add(calm)
+    assert settled.result().recovery_time_s == 0.0

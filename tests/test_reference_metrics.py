@@ -17,7 +17,8 @@ TABLE = json.loads((Path(__file__).parent / "data" / "reference_metrics.json").r
 
 def assert_close(actual: object, expected: object, where: str) -> None:
     if isinstance(expected, dict):
-        assert isinstance(actual, dict) and actual.keys() == expected.keys(), where
+        # Every metric of the table, unchanged; metrics added since (e.g. recovery_time_s) are tested elsewhere.
+        assert isinstance(actual, dict) and expected.keys() <= actual.keys(), where
         for key in expected:
             assert_close(actual[key], expected[key], f"{where}.{key}")
     elif isinstance(expected, list):

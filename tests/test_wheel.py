@@ -52,6 +52,7 @@ def test_wheel_ships_models_and_scenarios_under_the_package_name(installed: tupl
     assert top_level == {"hexarotor", f"{wheel.name.split('-')[0]}-{wheel.name.split('-')[1]}.dist-info"}
     for needed in ("hexarotor/models/scene.xml", "hexarotor/models/hexarotor.xml", "hexarotor/models/README.md",
                    "hexarotor/scenarios/circle_fault.toml", "hexarotor/scenarios/README.md",
+                   "hexarotor/scenarios/campaigns/single_rotor_hover.toml", "hexarotor/scenarios/campaigns/README.md",
                    "hexarotor/controllers/backstepping.py", "hexarotor/controllers/allocation/adaptive.py"):
         assert needed in names
 
@@ -75,6 +76,13 @@ def test_installed_commands_work_outside_the_repository(installed: tuple[Path, P
     (elsewhere / "mine.toml").write_text('duration = 0.1\n[reference]\ntype = "hover"\n[vehicle]\ntilt_deg = 40\n')
     run(command, "run", "mine.toml", "--no-record", "--summary", "mine.json", cwd=elsewhere)
     assert json.loads((elsewhere / "mine.json").read_text())["steps"] == 100
+    # A shipped campaign, by name, in worker processes of the installed package (two runs, shortened).
+    (elsewhere / "small.toml").write_text(
+        'base = "hover"\nallocations = ["nominal", "adaptive"]\nruns = 2\nduration = 0.5\n[faults]\nstart = 0.2\n')
+    run(command, "campaign", "small.toml", "--workers", "2", "--out", "small", cwd=elsewhere)
+    assert json.loads((elsewhere / "small" / "statistics.json").read_text())["flights"] == 4
+    printed = run(command, "campaign", "single_rotor_hover", "--scenario", "7", cwd=elsewhere).stdout
+    assert 'name = "single_rotor_hover-000007"' in printed
     # No generic top-level package: `controllers` is only importable as hexarotor.controllers.
     probe = ("import importlib.util, hexarotor.controllers; "
              "print(importlib.util.find_spec('controllers'), importlib.util.find_spec('models'))")

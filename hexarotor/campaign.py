@@ -1,0 +1,466 @@
+"""Flying a campaign: shards of runs on the batched engine, in worker processes or on a Dask cluster, each shard
+written atomically as a Parquet file with a manifest of what is done, so that an interrupted campaign resumes
+without repeating or skipping a run. The rows are the same whatever the executor, worker count, shard or batch.
+"""
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexarotor.campaign_file import ROTORS, Campaign
+from hexarotor.campaign_runs import Run, run, scenario
+from hexarotor.feasibility import thrust_margin
+from hexarotor.schema import ScenarioError
+
+MANIFEST = "manifest.json"
+SHARDS = "shards"
+#: Reference samples searched for the peak feedforward wrench of a base scenario.
+PEAK_SAMPLES = 1000
+#: Metrics stored per flight (hexarotor.metrics.Metrics fields).
+METRICS = ("position_rms_m", "position_max_m", "attitude_rms_deg", "attitude_max_deg",
+           "post_fault_position_rms_m", "post_fault_position_max_m", "final_position_rms_m", "max_thrust_n",
+           "saturated_fraction", "recovery_time_s")
+
+
+class CampaignError(ScenarioError):
+    """A campaign cannot go on (bad output folder, a resume that does not match); one line for the user."""
+
+
+def digest(campaign: Campaign) -> str:
+    """What a resume must match: the campaign file, the base scenario and the number of runs."""
+    h = hashlib.sha256()
+    for part in (campaign.text, campaign.base_text, str(campaign.runs)):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
+def shard_ranges(campaign: Campaign) -> list[range]:
+    """The runs of each shard, in order."""
+    size, total = campaign.shard_size, campaign.total_runs
+    return [range(start, min(start + size, total)) for start in range(0, total, size)]
+
+
+# Flying one shard ------------------------------------------------------------------------------------------------
+
+_MODELS: dict[Any, Any] = {}
+_PEAKS: dict[Any, Any] = {}
+
+
+def _physics_key(s) -> tuple:
+    return (s.vehicle, s.timestep, s.integrator)
+
+
+def _model(s):
+    """One compiled model per vehicle, timestep and integrator (a build costs ≈40 ms; the flights share it)."""
+    from hexarotor.setup import build_model_for
+
+    key = _physics_key(s)
+    if key not in _MODELS:
+        if len(_MODELS) > 64:
+            _MODELS.clear()
+        _MODELS[key] = build_model_for(s)
+    return _MODELS[key]
+
+
+def _peak_wrench(simulation, duration: float) -> np.ndarray:
+    """The feedforward wrench of the reference where it demands the most force: the controller's W_des at zero
+    tracking error (the state on the reference), over PEAK_SAMPLES instants of the flight."""
+    from hexarotor.controllers.kinematics import body_rate_matrix, rotation_from_euler
+
+    controller = simulation.controller.kernel()
+    position, attitude = simulation.position_reference.kernel(), simulation.attitude_reference.kernel()
+    reference = np.zeros(18)
+    state, rotation, w = np.zeros(12), np.zeros((3, 3)), np.zeros((3, 3))
+    wrench, xi, errors = np.zeros(6), np.zeros(6), np.zeros(controller_errors(simulation))
+    best, best_force = np.zeros(6), -1.0
+    for t in np.linspace(0.0, duration, PEAK_SAMPLES):
+        position.function(float(t), position.parameters, reference[0:9])
+        attitude.function(float(t), attitude.parameters, reference[9:18])
+        state[0:6] = reference[0:6]
+        state[6:9] = reference[9:12]
+        body_rate_matrix(reference[9:12], w)
+        state[9:12] = w @ reference[12:15]
+        rotation_from_euler(state[6:9], rotation)
+        controller.function(state, rotation, reference, controller.parameters, wrench, xi, errors)
+        force = float(np.linalg.norm(wrench[:3]))
+        if force > best_force:
+            best, best_force = wrench.copy(), force
+    return best
+
+
+def controller_errors(simulation) -> int:
+    """Width of the controller's error columns."""
+    return sum(width for _, width in simulation.layout.error_fields)
+
+
+def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
+    from hexarotor.engine import BatchFlight
+    from hexarotor.setup import build_simulation
+
+    flights, rows = [], []
+    for spec in specs:
+        for allocation in campaign.allocations:
+            flown = scenario(campaign, spec, allocation)
+            flights.append((spec, allocation, flown, build_simulation(flown, model=_model(flown))))
+    groups: dict[tuple, list[int]] = {}
+    for i, (_, _, flown, _) in enumerate(flights):
+        groups.setdefault(_physics_key(flown), []).append(i)
+    results: list[Any] = [None] * len(flights)
+    for members in groups.values():
+        batch = BatchFlight([flights[i][3] for i in members], threads=1)
+        for i, result in zip(members, batch.run(), strict=True):
+            results[i] = result
+            if result.status in ("interrupted", "terminated"):
+                raise KeyboardInterrupt
+    feasibility: dict[tuple[int, int], dict[str, Any]] = {}
+    for (spec, allocation, flown, simulation), result in zip(flights, results, strict=True):
+        key = (spec.sample, spec.cell)
+        if key not in feasibility:
+            feasibility[key] = _feasibility(spec, flown, simulation)
+        rows.append(_row(spec, allocation, result, feasibility[key], len(results)))
+    return rows
+
+
+def _feasibility(spec: Run, flown, simulation) -> dict[str, Any]:
+    vehicle = simulation.vehicle
+    effectiveness = spec.fault.final_effectiveness() if spec.fault is not None else np.ones(ROTORS)
+    peak_key = (_physics_key(flown), flown.position_reference, flown.attitude_reference, flown.controller,
+                json.dumps(flown.controller_options, sort_keys=True, default=str), flown.duration)
+    if peak_key not in _PEAKS:
+        _PEAKS[peak_key] = _peak_wrench(simulation, flown.duration)
+    hover_wrench = vehicle.allocation_matrix @ vehicle.hover_thrust()
+    hover = thrust_margin(vehicle.allocation_matrix, hover_wrench, effectiveness, vehicle.thrust_min,
+                          vehicle.thrust_max)
+    peak = thrust_margin(vehicle.allocation_matrix, _PEAKS[peak_key], effectiveness, vehicle.thrust_min,
+                         vehicle.thrust_max)
+    return {"hover_feasible": hover.feasible, "hover_margin_n": hover.margin_n,
+            "peak_feasible": peak.feasible, "peak_margin_n": peak.margin_n}
+
+
+def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_size: int) -> dict[str, Any]:
+    fault = spec.fault
+    effectiveness = fault.final_effectiveness() if fault is not None else np.ones(ROTORS)
+    row: dict[str, Any] = {"run": spec.index, "sample": spec.sample, "cell": spec.cell, "allocation": allocation,
+                           "seed": spec.seed}
+    for key, value in spec.sweep:
+        row[f"sweep.{key}"] = value
+    row.update({
+        "fault_rotors": ",".join(str(r) for r in fault.rotors) if fault else "",
+        "fault_count": len(fault.rotors) if fault else 0,
+        **{f"effectiveness_{i + 1}": float(effectiveness[i]) for i in range(ROTORS)},
+        "weakest_effectiveness": float(effectiveness.min()),
+        "total_loss": bool(np.any(effectiveness == 0.0)),
+        "fault_start_s": fault.start if fault else None,
+        "fault_ramp_s": fault.ramp if fault else None,
+        "fault_duration_s": fault.duration if fault else None,
+        **feasibility,
+        "status": result.status if result is not None else "error",
+        "steps": result.steps if result is not None else 0,
+        "sim_time_s": result.sim_time_s if result is not None else 0.0,
+        "wall_time_s": result.wall_time_s / batch_size if result is not None else 0.0,
+        "error": "",
+    })
+    metrics = result.metrics.to_json() if result is not None else {}
+    for name in METRICS:
+        row[name] = metrics.get(name)
+    return row
+
+
+def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
+    """The rows (one per run and allocation, in run then allocation order) of the given runs. A run whose flight
+    raises is a row with status `error` and the message, not a failed shard."""
+    specs = [run(campaign, i) for i in runs]
+    try:
+        return _flight_rows(campaign, specs)
+    except KeyboardInterrupt:
+        raise
+    except Exception:  # fly each run alone to find the one that fails
+        rows = []
+        for spec in specs:
+            try:
+                rows.extend(_flight_rows(campaign, [spec]))
+            except KeyboardInterrupt:
+                raise
+            except Exception as error:
+                for allocation in campaign.allocations:
+                    row = _row(spec, allocation, None, {"hover_feasible": None, "hover_margin_n": None,
+                                                        "peak_feasible": None, "peak_margin_n": None}, 1)
+                    row["error"] = f"run {spec.index}: {type(error).__name__}: {error}"[:500]
+                    rows.append(row)
+        return rows
+
+
+def _worker_start() -> None:
+    """A local worker leaves signals to the campaign process (which stops it) and flies without stop handlers."""
+    import signal
+
+    from hexarotor.stopping import STOP
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    STOP.disabled = True
+
+
+# The campaign folder ------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Progress:
+    """Runs done, runs per second and ETA: a tqdm bar on a terminal, a line every 10 s otherwise."""
+
+    total: int
+    done: int = 0
+    stream: Any = None
+
+    def __post_init__(self) -> None:
+        self.stream = self.stream or sys.stderr
+        self.start = time.perf_counter()
+        self.last_line = self.start
+        self.bar = None
+        if self.stream.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, initial=self.done, unit="run", file=self.stream, dynamic_ncols=True)
+        self.initial = self.done
+
+    def add(self, runs: int) -> None:
+        """`runs` more are done."""
+        self.done += runs
+        if self.bar is not None:
+            self.bar.update(runs)
+            return
+        now = time.perf_counter()
+        if now - self.last_line >= 10.0 or self.done == self.total:
+            self.last_line = now
+            rate = (self.done - self.initial) / max(now - self.start, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else math.inf
+            print(f"campaign: {self.done}/{self.total} runs ({100 * self.done / self.total:.0f} %), "
+                  f"{rate:.2f} runs/s, ETA {_duration(eta)}", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        """End the bar."""
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    minutes, seconds = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}h{minutes:02d}m{seconds:02d}s" if hours else f"{minutes}m{seconds:02d}s"
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.write_bytes(data)
+    os.replace(temporary, path)
+
+
+def write_shard(folder: Path, index: int, rows: list[dict[str, Any]]) -> None:
+    """One shard as Parquet, written to a temporary file and renamed into place."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist(rows)
+    path = folder / SHARDS / f"shard-{index:06d}.parquet"
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    pq.write_table(table, temporary)
+    os.replace(temporary, path)
+
+
+def read_rows(folder: Path) -> "Any":
+    """Every flight of a campaign folder as one pyarrow Table, in run then allocation order."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    manifest = read_manifest(folder)
+    tables = [pq.read_table(folder / SHARDS / f"shard-{i:06d}.parquet") for i in sorted(manifest["done"])]
+    if not tables:
+        raise CampaignError(f"{folder}: no shard is done yet")
+    return pa.concat_tables(tables, promote_options="permissive")
+
+
+def read_manifest(folder: Path) -> dict[str, Any]:
+    """The manifest of a campaign folder."""
+    path = folder / MANIFEST
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CampaignError(f"{folder}: not a campaign folder (no {MANIFEST})") from None
+    except (OSError, ValueError) as error:
+        raise CampaignError(f"{path}: cannot read: {error}") from None
+
+
+def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
+    """The manifest, atomically."""
+    _write_atomic(folder / MANIFEST, (json.dumps(manifest, indent=2) + "\n").encode())
+
+
+def new_manifest(campaign: Campaign, executor: str) -> dict[str, Any]:
+    """The manifest of a campaign that has not started."""
+    return {
+        "campaign": campaign.name, "source": campaign.source, "digest": digest(campaign), "seed": campaign.seed,
+        "runs": campaign.runs, "cells": len(campaign.cells), "total_runs": campaign.total_runs,
+        "allocations": list(campaign.allocations), "shard_size": campaign.shard_size,
+        "shards": len(shard_ranges(campaign)), "done": [], "executor": executor, "wall_time_s": 0.0,
+        "vehicle_steps": 0, "complete": False,
+    }
+
+
+def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) -> tuple[Path, dict[str, Any]]:
+    """A new folder (never an existing non-empty one) or the folder to resume, checked against the campaign."""
+    if resume is not None:
+        manifest = read_manifest(resume)
+        if manifest.get("digest") != digest(campaign):
+            raise CampaignError(f"--resume {resume}: that folder holds another campaign (or other runs, or a "
+                                "changed file); resume it with the file and --runs it was started with")
+        (resume / SHARDS).mkdir(exist_ok=True)
+        return resume, manifest
+    if out is None:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        out = Path("campaigns") / f"{campaign.name}-{stamp}"
+        n = 1
+        while out.exists():
+            n += 1
+            out = Path("campaigns") / f"{campaign.name}-{stamp}-{n}"
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise CampaignError(f"--out {out}: exists and is not an empty folder; give a new folder (nothing is "
+                            "overwritten) or --resume it")
+    try:
+        (out / SHARDS).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CampaignError(f"--out {out}: cannot create: {error.strerror or error}") from None
+    manifest = new_manifest(campaign, "")
+    write_manifest(out, manifest)
+    return out, manifest
+
+
+# Executors ------------------------------------------------------------------------------------------------------
+
+
+class Executor:
+    """Runs shards somewhere: submit(ranges) yields (shard index, rows) as they finish; stop() ends it now."""
+
+    name = "executor"
+
+    def results(self, campaign: Campaign, shards: dict[int, range]) -> Iterable[tuple[int, list]]:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        """Abandon the shards in flight."""
+
+
+class InProcess(Executor):
+    """Shards flown one after another in this process (`--workers 1`, and the tests)."""
+
+    name = "in-process"
+
+    def results(self, campaign, shards):
+        for index, runs in shards.items():
+            yield index, fly_shard(campaign, runs)
+
+
+class LocalProcesses(Executor):
+    """Worker processes on this machine (spawned: each compiles nothing new, the kernels are cached)."""
+
+    def __init__(self, workers: int) -> None:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.name = f"{workers} local worker processes"
+        self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_worker_start)
+
+    def results(self, campaign, shards):
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        from hexarotor.stopping import STOP
+
+        pending = {self.pool.submit(fly_shard, campaign, runs): index for index, runs in shards.items()}
+        while pending:
+            done, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            if STOP.requested:
+                raise KeyboardInterrupt
+            for future in done:
+                index = pending.pop(future)
+                yield index, future.result()
+
+    def stop(self) -> None:
+        for process in list(getattr(self.pool, "_processes", {}).values()):
+            process.terminate()
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+class DaskCluster(Executor):
+    """Shards as tasks on a Dask distributed cluster (workers need only the installed package)."""
+
+    def __init__(self, address: Any) -> None:
+        from distributed import Client
+
+        try:
+            self.client = Client(address, timeout="20s")
+        except OSError as error:
+            raise CampaignError(f"--scheduler {address}: cannot reach the Dask scheduler ({error})") from None
+        self.name = f"Dask cluster at {self.client.scheduler.address}"
+
+    def results(self, campaign, shards):
+        from distributed import as_completed
+
+        from hexarotor.stopping import STOP
+
+        futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False, key=f"shard-{index}-"
+                                      f"{digest(campaign)[:12]}-{time.time_ns()}"): index
+                   for index, runs in shards.items()}
+        for future in as_completed(futures):
+            if STOP.requested:
+                raise KeyboardInterrupt
+            yield futures[future], future.result()
+
+    def stop(self) -> None:
+        self.client.close()
+
+
+def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], executor: Executor,
+                 progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """Fly every shard the manifest does not list as done, writing each as it arrives. Returns the manifest."""
+    ranges = shard_ranges(campaign)
+    done = set(manifest["done"])
+    todo = {i: r for i, r in enumerate(ranges) if i not in done}
+    manifest["executor"] = executor.name
+    start = time.perf_counter()
+    wall_before = manifest["wall_time_s"]
+    substeps = _substeps(campaign)
+    try:
+        for index, rows in executor.results(campaign, todo):
+            write_shard(folder, index, rows)
+            manifest["done"] = sorted(set(manifest["done"]) | {index})
+            manifest["vehicle_steps"] += sum(int(r["steps"]) for r in rows) * substeps
+            manifest["wall_time_s"] = wall_before + time.perf_counter() - start
+            write_manifest(folder, manifest)
+            if progress is not None:
+                progress(len(ranges[index]))
+    finally:
+        executor.stop()
+    manifest["complete"] = len(manifest["done"]) == len(ranges)
+    manifest["wall_time_s"] = wall_before + time.perf_counter() - start
+    if manifest["wall_time_s"] > 0:
+        manifest["vehicle_steps_per_s"] = manifest["vehicle_steps"] / manifest["wall_time_s"]
+    write_manifest(folder, manifest)
+    return manifest
+
+
+def _substeps(campaign: Campaign) -> int:
+    """Physics steps per control step of the base scenario (sweeps of the timing keys are counted as the base)."""
+    from hexarotor.scenario import parse_scenario
+
+    base = parse_scenario(campaign.base_text, campaign.source, duration=campaign.duration or None)
+    return max(1, round(1.0 / (base.timestep * base.control_rate)))

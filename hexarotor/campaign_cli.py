@@ -1,0 +1,150 @@
+"""`hexarotor campaign FILE`: fly a fault campaign, or print one of its runs as a scenario (`--scenario I`)."""
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from hexarotor.campaign import (
+    MANIFEST,
+    DaskCluster,
+    InProcess,
+    LocalProcesses,
+    Progress,
+    fly_campaign,
+    prepare_folder,
+    read_rows,
+    shard_ranges,
+)
+from hexarotor.campaign_file import load_campaign
+from hexarotor.campaign_runs import run, scenario, scenario_text
+from hexarotor.errors import UsageError
+from hexarotor.stopping import STOP
+
+MAX_WORKERS = 1024
+
+
+def add_parser(commands) -> None:
+    """The `campaign` subcommand."""
+    campaign = commands.add_parser("campaign", help="fly a fault campaign and write its statistics and report")
+    campaign.add_argument("file", help="a campaign file, or the name of a shipped one (scenarios/campaigns/)")
+    campaign.add_argument("--runs", type=int, help="fault samples (replaces the file's `runs`)")
+    campaign.add_argument("--out", help="a new folder for the results (default: campaigns/NAME-TIME)")
+    campaign.add_argument("--resume", metavar="DIR", help="finish the campaign in DIR (same file and --runs)")
+    where = campaign.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: the machine's cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://HOST:8786) to fly on")
+    campaign.add_argument("--record-worst", type=int, default=0, metavar="K",
+                          help="fly the K worst flights of each allocation again into one Rerun recording")
+    campaign.add_argument("--scenario", type=int, metavar="I", help="print run I as a scenario TOML and stop")
+    campaign.add_argument("--allocation", help="with --scenario: the allocation to print it with")
+    campaign.set_defaults(handler=cmd_campaign)
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    """Fly (or resume) the campaign, then write statistics.json, report.md, the plots, and print the table."""
+    campaign = load_campaign(args.file)
+    if args.runs is not None:
+        campaign = campaign.with_runs(args.runs)
+    if args.scenario is not None:
+        if args.allocation is not None and args.allocation not in campaign.allocations:
+            raise UsageError(f"--allocation: {args.allocation!r} is not one of the campaign's "
+                             f"({', '.join(campaign.allocations)})")
+        print(scenario_text(campaign, args.scenario, args.allocation), end="")
+        return 0
+    if args.allocation is not None:
+        raise UsageError("--allocation: only with --scenario (the campaign flies all its allocations)")
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if not 1 <= workers <= MAX_WORKERS:
+        raise UsageError(f"--workers: must be 1 to {MAX_WORKERS}, got {workers}")
+    if not 0 <= args.record_worst <= 100:
+        raise UsageError(f"--record-worst: must be 0 to 100, got {args.record_worst}")
+    if args.out is not None and args.resume is not None:
+        raise UsageError("--out and --resume: give one (a resumed campaign stays in its folder)")
+    folder, manifest = prepare_folder(campaign, Path(args.out) if args.out else None,
+                                      Path(args.resume) if args.resume else None)
+    flights = campaign.total_runs * len(campaign.allocations)
+    done_runs = sum(len(r) for i, r in enumerate(shard_ranges(campaign)) if i in set(manifest["done"]))
+    print(f"campaign {campaign.name}: {campaign.total_runs} runs × {len(campaign.allocations)} allocations "
+          f"({', '.join(campaign.allocations)}) = {flights} flights"
+          + (f", {done_runs} runs already done" if done_runs else "") + f"\nresults: {folder}", flush=True)
+    if args.scheduler:
+        executor = DaskCluster(args.scheduler)
+    else:
+        executor = InProcess() if workers == 1 else LocalProcesses(workers)
+    progress = Progress(campaign.total_runs, done_runs)
+    try:
+        manifest = fly_campaign(campaign, folder, manifest, executor, progress.add)
+    except KeyboardInterrupt:
+        progress.close()
+        print(f"hexarotor: campaign stopped ({STOP.reason}); the finished shards are kept. Finish it with:\n"
+              f"  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
+        return STOP.exit_code
+    except Exception as error:  # a crashed worker or cluster: what is done is kept
+        progress.close()
+        print(f"hexarotor: campaign stopped: {type(error).__name__}: {error}; the finished shards are kept. "
+              f"Finish it with: hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}",
+              file=sys.stderr)
+        return 1
+    progress.close()
+    return _finish(campaign, folder, manifest, args.record_worst)
+
+
+def _runs_option(args: argparse.Namespace) -> str:
+    return f" --runs {args.runs}" if args.runs is not None else ""
+
+
+def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
+    from hexarotor.campaign_report import plots, table, write_report
+    from hexarotor.campaign_statistics import statistics
+
+    rows = read_rows(folder)
+    stats = statistics(rows, list(campaign.allocations))
+    (folder / "statistics.json").write_text(json.dumps(stats, indent=2) + "\n")
+    columns = rows.to_pydict()
+    figures = plots({k: columns[k] for k in columns}, list(campaign.allocations), folder)
+    report = write_report(folder, campaign, stats, manifest, figures)
+    print(table(stats))
+    errors = sum(1 for s in columns["status"] if s == "error")
+    if errors:
+        first = next(e for e in columns["error"] if e)
+        print(f"{errors} flights raised an error (status `error`), e.g. {first}", file=sys.stderr)
+    rate = manifest.get("vehicle_steps_per_s")
+    print(f"{len(columns['status'])} flights in {manifest['wall_time_s']:.1f} s"
+          + (f": {rate:,.0f} vehicle-steps/s" if rate else "") + f" on {manifest['executor']}")
+    print(f"statistics: {folder / 'statistics.json'}\nreport: {report}\nflights: {folder / 'shards'} "
+          f"(Parquet, one row per flight; manifest: {folder / MANIFEST})")
+    if record_worst:
+        path = record_worst_flights(campaign, columns, record_worst, folder / "worst.rrd")
+        print(f"worst flights: {path}")
+    return 0
+
+
+def record_worst_flights(campaign, columns: dict, k: int, path: Path) -> Path:
+    """Fly the k worst flights of each allocation again (diverged first, then by post-fault RMS) into one
+    recording, a subtree per flight with its scenario text."""
+    import rerun as rr
+
+    from hexarotor.engine import BatchFlight
+    from hexarotor.recording import Recording, run_root
+    from hexarotor.setup import build_simulation
+
+    picked = []
+    for allocation in campaign.allocations:
+        mine = [i for i, a in enumerate(columns["allocation"]) if a == allocation and columns["status"][i] != "error"]
+        rms = columns["post_fault_position_rms_m"]
+        mine.sort(key=lambda i: (columns["status"][i] != "diverged", -(rms[i] if rms[i] is not None else 0.0)))
+        picked += [(allocation, int(columns["run"][i])) for i in mine[:k]]
+    labels = [f"{allocation}-run{index:06d}" for allocation, index in picked]
+    first = scenario(campaign, run(campaign, picked[0][1]), picked[0][0])
+    with Recording(first, labels, path=path) as recording:
+        for (allocation, index), label in zip(picked, labels, strict=True):
+            flown = scenario(campaign, run(campaign, index), allocation)
+            recording.stream.log(f"{run_root(label)}/scenario",
+                                 rr.TextDocument(scenario_text(campaign, index, allocation), media_type="text/plain"),
+                                 static=True)
+            simulation = build_simulation(flown)
+            BatchFlight([simulation]).run([[recording.run(label, simulation.model, flown.control_rate)]])
+    return path
+

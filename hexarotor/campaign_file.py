@@ -1,0 +1,310 @@
+"""Campaign files (TOML): a base scenario, the allocations to compare, a fault distribution, optional sweep axes,
+the number of runs and a seed. Validated as strictly as scenarios, with the same one-line errors; the schema is
+documented in scenarios/campaigns/README.md.
+
+Run i of a campaign is a pure function of (file, seed, i): its sample s = i // cells draws the faults and the
+sensor seed from a generator seeded with (seed, s), and its sweep cell i % cells sets the swept keys. Every
+allocation flies the same run (a paired design).
+"""
+
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexarotor.plugins import plugins
+from hexarotor.scenario import resolve
+from hexarotor.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator
+
+#: Allocations flown when a campaign names none.
+DEFAULT_ALLOCATIONS = ("nominal", "adaptive")
+#: Most runs of one campaign (samples × sweep cells).
+MAX_RUNS = 10_000_000
+ROTORS = 6
+
+TOP = {
+    "name": Field("string", default=None, doc="defaults to the file name"),
+    "description": Field("string", default=""),
+    "base": Field("string", doc="a shipped scenario's name, or a path relative to the campaign file"),
+    "runs": Field("integer", low=1, high=MAX_RUNS, doc="fault samples (each flown in every sweep cell)"),
+    "seed": Field("integer", default=0, low=0, high=MAX_INTEGER),
+    "duration": Field("number", default=None, low=0.0, low_open=True, high=MAX_DURATION, unit="s",
+                      doc="replaces the base scenario's"),
+    "shard_size": Field("integer", default=16, low=1, high=100_000, doc="runs per shard (the unit of resume)"),
+}
+FAULTS = {
+    "count": Field("integers", default=1, doc="rotors that fail: one count, or a list to choose from uniformly"),
+    "rotors": Field("rotor_sets", default="uniform",
+                    doc='"uniform" (distinct rotors chosen uniformly) or a list of rotor lists to choose from'),
+    "effectiveness": Field("distribution", default=[0.0, 1.0], low=0.0, high=1.0, doc="Λ of each failed rotor"),
+    "start": Field("distribution", default=5.0, low=0.0, high=MAX_DURATION, unit="s"),
+    "ramp": Field("distribution", default=0.0, low=0.0, high=MAX_DURATION, unit="s", doc="0 = abrupt"),
+    "duration": Field("distribution", default=math.inf, low=0.0, low_open=True, unit="s",
+                      doc="how long the fault lasts before the rotor recovers (intermittent); inf = for good"),
+    "total_loss_probability": Field("number", default=0.0, low=0.0, high=1.0,
+                                    doc="chance that a failed rotor is lost outright (Λ = 0)"),
+}
+SWEEP = {
+    "key": Field("string", doc='a scenario key, "table.key" (e.g. "allocation.gain") or a top-level key'),
+    "values": Field("values", doc="the values it takes, each crossed with every other axis and every sample"),
+}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A number drawn per run: `fixed` (value), `uniform` in [low, high], or `choice` among values."""
+
+    kind: str
+    values: tuple[float, ...]
+
+    def sample(self, rng: np.random.Generator) -> float:
+        """One draw (always consumes exactly one uniform number, so later draws do not depend on the kind)."""
+        u = rng.random()
+        if self.kind == "fixed":
+            return self.values[0]
+        if self.kind == "uniform":
+            low, high = self.values
+            return low + (high - low) * u
+        return self.values[min(int(u * len(self.values)), len(self.values) - 1)]
+
+    @property
+    def low(self) -> float:
+        """The smallest value it can take."""
+        return min(self.values)
+
+    @property
+    def high(self) -> float:
+        """The largest value it can take."""
+        return max(self.values)
+
+
+@dataclass(frozen=True)
+class FaultDistribution:
+    """What fails in one run: how many rotors, which, how much, when, for how long."""
+
+    count: tuple[int, ...]
+    rotor_sets: tuple[tuple[int, ...], ...] | None  # None: distinct rotors chosen uniformly
+    effectiveness: Distribution
+    start: Distribution
+    ramp: Distribution
+    duration: Distribution
+    total_loss_probability: float
+
+
+@dataclass(frozen=True)
+class SweepAxis:
+    """One swept scenario key ("table.key" or a top-level key) and its values."""
+
+    key: str
+    values: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign. `base_text` is the base scenario's TOML, `text` the campaign file's."""
+
+    name: str
+    description: str
+    path: Path | None
+    text: str
+    base: str
+    base_path: Path
+    base_text: str
+    allocations: tuple[str, ...]
+    runs: int
+    seed: int
+    duration: float | None
+    shard_size: int
+    faults: FaultDistribution
+    sweep: tuple[SweepAxis, ...]
+
+    @property
+    def cells(self) -> tuple[tuple[Any, ...], ...]:
+        """Every combination of sweep values (one empty cell without sweeps), in a fixed order."""
+        return tuple(itertools.product(*(axis.values for axis in self.sweep)))
+
+    @property
+    def total_runs(self) -> int:
+        """Samples × sweep cells."""
+        return self.runs * len(self.cells)
+
+    @property
+    def source(self) -> str:
+        """Where the campaign came from, for messages."""
+        return str(self.path) if self.path is not None else self.name
+
+    def with_runs(self, runs: int) -> "Campaign":
+        """The same campaign with another number of samples (runs are the same: run i does not depend on it)."""
+        from dataclasses import replace
+
+        if not 1 <= runs <= MAX_RUNS:
+            raise ScenarioError(f"--runs: must be an integer in [1, {MAX_RUNS}], got {runs}")
+        return replace(self, runs=runs)
+
+
+def _distribution(check: Validator, value: Any, key: str, spec: Field) -> Distribution:
+    number = Field("number", low=spec.low, high=spec.high, low_open=spec.low_open, unit=spec.unit,
+                   allow_inf=spec.default == math.inf)
+    allowed = "a number (fixed), [low, high] (uniform) or {choice = [values]}"
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return Distribution("fixed", (check.value(value, key, number),))
+    if isinstance(value, list):
+        if len(value) != 2:
+            check.fail(key, f"must be {allowed}, got a list of {len(value)}")
+        low, high = (check.value(v, f"{key}[{i}]", number) for i, v in enumerate(value))
+        if not high >= low or math.isinf(high - low):
+            check.fail(key, f"needs low ≤ high, both finite, got [{low:g}, {high:g}]")
+        return Distribution("uniform", (low, high))
+    if isinstance(value, dict):
+        if set(value) != {"choice"} or not isinstance(value["choice"], list) or not value["choice"]:
+            check.fail(key, f"must be {allowed}")
+        return Distribution("choice", tuple(check.value(v, f"{key}.choice[{i}]", number)
+                                            for i, v in enumerate(value["choice"])))
+    check.fail(key, f"must be {allowed}, got {type(value).__name__}")
+    raise AssertionError
+
+
+def _counts(check: Validator, value: Any, key: str) -> tuple[int, ...]:
+    count = Field("integer", low=0, high=ROTORS)
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        check.fail(key, "needs at least one count")
+    return tuple(check.value(v, f"{key}[{i}]" if isinstance(value, list) else key, count)
+                 for i, v in enumerate(items))
+
+
+def _rotor_sets(check: Validator, value: Any, key: str) -> tuple[tuple[int, ...], ...] | None:
+    if value == "uniform":
+        return None
+    if not isinstance(value, list) or not value:
+        check.fail(key, '"uniform" or a non-empty list of rotor lists, e.g. [[1], [1, 4]]')
+    rotors = Field("rotors")
+    return tuple(check.value(v, f"{key}[{i}]", rotors) for i, v in enumerate(value))
+
+
+def _fault_distribution(check: Validator, table: dict) -> FaultDistribution:
+    for name in table:
+        if name not in FAULTS:
+            check.fail(f"faults.{name}", f"unknown key (allowed here: {', '.join(FAULTS)})")
+    get = lambda name: table.get(name, FAULTS[name].default)  # noqa: E731
+    counts = _counts(check, get("count"), "faults.count")
+    rotor_sets = _rotor_sets(check, get("rotors"), "faults.rotors")
+    if rotor_sets is not None and "count" in table:
+        check.fail("faults.count", "give either count (with rotors = \"uniform\") or lists of rotors, not both")
+    values = {name: _distribution(check, get(name), f"faults.{name}", FAULTS[name])
+              for name in ("effectiveness", "start", "ramp", "duration")}
+    probability = check.value(get("total_loss_probability"), "faults.total_loss_probability",
+                              FAULTS["total_loss_probability"])
+    return FaultDistribution(counts, rotor_sets, values["effectiveness"], values["start"], values["ramp"],
+                             values["duration"], probability)
+
+
+def _sweep(check: Validator, entries: Any) -> tuple[SweepAxis, ...]:
+    if entries is None:
+        return ()
+    if not isinstance(entries, list):
+        check.fail("sweep", "must be an array of tables ([[sweep]])")
+    axes = []
+    for n, entry in enumerate(entries, start=1):
+        key = f"sweep[{n}]"
+        if not isinstance(entry, dict):
+            check.fail(key, "must be a table (a [[sweep]] entry)")
+        for name in entry:
+            if name not in SWEEP:
+                check.fail(f"{key}.{name}", f"unknown key (allowed here: {', '.join(SWEEP)})")
+        if "key" not in entry or "values" not in entry:
+            check.fail(key, "needs key and values")
+        swept = check.value(entry["key"], f"{key}.key", SWEEP["key"])
+        if swept in ("faults", "name") or swept.startswith("faults."):
+            check.fail(f"{key}.key", "the campaign samples the faults and names the runs; sweep another key")
+        if swept == "allocation.type" or swept == "allocation":
+            check.fail(f"{key}.key", "list the allocations in `allocations` instead")
+        if swept in (axis.key for axis in axes):
+            check.fail(f"{key}.key", f"{swept!r} is swept twice")
+        values = entry["values"]
+        if not isinstance(values, list) or not values:
+            check.fail(f"{key}.values", "must be a non-empty list")
+        axes.append(SweepAxis(swept, tuple(values)))
+    return tuple(axes)
+
+
+def parse_campaign(text: str, where: str, default_name: str = "campaign", folder: Path | None = None) -> Campaign:
+    """Validate campaign TOML `text` (`where` names it in messages; `folder` resolves a relative base path)."""
+    from hexarotor.campaign_runs import check_runs  # the runs themselves are checked by parsing their scenarios
+
+    check = Validator(where)
+    text = text.removeprefix("\ufeff")
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not a campaign: nested too deeply") from None
+    top = {k: v for k, v in document.items() if k not in ("faults", "sweep", "allocations")}
+    v = check.section(top, "", TOP, tables=("faults", "[sweep]"))
+    allocations = _allocations(check, document.get("allocations", list(DEFAULT_ALLOCATIONS)))
+    faults = _fault_distribution(check, check.table(document.get("faults"), "faults"))
+    sweep = _sweep(check, document.get("sweep"))
+    base = v["base"]
+    try:
+        base_path = _base_path(base, folder)
+        base_text = base_path.read_text(encoding="utf-8")
+    except ScenarioError as error:
+        check.fail("base", str(error))
+    except (OSError, UnicodeDecodeError) as error:
+        check.fail("base", f"cannot read {base}: {error}")
+    cells = 1
+    for axis in sweep:
+        cells *= len(axis.values)
+    if v["runs"] * cells > MAX_RUNS:
+        check.fail("runs", f"{v['runs']} samples × {cells} sweep cells is more than {MAX_RUNS} runs")
+    campaign = Campaign(
+        name=v["name"] or default_name, description=v["description"], path=None, text=text, base=base,
+        base_path=base_path, base_text=base_text, allocations=tuple(allocations), runs=v["runs"], seed=v["seed"],
+        duration=v["duration"], shard_size=v["shard_size"], faults=faults, sweep=sweep,
+    )
+    check_runs(campaign, where)
+    return campaign
+
+
+def _allocations(check: Validator, value: Any) -> tuple[str, ...]:
+    allowed = tuple(plugins("allocation"))
+    if not isinstance(value, list) or not value:
+        check.fail("allocations", f"must be a non-empty list of allocation types ({', '.join(allowed)})")
+    for i, name in enumerate(value):
+        if name not in allowed:
+            check.fail(f"allocations[{i}]", f"unknown allocation {name!r} (allowed: {', '.join(allowed)})")
+    if len(set(value)) != len(value):
+        check.fail("allocations", "lists an allocation twice")
+    return tuple(value)
+
+
+def _base_path(base: str, folder: Path | None) -> Path:
+    if folder is not None and not Path(base).is_absolute() and (folder / base).is_file():
+        return folder / base
+    return resolve(base)
+
+
+def load_campaign(name_or_path: str) -> Campaign:
+    """Read and validate a campaign file (a path, or the name of a shipped one in scenarios/campaigns/)."""
+    from dataclasses import replace
+
+    from hexarotor.scenario import SCENARIOS_DIR
+
+    path = Path(name_or_path)
+    shipped = SCENARIOS_DIR / "campaigns" / f"{name_or_path}.toml"
+    if not path.is_file() and "/" not in name_or_path and shipped.is_file():
+        path = shipped
+    try:
+        if not path.is_file():
+            raise ScenarioError(f"{name_or_path}: no such campaign file" + (
+                " (shipped: " + ", ".join(p.stem for p in sorted((SCENARIOS_DIR / "campaigns").glob("*.toml")))
+                + ")" if (SCENARIOS_DIR / "campaigns").is_dir() else ""))
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{name_or_path}: cannot read: {error}") from None
+    return replace(parse_campaign(text, str(path), path.stem, path.parent), path=path)

@@ -1,0 +1,166 @@
+"""The campaign's table (printed and in report.md) and its plots (PNG, matplotlib, no display needed):
+survival and error against fault severity per allocation, the CDF of post-fault RMS per allocation, and error
+against the weakest rotor's Λ with feasible and infeasible faults marked."""
+
+import itertools
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SEVERITY_BINS = np.linspace(0.0, 1.0, 11)
+
+
+def _rate(entry: dict[str, Any]) -> str:
+    if entry["value"] is None:
+        return "—"
+    return f"{100 * entry['value']:.1f} % [{100 * entry['low']:.1f}, {100 * entry['high']:.1f}]"
+
+
+def _mm(entry: dict[str, Any]) -> str:
+    if entry["value"] is None:
+        return "—"
+    low = f"{1e3 * entry['low']:.3g}" if entry["low"] is not None else "?"
+    high = f"{1e3 * entry['high']:.3g}" if entry["high"] is not None else "?"
+    return f"{1e3 * entry['value']:.3g} [{low}, {high}]"
+
+
+def _seconds(entry: dict[str, Any]) -> str:
+    if entry["value"] is None:
+        return "—"
+    return f"{entry['value']:.2f}"
+
+
+def table(stats: dict[str, Any]) -> str:
+    """The per-cell, per-allocation table (Markdown)."""
+    lines = []
+    for cell in stats["cells"]:
+        sweep = ", ".join(f"{k} = {v}" for k, v in cell["sweep"].items())
+        if sweep:
+            lines += [f"**{sweep}**", ""]
+        lines += ["| allocation | faults | flights | diverged | recovered | post-fault RMS p50 [mm] | p90 | p99 | "
+                  "max error p90 [mm] | recovery p50 [s] | saturated |",
+                  "|---|---|---:|---|---|---|---|---|---|---:|---:|"]
+        for allocation, groups in cell["allocations"].items():
+            for group in ("all", "feasible", "infeasible"):
+                g = groups[group]
+                if g["flights"] == 0 and group != "all":
+                    continue
+                saturated = g["saturated_fraction_mean"]
+                lines.append(
+                    f"| {allocation} | {group} | {g['flights']} | {_rate(g['diverged'])} | {_rate(g['recovered'])} | "
+                    f"{_mm(g['post_fault_rms_m']['p50'])} | {_mm(g['post_fault_rms_m']['p90'])} | "
+                    f"{_mm(g['post_fault_rms_m']['p99'])} | {_mm(g['post_fault_max_m']['p90'])} | "
+                    f"{_seconds(g['recovery_time_s']['p50'])} | "
+                    f"{'—' if saturated is None else f'{100 * saturated:.1f} %'} |")
+        if cell["paired"]:
+            lines += ["", "| paired | A beats B | median RMS A/B |", "|---|---|---|"]
+            for name, pair in cell["paired"].items():
+                ratio = pair["median_rms_ratio"]
+                shown = "—" if ratio["value"] is None else (
+                    f"{ratio['value']:.3f}" + (f" [{ratio['low']:.3f}, {ratio['high']:.3f}]"
+                                               if ratio["low"] is not None else ""))
+                lines.append(f"| {name} | {_rate(pair['a_beats_b'])} | {shown} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> list[Path]:
+    """The three figures, one panel row per sweep cell (at most the first four cells), as PNG files."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    status = np.array(rows["status"]).astype(str)
+    allocation = np.array(rows["allocation"]).astype(str)
+    weakest = np.array(rows["weakest_effectiveness"], dtype=float)
+    rms = np.array([np.nan if v is None else v for v in rows["post_fault_position_rms_m"]], dtype=float)
+    feasible = np.array([bool(h) and bool(p) for h, p in zip(rows["hover_feasible"], rows["peak_feasible"],
+                                                              strict=True)])
+    cells = np.array(rows["cell"], dtype=int)
+    shown_cells = sorted(set(cells.tolist()))[:4]
+    paths = []
+
+    figure, axes = plt.subplots(len(shown_cells), 2, figsize=(11, 3.6 * len(shown_cells)), squeeze=False)
+    centres = (SEVERITY_BINS[:-1] + SEVERITY_BINS[1:]) / 2
+    for row, cell in enumerate(shown_cells):
+        for name in allocations:
+            mine = (allocation == name) & (cells == cell)
+            survival, median = [], []
+            for low, high in itertools.pairwise(SEVERITY_BINS):
+                in_bin = mine & (weakest >= low) & ((weakest < high) | (high == 1.0))
+                flown = in_bin & (status != "error")
+                survival.append((status[flown] == "completed").mean() if flown.any() else np.nan)
+                ok = in_bin & (status == "completed")
+                median.append(np.median(rms[ok]) * 1e3 if ok.any() else np.nan)
+            axes[row, 0].plot(centres, survival, marker="o", label=name)
+            axes[row, 1].plot(centres, median, marker="o", label=name)
+        axes[row, 0].set(xlabel="weakest rotor's effectiveness Λ", ylabel="survival (not diverged)",
+                         ylim=(-0.02, 1.02), title=f"cell {cell}")
+        axes[row, 1].set(xlabel="weakest rotor's effectiveness Λ", ylabel="median post-fault RMS [mm]",
+                         yscale="log", title=f"cell {cell}")
+        axes[row, 0].legend()
+    figure.tight_layout()
+    paths.append(folder / "survival_and_error_vs_severity.png")
+    figure.savefig(paths[-1], dpi=110)
+    plt.close(figure)
+
+    figure, axes = plt.subplots(1, len(shown_cells), figsize=(5.5 * len(shown_cells), 4), squeeze=False)
+    for col, cell in enumerate(shown_cells):
+        for name in allocations:
+            values = np.sort(rms[(allocation == name) & (cells == cell) & (status == "completed")]) * 1e3
+            total = ((allocation == name) & (cells == cell) & (status != "error")).sum()
+            if values.size:
+                axes[0, col].step(values, np.arange(1, values.size + 1) / max(total, 1), where="post", label=name)
+        axes[0, col].set(xscale="log", xlabel="post-fault RMS [mm]", ylabel="fraction of flights (diverged: never)",
+                         title=f"CDF, cell {cell}", ylim=(0, 1.02))
+        axes[0, col].legend()
+    figure.tight_layout()
+    paths.append(folder / "post_fault_rms_cdf.png")
+    figure.savefig(paths[-1], dpi=110)
+    plt.close(figure)
+
+    figure, axes = plt.subplots(1, len(allocations), figsize=(5 * len(allocations), 4), squeeze=False,
+                                sharey=True)
+    for col, name in enumerate(allocations):
+        mine = allocation == name
+        for marker, mask, label in (("o", feasible, "feasible"), ("x", ~feasible, "infeasible")):
+            ok = mine & mask & (status == "completed")
+            axes[0, col].scatter(weakest[ok], rms[ok] * 1e3, marker=marker, s=12, label=label, alpha=0.7)
+            lost = mine & mask & (status == "diverged")
+            if lost.any():  # drawn above every finite error
+                top = np.nanmax(rms * 1e3) * 2 if np.isfinite(np.nanmax(rms)) else 1.0
+                axes[0, col].scatter(weakest[lost], np.full(lost.sum(), top), marker="v", s=16,
+                                     color="red" if label == "infeasible" else "purple", label=f"diverged ({label})")
+        axes[0, col].set(xlabel="weakest rotor's effectiveness Λ", yscale="log", title=name)
+        axes[0, col].legend(fontsize=8)
+    axes[0, 0].set_ylabel("post-fault RMS [mm]")
+    figure.tight_layout()
+    paths.append(folder / "error_vs_weakest_rotor.png")
+    figure.savefig(paths[-1], dpi=110)
+    plt.close(figure)
+    return paths
+
+
+def write_report(folder: Path, campaign, stats: dict[str, Any], manifest: dict[str, Any], figures: list[Path]) -> Path:
+    """report.md: what was flown, the table, the figures."""
+    rate = manifest.get("vehicle_steps_per_s")
+    lines = [
+        f"# Campaign {campaign.name}", "",
+        campaign.description, "",
+        f"Base scenario `{campaign.base}`; {campaign.runs} fault samples × {len(campaign.cells)} sweep cell(s) = "
+        f"{campaign.total_runs} runs, each flown by {', '.join(campaign.allocations)} (paired); seed "
+        f"{campaign.seed}. {stats['flights']} flights in {manifest['wall_time_s']:.1f} s on {manifest['executor']}"
+        + (f" ({rate:,.0f} vehicle-steps/s)." if rate else "."), "",
+        "Rates with 95 % Wilson intervals; quantiles over completed flights with 95 % bootstrap intervals. "
+        f"Recovered: position error below {stats['recovery_threshold_m']} m from some time on to the end. "
+        "Feasible: the hover wrench and the base reference's peak wrench are attainable with the faulty rotors "
+        "(linear program).", "",
+        table(stats), "",
+    ]
+    for figure in figures:
+        lines += [f"![{figure.stem}]({figure.name})", ""]
+    path = folder / "report.md"
+    path.write_text("\n".join(lines))
+    return path

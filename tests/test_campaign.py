@@ -1,0 +1,295 @@
+"""Fault campaigns: a run is a pure function of (file, seed, i) and replays bit for bit with `hexarotor run`; the
+results do not depend on the executor, the worker count or the shards; an interrupted campaign resumes to the
+same statistics; the statistics recompute from the Parquet rows; bad files are one-line errors."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from hexarotor.campaign import (
+    Executor,
+    InProcess,
+    LocalProcesses,
+    fly_campaign,
+    prepare_folder,
+    read_manifest,
+    read_rows,
+)
+from hexarotor.campaign_file import load_campaign, parse_campaign
+from hexarotor.campaign_runs import run, scenario_text
+from hexarotor.campaign_statistics import statistics
+from hexarotor.cli import main
+from hexarotor.schema import ScenarioError
+
+# A small, fast campaign: 1 s hovers at a set point the vehicle starts at, a rotor failing at 0.3 s.
+BASE = """
+name = "base"
+duration = 1.0
+[initial]
+position = [0.0, 0.0, 1.0]
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[allocation]
+type = "nominal"
+gain = 0.1
+"""
+CAMPAIGN = """
+name = "small"
+base = "base.toml"
+allocations = ["nominal", "adaptive"]
+runs = 6
+seed = 11
+shard_size = 2
+
+[faults]
+count = [1, 2]
+effectiveness = [0.1, 1.0]
+start = [0.2, 0.4]
+total_loss_probability = 0.2
+"""
+TIMING = ("wall_time_s",)
+
+
+def write(folder: Path, text: str = CAMPAIGN, base: str = BASE) -> Path:
+    (folder / "base.toml").write_text(base)
+    path = folder / "small.toml"
+    path.write_text(text)
+    return path
+
+
+def fly(path: Path, out: Path, executor: Executor | None = None) -> dict:
+    campaign = load_campaign(str(path))
+    folder, manifest = prepare_folder(campaign, out, None)
+    fly_campaign(campaign, folder, manifest, executor or InProcess())
+    return rows_of(folder)
+
+
+def rows_of(folder: Path) -> dict:
+    columns = read_rows(folder).to_pydict()
+    return {k: v for k, v in columns.items() if k not in TIMING}
+
+
+def test_a_run_is_a_pure_function_of_file_seed_and_index(tmp_path: Path) -> None:
+    campaign = load_campaign(str(write(tmp_path)))
+    assert run(campaign, 4) == run(campaign.with_runs(100), 4)  # more runs do not change earlier ones
+    other_seed = parse_campaign(CAMPAIGN.replace("seed = 11", "seed = 12"), "x", folder=tmp_path)
+    assert run(other_seed, 4) != run(campaign, 4)
+    swept = parse_campaign(CAMPAIGN + '[[sweep]]\nkey = "allocation.gain"\nvalues = [0.1, 0.2, 0.3]\n', "x",
+                           folder=tmp_path)
+    assert len(swept.cells) == 3 and swept.total_runs == 18
+    assert run(swept, 3).fault == run(swept, 4).fault == run(swept, 5).fault == run(campaign, 1).fault  # sample 1
+    assert [run(swept, i).sweep for i in (3, 4, 5)] == [(("allocation.gain", g),) for g in (0.1, 0.2, 0.3)]
+    for i in range(50):
+        fault = run(campaign.with_runs(50), i).fault
+        assert len(fault.rotors) in (1, 2) and len(set(fault.rotors)) == len(fault.rotors)
+        assert all(v == 0.0 or 0.1 <= v <= 1.0 for v in fault.effectiveness)
+        assert 0.2 <= fault.start <= 0.4 and fault.ramp == 0.0 and math.isinf(fault.duration)
+
+
+def test_replay_of_a_sampled_run_equals_its_campaign_row(tmp_path: Path) -> None:
+    rows = fly(write(tmp_path), tmp_path / "out")
+    for index, allocation in ((3, "adaptive"), (4, "nominal")):
+        printed = tmp_path / f"run{index}.toml"
+        assert main(["campaign", str(tmp_path / "small.toml"), "--scenario", str(index)]) == 0
+        printed.write_text(scenario_text(load_campaign(str(tmp_path / "small.toml")), index))
+        summary = tmp_path / f"run{index}-{allocation}.json"
+        code = main(["run", str(printed), "--allocation", allocation, "--summary", str(summary), "--no-record"])
+        assert code in (0, 3)
+        metrics = json.loads(summary.read_text())["metrics"]
+        row = next(i for i in range(len(rows["run"])) if rows["run"][i] == index
+                   and rows["allocation"][i] == allocation)
+        for name in ("position_rms_m", "post_fault_position_rms_m", "post_fault_position_max_m", "max_thrust_n",
+                     "saturated_fraction", "recovery_time_s", "final_position_rms_m"):
+            assert metrics[name] == rows[name][row], name  # bit for bit
+
+
+def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> None:
+    path = write(tmp_path)
+    reference = fly(path, tmp_path / "one")
+    resharded = write(tmp_path / "x" if (tmp_path / "x").mkdir() is None else tmp_path,
+                      CAMPAIGN.replace("shard_size = 2", "shard_size = 5"))
+    assert fly(resharded, tmp_path / "five") == reference
+    assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference
+
+
+def test_a_local_dask_cluster_gives_the_local_results(tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    from hexarotor.campaign import DaskCluster
+
+    path = write(tmp_path)
+    reference = fly(path, tmp_path / "local")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert fly(path, tmp_path / "dask", DaskCluster(cluster.scheduler_address)) == reference
+
+
+class StopsAfter(InProcess):
+    """Flies `shards` shards, then is interrupted (as by Ctrl-C)."""
+
+    def __init__(self, shards: int) -> None:
+        self.shards = shards
+
+    def results(self, campaign, shards):
+        for count, item in enumerate(super().results(campaign, shards)):
+            if count == self.shards:
+                raise KeyboardInterrupt
+            yield item
+
+
+def test_an_interrupted_campaign_resumes_to_the_uninterrupted_statistics(tmp_path: Path) -> None:
+    path = write(tmp_path)
+    campaign = load_campaign(str(path))
+    whole = fly(path, tmp_path / "whole")
+    folder, manifest = prepare_folder(campaign, tmp_path / "cut", None)
+    with pytest.raises(KeyboardInterrupt):
+        fly_campaign(campaign, folder, manifest, StopsAfter(1))
+    assert read_manifest(folder)["done"] == [0]  # the shard in flight is lost, the finished one kept
+    folder, manifest = prepare_folder(campaign, None, folder)
+    fly_campaign(campaign, folder, manifest, InProcess())
+    assert read_manifest(folder)["complete"]
+    assert rows_of(folder) == whole
+    assert statistics(read_rows(folder), ["nominal", "adaptive"]) == statistics(
+        read_rows(tmp_path / "whole"), ["nominal", "adaptive"])
+
+
+def test_ctrl_c_keeps_finished_shards_and_resume_finishes(tmp_path: Path) -> None:
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 12").replace("shard_size = 2", "shard_size = 1"))
+    command = [sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "1"]
+    process = subprocess.Popen([*command, "--out", str(tmp_path / "cut")], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    shards = tmp_path / "cut" / "shards"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(shards.glob("*.parquet"))) < 2:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err
+    done = read_manifest(tmp_path / "cut")["done"]
+    assert 2 <= len(done) < 12
+    finished = subprocess.run([*command, "--resume", str(tmp_path / "cut")], capture_output=True, text=True,
+                              cwd=tmp_path, timeout=300)
+    assert finished.returncode == 0, finished.stderr
+    whole = subprocess.run([*command, "--out", str(tmp_path / "whole")], capture_output=True, text=True,
+                           cwd=tmp_path, timeout=300)
+    assert whole.returncode == 0, whole.stderr
+    assert json.loads((tmp_path / "cut" / "statistics.json").read_text()) == json.loads(
+        (tmp_path / "whole" / "statistics.json").read_text())
+    for name in ("report.md", "post_fault_rms_cdf.png", "error_vs_weakest_rotor.png",
+                 "survival_and_error_vs_severity.png"):
+        assert (tmp_path / "whole" / name).stat().st_size > 0
+
+
+def wilson_by_hand(k: float, n: int) -> tuple[float, float]:
+    z = 1.959963984540054
+    p = k / n
+    centre = (2 * n * p + z * z) / (2 * (n + z * z))
+    spread = z * math.sqrt(z * z + 4 * n * p * (1 - p)) / (2 * (n + z * z))
+    return centre - spread, centre + spread
+
+
+def test_statistics_recompute_from_the_parquet_rows(tmp_path: Path) -> None:
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 10"))
+    fly(path, tmp_path / "out")
+    tables = [pq.read_table(p).to_pylist() for p in sorted((tmp_path / "out" / "shards").glob("*.parquet"))]
+    rows = [r for t in tables for r in t]
+    stats = statistics(read_rows(tmp_path / "out"), ["nominal", "adaptive"])
+    cell = stats["cells"][0]
+    for allocation in ("nominal", "adaptive"):
+        mine = [r for r in rows if r["allocation"] == allocation]
+        diverged = sum(r["status"] == "diverged" for r in mine)
+        got = cell["allocations"][allocation]["all"]
+        assert got["flights"] == len(mine) == 10
+        assert got["diverged"]["value"] == diverged / len(mine)
+        low, high = wilson_by_hand(diverged, len(mine))
+        assert got["diverged"]["low"] == pytest.approx(max(0.0, low), abs=1e-12)
+        assert got["diverged"]["high"] == pytest.approx(min(1.0, high), abs=1e-12)
+        completed = sorted(r["post_fault_position_rms_m"] for r in mine if r["status"] == "completed")
+        assert got["post_fault_rms_m"]["p50"]["value"] == pytest.approx(float(np.median(completed)), rel=1e-15)
+        feasible = [r for r in mine if r["hover_feasible"] and r["peak_feasible"]]
+        assert cell["allocations"][allocation]["feasible"]["flights"] == len(feasible)
+    nominal = {r["run"]: r for r in rows if r["allocation"] == "nominal"}
+    wins = 0.0
+    for r in rows:
+        if r["allocation"] != "adaptive":
+            continue
+        a, b = r, nominal[r["run"]]
+        a_bad, b_bad = a["status"] != "completed", b["status"] != "completed"
+        wins += 0.5 if a_bad and b_bad else 1.0 if b_bad else 0.0 if a_bad else float(
+            a["post_fault_position_rms_m"] < b["post_fault_position_rms_m"])
+    assert cell["paired"]["nominal vs adaptive"]["a_beats_b"]["value"] == pytest.approx(1.0 - wins / 10)
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ("runs = 6", "small.toml: runs: missing"),
+    ('allocations = ["nominal", "adaptive"]', None),
+    ("[faults]", "small.toml: faults.effectiveness: must be a number (fixed), [low, high] (uniform) or {choice"),
+    ("", "small.toml: faults.colour: unknown key"),
+    ("", "small.toml: base: "),
+    ("", "small.toml: sweep[1].key: list the allocations in `allocations` instead"),
+    ("", "small.toml: run 1 (allocation.gain = -1.0, nominal): allocation.gain: -1.0 is out of range"),
+    ("", "small.toml: allocations[1]: unknown allocation 'magic'"),
+])
+def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, message: str | None,
+                                                capsys: pytest.CaptureFixture) -> None:
+    text = CAMPAIGN
+    if message and "runs: missing" in message:
+        text = text.replace(change, "")
+    elif message and "faults.effectiveness" in message:
+        text = text.replace("effectiveness = [0.1, 1.0]", 'effectiveness = "high"')
+    elif message and "colour" in message:
+        text += "colour = 1\n"
+    elif message and message.endswith("base: "):
+        text = text.replace('base = "base.toml"', 'base = "nowhere.toml"')
+    elif message and "sweep[1].key" in message:
+        text += '[[sweep]]\nkey = "allocation.type"\nvalues = ["oracle"]\n'
+    elif message and "gain = -1.0" in message:
+        text += '[[sweep]]\nkey = "allocation.gain"\nvalues = [0.1, -1.0]\n'
+    elif message and "magic" in message:
+        text = text.replace('["nominal", "adaptive"]', '["nominal", "magic"]')
+    else:
+        return
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as error:
+        load_campaign(str(path))
+    assert str(error.value).startswith(str(path)) and message.split(": ", 1)[1] in str(error.value)
+    assert "\n" not in str(error.value)
+    assert main(["campaign", str(path), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_an_existing_folder_is_never_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = write(tmp_path)
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "mine.txt").write_text("keep me")
+    assert main(["campaign", str(path), "--out", str(tmp_path / "taken")]) == 2
+    assert "nothing is overwritten" in capsys.readouterr().err
+    assert (tmp_path / "taken" / "mine.txt").read_text() == "keep me"
+
+
+def test_the_shipped_campaigns_load() -> None:
+    for name in ("single_rotor_hover", "single_rotor_circle", "all_rotors", "adaptive_gain_motor_lag"):
+        campaign = load_campaign(name)
+        assert campaign.total_runs >= 100 and run(campaign, campaign.total_runs - 1).fault is not None
+    assert len(load_campaign("adaptive_gain_motor_lag").cells) == 16
+
+
+if os.environ.get("HEXAROTOR_SKIP_SLOW"):  # pragma: no cover
+    pytest.skip("slow", allow_module_level=True)
+
+
+def test_every_fault_key_has_a_working_default(tmp_path: Path) -> None:
+    campaign = load_campaign(str(write(tmp_path, CAMPAIGN.split("[faults]")[0])))
+    fault = run(campaign, 0).fault
+    assert len(fault.rotors) == 1 and 0.0 <= fault.effectiveness[0] <= 1.0 and fault.start == 5.0
