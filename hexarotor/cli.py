@@ -2,6 +2,7 @@
 
 Exit codes: 0 ok; 2 bad input, an unusable output path, or a result that could not be written (it is printed
 instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (summary and recording kept).
+`campaign` exits 0 when it is done (diverged flights are results), 1 when a worker or the cluster failed.
 """
 
 import argparse

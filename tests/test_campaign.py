@@ -293,3 +293,74 @@ def test_every_fault_key_has_a_working_default(tmp_path: Path) -> None:
     campaign = load_campaign(str(write(tmp_path, CAMPAIGN.split("[faults]")[0])))
     fault = run(campaign, 0).fault
     assert len(fault.rotors) == 1 and 0.0 <= fault.effectiveness[0] <= 1.0 and fault.start == 5.0
+
+
+def test_record_worst_writes_the_worst_flights_with_their_scenarios(tmp_path: Path) -> None:
+    import rerun as rr
+
+    from hexarotor.campaign_cli import record_worst_flights
+
+    path = write(tmp_path)
+    rows = fly(path, tmp_path / "out")
+    campaign = load_campaign(str(path))
+    recording = record_worst_flights(campaign, rows, 2, tmp_path / "worst.rrd")
+    entities = {chunk.entity_path for chunk in rr.chunk.RrdReader(str(recording)).stream().to_chunks()}
+    for allocation in ("nominal", "adaptive"):
+        mine = [i for i, a in enumerate(rows["allocation"]) if a == allocation]
+        worst = max(mine, key=lambda i: (rows["status"][i] == "diverged", rows["post_fault_position_rms_m"][i] or 0))
+        root = f"/runs/{allocation}-run{rows['run'][worst]:06d}"
+        assert f"{root}/scenario" in entities and f"{root}/plots/position" in entities
+        assert sum(e.startswith(f"/runs/{allocation}-run") and e.endswith("/scenario") for e in entities) == 2
+
+
+def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    import hexarotor.campaign as campaign_module
+
+    path = write(tmp_path)
+    real = campaign_module._flight_rows
+
+    def failing(campaign, specs):
+        if any(spec.index == 3 for spec in specs):
+            raise RuntimeError("a broken plug-in")
+        return real(campaign, specs)
+
+    monkeypatch.setattr(campaign_module, "_flight_rows", failing)
+    rows = fly(path, tmp_path / "out")
+    bad = [i for i, r in enumerate(rows["run"]) if r == 3]
+    assert [rows["status"][i] for i in bad] == ["error", "error"]
+    assert all(rows["error"][i] == "run 3: RuntimeError: a broken plug-in" for i in bad)
+    assert sum(s == "error" for s in rows["status"]) == 2 and len(rows["run"]) == 12  # run 2, its shard-mate, flew
+
+
+def test_statistics_on_rows_with_a_known_answer() -> None:
+    # Runs 0-3 flown by a and b: a wins run 0 (1 < 2 mm), ties run 1 (both diverged), wins run 2 (b diverged), loses
+    # run 3 (a diverged): a beats b in 2.5 of 4; the only run both completed has RMS ratio 0.5.
+    statuses = {"a": ["completed", "diverged", "completed", "diverged"],
+                "b": ["completed", "diverged", "diverged", "completed"]}
+    rms = {"a": [1e-3, 9.0, 3e-3, 9.0], "b": [2e-3, 9.0, 9.0, 4e-3]}
+    recovery = {"a": [0.5, None, None, None], "b": [1.5, None, None, 2.5]}
+    columns: dict[str, list] = {k: [] for k in ("run", "cell", "allocation", "status", "hover_feasible",
+                                                "peak_feasible", "recovery_time_s", "saturated_fraction",
+                                                "post_fault_position_rms_m", "post_fault_position_max_m")}
+    for allocation in ("a", "b"):
+        for run_index in range(4):
+            for key, value in (("run", run_index), ("cell", 0), ("allocation", allocation),
+                               ("status", statuses[allocation][run_index]), ("hover_feasible", run_index < 2),
+                               ("peak_feasible", True), ("recovery_time_s", recovery[allocation][run_index]),
+                               ("saturated_fraction", 0.25 * run_index),
+                               ("post_fault_position_rms_m", rms[allocation][run_index]),
+                               ("post_fault_position_max_m", 2 * rms[allocation][run_index])):
+                columns[key].append(value)
+    stats = statistics(columns, ["a", "b"])["cells"][0]
+    a = stats["allocations"]["a"]
+    assert a["all"]["diverged"]["value"] == 0.5 and a["all"]["recovered"]["value"] == 0.25
+    low, high = wilson_by_hand(2, 4)
+    assert (a["all"]["diverged"]["low"], a["all"]["diverged"]["high"]) == pytest.approx((low, high), abs=1e-12)
+    assert a["all"]["post_fault_rms_m"]["p50"]["value"] == pytest.approx(2e-3)  # completed flights only
+    assert a["all"]["recovery_time_s"]["p50"]["value"] == 0.5
+    assert a["feasible"]["flights"] == 2 and a["infeasible"]["flights"] == 2
+    assert a["all"]["saturated_fraction_mean"] == pytest.approx((0.0 + 0.5) / 2)
+    pair = stats["paired"]["a vs b"]
+    assert pair["a_beats_b"]["value"] == 2.5 / 4
+    assert pair["median_rms_ratio"]["value"] == 0.5
