@@ -126,7 +126,7 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
         key = (spec.sample, spec.cell)
         if key not in feasibility:
             feasibility[key] = _feasibility(spec, flown, simulation)
-        rows.append(_row(spec, allocation, result, feasibility[key], len(results)))
+        rows.append(_row(spec, allocation, result, feasibility[key], len(results), flown.seed))
     return rows
 
 
@@ -146,11 +146,12 @@ def _feasibility(spec: Run, flown, simulation) -> dict[str, Any]:
             "peak_feasible": peak.feasible, "peak_margin_n": peak.margin_n}
 
 
-def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_size: int) -> dict[str, Any]:
+def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_size: int,
+         seed: int | None = None) -> dict[str, Any]:
     fault = spec.fault
     effectiveness = fault.final_effectiveness() if fault is not None else np.ones(ROTORS)
     row: dict[str, Any] = {"run": spec.index, "sample": spec.sample, "cell": spec.cell, "allocation": allocation,
-                           "seed": spec.seed}
+                           "seed": spec.seed if seed is None else seed}  # the flown one (a swept seed wins)
     for key, value in spec.sweep:
         row[f"sweep.{key}"] = value
     row.update({
@@ -293,11 +294,17 @@ def read_manifest(folder: Path) -> dict[str, Any]:
     """The manifest of a campaign folder."""
     path = folder / MANIFEST
     try:
-        return json.loads(path.read_text())
+        manifest = json.loads(path.read_text())
     except FileNotFoundError:
         raise CampaignError(f"{folder}: not a campaign folder (no {MANIFEST})") from None
     except (OSError, ValueError) as error:
         raise CampaignError(f"{path}: cannot read: {error}") from None
+    needed = {"digest": str, "done": list, "wall_time_s": (int, float), "vehicle_steps": int}
+    if not isinstance(manifest, dict) or any(not isinstance(manifest.get(k), t) for k, t in needed.items()):
+        raise CampaignError(f"{path}: not a campaign manifest (needs {', '.join(needed)})")
+    if not all(isinstance(i, int) and not isinstance(i, bool) for i in manifest["done"]):
+        raise CampaignError(f"{path}: done: must be a list of shard numbers")
+    return manifest
 
 
 def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
@@ -316,6 +323,16 @@ def new_manifest(campaign: Campaign, executor: str) -> dict[str, Any]:
     }
 
 
+def _readable(path: Path) -> bool:
+    import pyarrow.parquet as pq
+
+    try:
+        pq.read_metadata(path)
+        return True
+    except (OSError, ValueError, Exception):
+        return False
+
+
 def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) -> tuple[Path, dict[str, Any]]:
     """A new folder (never an existing non-empty one) or the folder to resume, checked against the campaign."""
     if resume is not None:
@@ -324,23 +341,33 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
             raise CampaignError(f"--resume {resume}: that folder holds another campaign (or other runs, or a "
                                 "changed file); resume it with the file and --runs it was started with")
         (resume / SHARDS).mkdir(exist_ok=True)
+        damaged = [i for i in manifest["done"] if not _readable(resume / SHARDS / f"shard-{i:06d}.parquet")]
+        if damaged:
+            print(f"campaign: {len(damaged)} shard(s) listed as done are missing or damaged "
+                  f"({', '.join(str(i) for i in damaged[:10])}{', …' if len(damaged) > 10 else ''}); "
+                  "they are flown again", file=sys.stderr)
+            manifest["done"] = [i for i in manifest["done"] if i not in damaged]
+            manifest["complete"] = False
         return resume, manifest
     if out is None:
+        from hexarotor.outputs import safe_folder_name
+
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        out = Path("campaigns") / f"{campaign.name}-{stamp}"
+        name = safe_folder_name(campaign.name)  # one harmless path component, whatever the file's name says
+        out = Path("campaigns") / f"{name}-{stamp}"
         n = 1
         while out.exists():
             n += 1
-            out = Path("campaigns") / f"{campaign.name}-{stamp}-{n}"
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise CampaignError(f"--out {out}: exists and is not an empty folder; give a new folder (nothing is "
-                            "overwritten) or --resume it")
+            out = Path("campaigns") / f"{name}-{stamp}-{n}"
     try:
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            raise CampaignError(f"--out {out}: exists and is not an empty folder; give a new folder (nothing is "
+                                "overwritten) or --resume it")
         (out / SHARDS).mkdir(parents=True, exist_ok=True)
+        manifest = new_manifest(campaign, "")
+        write_manifest(out, manifest)
     except OSError as error:
-        raise CampaignError(f"--out {out}: cannot create: {error.strerror or error}") from None
-    manifest = new_manifest(campaign, "")
-    write_manifest(out, manifest)
+        raise CampaignError(f"--out {str(out)[:120]}: cannot create: {error.strerror or error}") from None
     return out, manifest
 
 
@@ -381,11 +408,16 @@ class LocalProcesses(Executor):
                                         initializer=_worker_start)
 
     def results(self, campaign, shards):
+        import signal
         from concurrent.futures import FIRST_COMPLETED, wait
 
         from hexarotor.stopping import STOP
 
-        pending = {self.pool.submit(fly_shard, campaign, runs): index for index, runs in shards.items()}
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # spawned workers start with SIGINT ignored
+        try:
+            pending = {self.pool.submit(fly_shard, campaign, runs): index for index, runs in shards.items()}
+        finally:
+            signal.signal(signal.SIGINT, previous)
         while pending:
             done, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
             if STOP.requested:
@@ -408,8 +440,10 @@ class DaskCluster(Executor):
 
         try:
             self.client = Client(address, timeout="20s")
-        except OSError as error:
-            raise CampaignError(f"--scheduler {address}: cannot reach the Dask scheduler ({error})") from None
+        except (OSError, ValueError, TypeError) as error:
+            raise CampaignError(f"--scheduler {address}: cannot reach a Dask scheduler there "
+                                f"({str(error).splitlines()[0] if str(error) else type(error).__name__}); give "
+                                "tcp://HOST:PORT of a running `dask scheduler`") from None
         self.name = f"Dask cluster at {self.client.scheduler.address}"
 
     def results(self, campaign, shards):

@@ -3,6 +3,7 @@
 import argparse
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -62,6 +63,13 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         raise UsageError(f"--record-worst: must be 0 to 100, got {args.record_worst}")
     if args.out is not None and args.resume is not None:
         raise UsageError("--out and --resume: give one (a resumed campaign stays in its folder)")
+    if args.out == "" or args.scheduler == "" or args.resume == "":
+        raise UsageError("--out, --resume and --scheduler need a value")
+    # Where to fly is settled before the folder is made: a scheduler that cannot be reached leaves nothing.
+    if args.scheduler:
+        executor = DaskCluster(args.scheduler)
+    else:
+        executor = InProcess() if workers == 1 else LocalProcesses(workers)
     folder, manifest = prepare_folder(campaign, Path(args.out) if args.out else None,
                                       Path(args.resume) if args.resume else None)
     flights = campaign.total_runs * len(campaign.allocations)
@@ -69,10 +77,6 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     print(f"campaign {campaign.name}: {campaign.total_runs} runs × {len(campaign.allocations)} allocations "
           f"({', '.join(campaign.allocations)}) = {flights} flights"
           + (f", {done_runs} runs already done" if done_runs else "") + f"\nresults: {folder}", flush=True)
-    if args.scheduler:
-        executor = DaskCluster(args.scheduler)
-    else:
-        executor = InProcess() if workers == 1 else LocalProcesses(workers)
     progress = Progress(campaign.total_runs, done_runs)
     try:
         manifest = fly_campaign(campaign, folder, manifest, executor, progress.add)
@@ -88,23 +92,50 @@ def cmd_campaign(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     progress.close()
-    return _finish(campaign, folder, manifest, args.record_worst)
+    try:
+        return _finish(campaign, folder, manifest, args.record_worst)
+    except KeyboardInterrupt:
+        print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
+              f"with:\n  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
+        return STOP.exit_code
 
 
 def _runs_option(args: argparse.Namespace) -> str:
     return f" --runs {args.runs}" if args.runs is not None else ""
 
 
+def _check_stop() -> None:
+    """A stop signal that arrived while the results were being written ends the command now."""
+    if STOP.requested:
+        raise KeyboardInterrupt
+
+
 def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
+    """Statistics, report and plots, each written only where it is not there yet (a resume of a finished
+    campaign keeps the user's files), then the worst flights' recording."""
     from hexarotor.campaign_report import plots, table, write_report
     from hexarotor.campaign_statistics import statistics
 
+    STOP.finishing = False  # the flights are over: a second signal may stop the writing at once
     rows = read_rows(folder)
     stats = statistics(rows, list(campaign.allocations))
-    (folder / "statistics.json").write_text(json.dumps(stats, indent=2) + "\n")
+    _check_stop()
+    statistics_path = folder / "statistics.json"
+    if not statistics_path.exists():
+        _write_new(statistics_path, json.dumps(stats, indent=2) + "\n")
     columns = rows.to_pydict()
-    figures = plots({k: columns[k] for k in columns}, list(campaign.allocations), folder)
-    report = write_report(folder, campaign, stats, manifest, figures)
+    report = folder / "report.md"
+    if not report.exists():
+        figures = plots({k: columns[k] for k in columns}, list(campaign.allocations), folder / ".figures")
+        _check_stop()
+        for figure in figures:
+            target = folder / figure.name
+            if not target.exists():
+                os.replace(figure, target)
+        shutil.rmtree(folder / ".figures", ignore_errors=True)
+        write_report(folder, campaign, stats, manifest, [folder / f.name for f in figures])
+    else:
+        print(f"(the results were written before: {statistics_path} and {report} are kept as they are)")
     print(table(stats))
     errors = sum(1 for s in columns["status"] if s == "error")
     if errors:
@@ -116,9 +147,19 @@ def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
     print(f"statistics: {folder / 'statistics.json'}\nreport: {report}\nflights: {folder / 'shards'} "
           f"(Parquet, one row per flight; manifest: {folder / MANIFEST})")
     if record_worst:
-        path = record_worst_flights(campaign, columns, record_worst, folder / "worst.rrd")
+        path, n = folder / "worst.rrd", 1
+        while path.exists():  # never replaces an earlier recording
+            n += 1
+            path = folder / f"worst-{n}.rrd"
+        path = record_worst_flights(campaign, columns, record_worst, path)
         print(f"worst flights: {path}")
     return 0
+
+
+def _write_new(path: Path, text: str) -> None:
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.write_text(text)
+    os.replace(temporary, path)
 
 
 def record_worst_flights(campaign, columns: dict, k: int, path: Path) -> Path:
@@ -140,6 +181,7 @@ def record_worst_flights(campaign, columns: dict, k: int, path: Path) -> Path:
     first = scenario(campaign, run(campaign, picked[0][1]), picked[0][0])
     with Recording(first, labels, path=path) as recording:
         for (allocation, index), label in zip(picked, labels, strict=True):
+            _check_stop()
             flown = scenario(campaign, run(campaign, index), allocation)
             recording.stream.log(f"{run_root(label)}/scenario",
                                  rr.TextDocument(scenario_text(campaign, index, allocation), media_type="text/plain"),

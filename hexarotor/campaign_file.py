@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hexarotor.plugins import plugins
-from hexarotor.scenario import resolve
+from hexarotor.scenario import parse_scenario, resolve
 from hexarotor.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator
 
 #: Allocations flown when a campaign names none.
@@ -228,8 +228,27 @@ def _sweep(check: Validator, entries: Any) -> tuple[SweepAxis, ...]:
         values = entry["values"]
         if not isinstance(values, list) or not values:
             check.fail(f"{key}.values", "must be a non-empty list")
+        for i, value in enumerate(values):
+            problem = _scenario_value_problem(value)
+            if problem:
+                check.fail(f"{key}.values[{i}]", problem)
         axes.append(SweepAxis(swept, tuple(values)))
     return tuple(axes)
+
+
+def _scenario_value_problem(value: Any) -> str | None:
+    """Why `value` cannot stand in a scenario file (NaN, dates, tables), or None."""
+    if isinstance(value, list):
+        for item in value:
+            problem = _scenario_value_problem(item)
+            if problem:
+                return problem
+        return None
+    if isinstance(value, float) and math.isnan(value):
+        return "must be a number, string, boolean or list of them, not nan"
+    if not isinstance(value, str | bool | int | float):
+        return f"must be a number, string, boolean or list of them, got {type(value).__name__}"
+    return None
 
 
 def parse_campaign(text: str, where: str, default_name: str = "campaign", folder: Path | None = None) -> Campaign:
@@ -245,7 +264,7 @@ def parse_campaign(text: str, where: str, default_name: str = "campaign", folder
     except RecursionError:
         raise ScenarioError(f"{where}: not a campaign: nested too deeply") from None
     top = {k: v for k, v in document.items() if k not in ("faults", "sweep", "allocations")}
-    v = check.section(top, "", TOP, tables=("faults", "[sweep]"))
+    v = check.section(top, "", TOP, tables=("faults", "[sweep]", "allocations (a list)"))
     allocations = _allocations(check, document.get("allocations", list(DEFAULT_ALLOCATIONS)))
     faults = _fault_distribution(check, check.table(document.get("faults"), "faults"))
     sweep = _sweep(check, document.get("sweep"))
@@ -253,6 +272,7 @@ def parse_campaign(text: str, where: str, default_name: str = "campaign", folder
     try:
         base_path = _base_path(base, folder)
         base_text = base_path.read_text(encoding="utf-8")
+        parse_scenario(base_text, str(base_path), base_path.stem, duration=v["duration"])
     except ScenarioError as error:
         check.fail("base", str(error))
     except (OSError, UnicodeDecodeError) as error:

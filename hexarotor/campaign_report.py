@@ -80,7 +80,10 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
                                                               strict=True)])
     cells = np.array(rows["cell"], dtype=int)
     shown_cells = sorted(set(cells.tolist()))[:4]
+    folder.mkdir(parents=True, exist_ok=True)
     paths = []
+    # Log axes need a positive value (a campaign whose faults all fall after the flights has no post-fault error).
+    log = "log" if np.any(np.isfinite(rms) & (rms > 0)) else "linear"
 
     figure, axes = plt.subplots(len(shown_cells), 2, figsize=(11, 3.6 * len(shown_cells)), squeeze=False)
     centres = (SEVERITY_BINS[:-1] + SEVERITY_BINS[1:]) / 2
@@ -99,7 +102,7 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
         axes[row, 0].set(xlabel="weakest rotor's effectiveness Λ", ylabel="survival (not diverged)",
                          ylim=(-0.02, 1.02), title=f"cell {cell}")
         axes[row, 1].set(xlabel="weakest rotor's effectiveness Λ", ylabel="median post-fault RMS [mm]",
-                         yscale="log", title=f"cell {cell}")
+                         yscale=log, title=f"cell {cell}")
         axes[row, 0].legend()
     figure.tight_layout()
     paths.append(folder / "survival_and_error_vs_severity.png")
@@ -113,7 +116,7 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
             total = ((allocation == name) & (cells == cell) & (status != "error")).sum()
             if values.size:
                 axes[0, col].step(values, np.arange(1, values.size + 1) / max(total, 1), where="post", label=name)
-        axes[0, col].set(xscale="log", xlabel="post-fault RMS [mm]", ylabel="fraction of flights (diverged: never)",
+        axes[0, col].set(xscale=log, xlabel="post-fault RMS [mm]", ylabel="fraction of flights (diverged: never)",
                          title=f"CDF, cell {cell}", ylim=(0, 1.02))
         axes[0, col].legend()
     figure.tight_layout()
@@ -133,7 +136,7 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
                 top = np.nanmax(rms * 1e3) * 2 if np.isfinite(np.nanmax(rms)) else 1.0
                 axes[0, col].scatter(weakest[lost], np.full(lost.sum(), top), marker="v", s=16,
                                      color="red" if label == "infeasible" else "purple", label=f"diverged ({label})")
-        axes[0, col].set(xlabel="weakest rotor's effectiveness Λ", yscale="log", title=name)
+        axes[0, col].set(xlabel="weakest rotor's effectiveness Λ", yscale=log, title=name)
         axes[0, col].legend(fontsize=8)
     axes[0, 0].set_ylabel("post-fault RMS [mm]")
     figure.tight_layout()

@@ -378,6 +378,10 @@ def main(argv: list[str] | None = None) -> int:
         except KeyboardInterrupt:
             print(f"hexarotor: {STOP.reason}", file=sys.stderr)
             return STOP.exit_code
+        except BrokenPipeError:  # the reader of our output left (`| head`): what it read is all it wanted
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            return EXIT_OK
 
 
 if __name__ == "__main__":

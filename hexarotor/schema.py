@@ -146,7 +146,8 @@ class Validator:
         if kind == "integer":
             if isinstance(value, bool) or not isinstance(value, int):
                 self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
-            return int(self._number(value, key, spec))
+            self._number(value, key, spec)  # range checks; the integer itself is kept exact (seeds beyond 2⁵³)
+            return value
         if kind == "string":
             if not isinstance(value, str) or (spec.choices and value not in spec.choices):
                 self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")

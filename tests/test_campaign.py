@@ -364,3 +364,41 @@ def test_statistics_on_rows_with_a_known_answer() -> None:
     pair = stats["paired"]["a vs b"]
     assert pair["a_beats_b"]["value"] == 2.5 / 4
     assert pair["median_rms_ratio"]["value"] == 0.5
+
+
+def test_hostile_cases_found_by_a_second_reading(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    # No fault falls inside the flights: the report is still written (no log axis over nothing).
+    path = write(tmp_path, CAMPAIGN.replace("start = [0.2, 0.4]", "start = 5.0").replace("runs = 6", "runs = 2"))
+    assert main(["campaign", str(path), "--workers", "1", "--out", str(tmp_path / "late")]) == 0
+    assert (tmp_path / "late" / "report.md").exists()
+    # A resume of a finished campaign keeps the user's files; a second --record-worst gets a new name.
+    (tmp_path / "late" / "report.md").write_text("my notes")
+    for _ in range(2):
+        assert main(["campaign", str(path), "--workers", "1", "--resume", str(tmp_path / "late"),
+                     "--record-worst", "1"]) == 0
+    assert (tmp_path / "late" / "report.md").read_text() == "my notes"
+    assert (tmp_path / "late" / "worst.rrd").exists() and (tmp_path / "late" / "worst-2.rrd").exists()
+    # A damaged shard is flown again on resume; the rows are those of the intact campaign.
+    rows = rows_of(tmp_path / "late")
+    (tmp_path / "late" / "shards" / "shard-000000.parquet").write_bytes(b"x" * 100)
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(tmp_path / "late")]) == 0
+    assert rows_of(tmp_path / "late") == rows
+    capsys.readouterr()
+    # Values a scenario cannot hold, a base that is not TOML, a manifest that is not one: one line, exit 2.
+    for text, expected in (
+        (CAMPAIGN + '[[sweep]]\nkey = "allocation.gain"\nvalues = [0.1, nan]\n', "sweep[1].values[1]: must be"),
+        (CAMPAIGN.replace('base = "base.toml"', 'base = "notes.txt"'), "base: "),
+    ):
+        (tmp_path / "notes.txt").write_text("not toml at all")
+        bad = write(tmp_path / "bad" if (tmp_path / "bad").mkdir(exist_ok=True) is None else tmp_path, text)
+        (bad.parent / "notes.txt").write_text("not toml at all")
+        assert main(["campaign", str(bad), "--workers", "1"]) == 2
+        err = capsys.readouterr().err
+        assert expected in err and err.count("\n") == 1, err
+    (tmp_path / "late" / "manifest.json").write_text("[]")
+    assert main(["campaign", str(path), "--resume", str(tmp_path / "late")]) == 2
+    assert "not a campaign manifest" in capsys.readouterr().err
+    # Seeds beyond 2⁵³ stay exact.
+    big = parse_campaign(CAMPAIGN.replace("seed = 11", "seed = 9007199254740993"), "x", folder=tmp_path)
+    assert big.seed == 9007199254740993 and run(big, 0) != run(
+        parse_campaign(CAMPAIGN.replace("seed = 11", "seed = 9007199254740992"), "x", folder=tmp_path), 0)
