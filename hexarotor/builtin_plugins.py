@@ -9,6 +9,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
+from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.disturbances import ConstantWrench, NoDisturbance
 from hexarotor.faults import Fault
@@ -52,15 +53,22 @@ register(Plugin(
     "allocation", "nominal", "λ = B⁻¹ W_des: exact for a healthy vehicle, blind to faults",
     lambda v, context: NominalAllocator(context.vehicle.allocation_matrix),
 ))
+ADAPTATION_GAIN = Field("number", default=0.1, low=0.0, low_open=True,
+                        doc="adaptation gain δ; 0.1 suits the realistic vehicle, 0.5–2 need ideal actuators")
 register(Plugin(
     "allocation", "adaptive", "the thesis's λ = (B⁻¹ + Θ̂) W_des with Θ̂̇ = δ Bᵀ ξ W_desᵀ",
     lambda v, context: AdaptiveAllocator(context.vehicle.allocation_matrix, v["gain"]),
-    {"gain": Field("number", default=0.1, low=0.0, low_open=True,
-                   doc="adaptation gain δ; 0.1 suits the realistic vehicle, 0.5–2 need ideal actuators")},
+    {"gain": ADAPTATION_GAIN},
 ))
 register(Plugin(
     "allocation", "oracle", "λ = (BΛ)⁻¹ W_des with the true Λ: the best any allocator can do",
     lambda v, context: OracleAllocator(context.vehicle.allocation_matrix),
+))
+
+register(Plugin(
+    "allocation", "diagonal", "λ = (1 + d̂) ⊙ B⁻¹W_des with d̂̇ = δ (B⁻¹W_des) ⊙ (Bᵀξ): 6 parameters, Λ̂ = 1/(1 + d̂)",
+    lambda v, context: DiagonalAdaptiveAllocator(context.vehicle.allocation_matrix, v["gain"]),
+    {"gain": ADAPTATION_GAIN},
 ))
 
 # Position references (world frame) ---------------------------------------------------------------------------

@@ -333,7 +333,8 @@ def _parser() -> argparse.ArgumentParser:
 
     compare = commands.add_parser("compare", help="fly one scenario with several allocators")
     compare.add_argument("scenario")
-    compare.add_argument("--allocations", default=",".join(ALLOCATORS), help="comma-separated allocators")
+    compare.add_argument("--allocations", default="nominal,adaptive,oracle",
+                         help="comma-separated allocators (" + ", ".join(ALLOCATORS) + ")")
     compare.add_argument("--duration", type=float, help="override the duration (s)")
     compare.add_argument("--summary", help="where to write the JSON summaries (default: a new folder under runs/)")
     _recording_options(compare)

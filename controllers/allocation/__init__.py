@@ -2,7 +2,8 @@
 
 from .adaptive import AdaptiveAllocator
 from .base import Allocator
+from .diagonal import DiagonalAdaptiveAllocator
 from .nominal import NominalAllocator
 from .oracle import OracleAllocator
 
-__all__ = ["AdaptiveAllocator", "Allocator", "NominalAllocator", "OracleAllocator"]
+__all__ = ["AdaptiveAllocator", "Allocator", "DiagonalAdaptiveAllocator", "NominalAllocator", "OracleAllocator"]
