@@ -9,7 +9,6 @@ allocation flies the same run (a paired design).
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,7 @@ import numpy as np
 
 from hexarotor.plugins import plugins
 from hexarotor.scenario import parse_scenario, resolve
-from hexarotor.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator
+from hexarotor.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator, read_toml
 
 #: Allocations flown when a campaign names none.
 DEFAULT_ALLOCATIONS = ("nominal", "adaptive")
@@ -257,12 +256,7 @@ def parse_campaign(text: str, where: str, default_name: str = "campaign", folder
 
     check = Validator(where)
     text = text.removeprefix("\ufeff")
-    try:
-        document = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{where}: not valid TOML: {error}") from None
-    except RecursionError:
-        raise ScenarioError(f"{where}: not a campaign: nested too deeply") from None
+    document = read_toml(text, where, "campaign")
     top = {k: v for k, v in document.items() if k not in ("faults", "sweep", "allocations")}
     v = check.section(top, "", TOP, tables=("faults", "[sweep]", "allocations (a list)"))
     allocations = _allocations(check, document.get("allocations", list(DEFAULT_ALLOCATIONS)))

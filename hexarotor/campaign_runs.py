@@ -2,9 +2,7 @@
 distribution with a generator seeded by (campaign seed, sample), so that a run is a pure function of
 (file, seed, i), whatever shard, worker or batch flies it."""
 
-import copy
 import math
-import tomllib
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,7 +10,7 @@ import numpy as np
 
 from hexarotor.campaign_file import ROTORS, Campaign, FaultDistribution
 from hexarotor.scenario import Scenario, parse_scenario
-from hexarotor.schema import MAX_INTEGER, ScenarioError
+from hexarotor.schema import MAX_INTEGER, ScenarioError, read_toml
 from hexarotor.toml_text import dumps
 
 
@@ -104,7 +102,7 @@ def _set(document: dict[str, Any], key: str, value: Any) -> None:
 
 def scenario_document(campaign: Campaign, spec: Run, allocation: str) -> dict[str, Any]:
     """The base scenario's document with the run's name, faults, sweep values, seed and allocation."""
-    document = copy.deepcopy(tomllib.loads(campaign.base_text.removeprefix("\ufeff")))
+    document = read_toml(campaign.base_text, campaign.source, "scenario")  # a fresh document each time
     document["name"] = f"{campaign.name}-{spec.index:06d}"
     document["description"] = (f"run {spec.index} of campaign {campaign.name} (sample {spec.sample}, cell "
                                f"{spec.cell}), on {campaign.base}")

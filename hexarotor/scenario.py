@@ -4,7 +4,6 @@ The schema (every key, unit and default) is the tables below and is documented i
 """
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
@@ -22,7 +21,7 @@ from hexarotor.model import (
 )
 from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
 from hexarotor.references import Reference
-from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator
+from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
 from hexarotor.sensors import SensorModel
 
 #: The shipped scenarios (the repository's scenarios/, installed as the package data `hexarotor.scenarios`).
@@ -188,13 +187,8 @@ def parse_scenario(
     """Validate scenario TOML `text`; `where` names it in error messages. `duration` (s), when given, replaces
     the file's (which may then be missing), as `--duration` does."""
     check = Validator(where)
-    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark, as some editors write
-    try:
-        document = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{where}: not valid TOML: {error}") from None
-    except RecursionError:
-        raise ScenarioError(f"{where}: not a scenario: arrays or tables nested too deeply") from None
+    text = text.removeprefix("\ufeff")
+    document = read_toml(text, where, "scenario")
     top = {k: v for k, v in document.items() if k not in (*SECTIONS, "faults")}
     top_fields = TOP if duration is None else {**TOP, "duration": replace(TOP["duration"], default=duration)}
     if duration is None and "duration" not in top:

@@ -186,3 +186,16 @@ class Validator:
                 rotors.append(rotor)
             return tuple(rotors)
         raise AssertionError(kind)
+
+
+def read_toml(text: str, where: str, what: str) -> dict[str, Any]:
+    """The TOML document of a `what` ("scenario", "campaign") file's `text` (a UTF-8 byte-order mark, as some
+    editors write, is dropped), or a one-line ScenarioError naming `where`."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text.removeprefix("\ufeff"))
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not a {what}: arrays or tables nested too deeply") from None

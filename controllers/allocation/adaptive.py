@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..kernel import KernelSpec
+from .base import GainAdaptiveAllocator
 
 
 @njit(cache=True)
@@ -77,19 +78,13 @@ def adaptive_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray)
     return parameter_error_energy(state, p[36:72], effectiveness, p[72])
 
 
-class AdaptiveAllocator:
+class AdaptiveAllocator(GainAdaptiveAllocator):
     """The thesis's adaptive allocation with gain δ > 0 (units: 1/(N² s) per unit of ξ; scales with |W_des|²)."""
 
     name = "adaptive"
-    has_estimate = True
-    knows_effectiveness = False
 
     def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
-        if not (np.isfinite(gain) and gain > 0.0):
-            raise ValueError(f"adaptation gain must be positive, got {gain!r}")
-        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
-        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
-        self.gain = float(gain)
+        super().__init__(allocation_matrix, gain)
         self.theta = np.zeros((6, 6))
         self._theta_view = self.theta.reshape(36)
         self._theta_view.flags.writeable = False
@@ -118,8 +113,7 @@ class AdaptiveAllocator:
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernels, parameters [B, B⁻¹, δ] and initial state Θ̂ = 0."""
-        parameters = np.concatenate([self.allocation_matrix.ravel(), self.allocation_inverse.ravel(), [self.gain]])
-        return KernelSpec(adaptive_kernel, parameters, np.zeros(36), adaptive_energy)
+        return KernelSpec(adaptive_kernel, self.kernel_parameters(), np.zeros(36), adaptive_energy)
 
     def parameter_error_energy(self, effectiveness: np.ndarray) -> float:
         """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the true effectiveness Λ."""

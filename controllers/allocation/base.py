@@ -63,3 +63,22 @@ class StatelessAllocator:
     def internal_state(self) -> np.ndarray:
         """No adaptive parameters."""
         return self._EMPTY
+
+
+class GainAdaptiveAllocator:
+    """Shared part of the adaptive laws: B, B⁻¹ and the gain δ > 0, and the kernel parameter row [B, B⁻¹, δ]
+    (row-major) they all read; each law adds its own state, update and energy."""
+
+    has_estimate = True
+    knows_effectiveness = False
+
+    def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
+        if not (np.isfinite(gain) and gain > 0.0):
+            raise ValueError(f"adaptation gain must be positive, got {gain!r}")
+        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
+        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+        self.gain = float(gain)
+
+    def kernel_parameters(self) -> np.ndarray:
+        """[B (36), B⁻¹ (36), δ]."""
+        return np.concatenate([self.allocation_matrix.ravel(), self.allocation_inverse.ravel(), [self.gain]])

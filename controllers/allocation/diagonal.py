@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from ..kernel import KernelSpec
+from .base import GainAdaptiveAllocator
 
 
 @njit(cache=True)
@@ -45,22 +46,16 @@ def diagonal_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray)
     return total / (2.0 * p[72])
 
 
-class DiagonalAdaptiveAllocator:
+class DiagonalAdaptiveAllocator(GainAdaptiveAllocator):
     """Diagonal adaptive allocation with gain δ > 0 (same units as the full law's); its state is d̂ (6)."""
 
     name = "diagonal"
-    has_estimate = True
-    knows_effectiveness = False
 
     def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
-        if not (np.isfinite(gain) and gain > 0.0):
-            raise ValueError(f"adaptation gain must be positive, got {gain!r}")
-        self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
-        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
-        self.gain = float(gain)
+        super().__init__(allocation_matrix, gain)
         self.correction = np.zeros(6)
-        self._parameters = np.concatenate([self.allocation_matrix.ravel(), self.allocation_inverse.ravel(),
-                                           [self.gain]])
+        self._parameters = self.kernel_parameters()
+        self._unused_effectiveness = np.ones(6)  # the kernel's signature has it; this law never reads it
 
     def reset(self) -> None:
         """d̂ = 0."""
@@ -70,7 +65,7 @@ class DiagonalAdaptiveAllocator:
                  thrust_out: np.ndarray, estimate_out: np.ndarray) -> None:
         """λ = (1 + d̂) ⊙ B⁻¹W_des with the d̂ of this instant; then d̂ advances by dt (s)."""
         diagonal_kernel(wrench_desired, adaptation_signal, dt, self._parameters, self.correction,
-                        np.ones(6), thrust_out, estimate_out)
+                        self._unused_effectiveness, thrust_out, estimate_out)
 
     def internal_state(self) -> np.ndarray:
         """d̂ (6)."""
@@ -80,4 +75,4 @@ class DiagonalAdaptiveAllocator:
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernels, parameters [B, B⁻¹, δ] and initial state d̂ = 0."""
-        return KernelSpec(diagonal_kernel, self._parameters.copy(), np.zeros(6), diagonal_energy)
+        return KernelSpec(diagonal_kernel, self.kernel_parameters(), np.zeros(6), diagonal_energy)
