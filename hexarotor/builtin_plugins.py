@@ -10,6 +10,7 @@ from typing import Any
 
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
+from hexarotor.controllers.allocation.robust import RobustAdaptiveAllocator, RobustModifications
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.disturbances import ConstantWrench, NoDisturbance
 from hexarotor.faults import Fault
@@ -69,6 +70,33 @@ register(Plugin(
     "allocation", "diagonal", "λ = (1 + d̂) ⊙ B⁻¹W_des with d̂̇ = δ (B⁻¹W_des) ⊙ (Bᵀξ): 6 parameters, Λ̂ = 1/(1 + d̂)",
     lambda v, context: DiagonalAdaptiveAllocator(context.vehicle.allocation_matrix, v["gain"]),
     {"gain": ADAPTATION_GAIN},
+))
+
+def _robust(v: Mapping[str, Any], context: BuildContext) -> RobustAdaptiveAllocator:
+    modifications = RobustModifications(v["leakage"], v["e_modification"], v["projection_min_effectiveness"],
+                                        v["dead_zone"], v["saturation_aware"])
+    vehicle = context.vehicle
+    return RobustAdaptiveAllocator(vehicle.allocation_matrix, v["gain"], modifications, vehicle.thrust_min,
+                                   vehicle.thrust_max)
+
+
+register(Plugin(
+    "allocation", "robust",
+    "the thesis's law with σ-, e-modification, projection, dead zone and saturation-aware adaptation "
+    "(defaults: the recommended configuration)",
+    _robust,
+    {
+        "gain": ADAPTATION_GAIN,
+        "leakage": Field("number", default=0.0, low=0.0, unit="1/s", doc="σ-modification: Θ̂ forgets in 1/σ"),
+        "e_modification": Field("number", default=20.0, low=0.0, unit="N²",
+                                doc="μ of the e-modification −δμ|ξ|Θ̂"),
+        "projection_min_effectiveness": Field(
+            "number", default=0.25, low=0.0, high=1.0, high_open=True,
+            doc="Λ_min of the projection of each row of Θ̂; 0 = no projection"),
+        "dead_zone": Field("number", default=0.0, low=0.0, doc="no adaptation while |ξ| is below this"),
+        "saturation_aware": Field("bool", default=True,
+                                  doc="a rotor's row stops integrating while its command is held at a limit"),
+    },
 ))
 
 # Position references (world frame) ---------------------------------------------------------------------------

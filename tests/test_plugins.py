@@ -82,6 +82,8 @@ def test_a_new_plugin_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> No
 
 def test_the_registry_refuses_ambiguity() -> None:
     existing = plugins("allocation")["adaptive"]
+    keys = set(options_fields("allocation"))
+    assert "gain" in keys
     with pytest.raises(ValueError, match="registered twice"):
         register(existing)
     clash = Plugin("allocation", "clash", "", lambda v, c: None, {"gain": Field("integer", default=1)})
@@ -90,7 +92,7 @@ def test_the_registry_refuses_ambiguity() -> None:
     with pytest.raises(ValueError, match="unknown stage"):
         register(Plugin("wind", "gusty", "", lambda v, c: None))
     assert "clash" not in plugins("allocation")
-    assert set(options_fields("allocation")) == {"gain"}
+    assert set(options_fields("allocation")) == keys  # the refused plug-ins added no key
 
 
 def disturbed(force: np.ndarray, torque: np.ndarray):

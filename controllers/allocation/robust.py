@@ -1,0 +1,179 @@
+"""Robust adaptive allocation: the thesis's direct law λ = (B⁻¹ + Θ̂) W_des with the modifications that keep Θ̂
+bounded when the proof's assumptions fail (noise, saturation, motor lag), each selectable and combinable:
+
+    Θ̂̇ᵢ = Proj( δ (Bᵀξ)ᵢ W_desᵀ − σ Θ̂ᵢ − δ μ |ξ| Θ̂ᵢ )      row i = rotor i
+
+- σ-modification (leakage, σ in 1/s): Θ̂ forgets towards 0 with time constant 1/σ (Ioannou & Kokotović 1983).
+- e-modification (μ): leakage scaled by the tracking signal |ξ|, so it vanishes as the error does (Narendra &
+  Annaswamy 1987).
+- Projection (Lavretsky–Gibson–Annaswamy operator, tolerance ε = 0.1) of each row onto a ball that holds every
+  ideal row θ*ᵢ = (1/Λᵢ − 1) rowᵢ(B⁻¹) with Λᵢ ∈ [Λ_min, 1]: centre (c/2) rowᵢ(B⁻¹), radius (c/2) |rowᵢ(B⁻¹)| √(1+ε),
+  c = 1/Λ_min − 1. It keeps V non-increasing (the Λ-weighted proof holds row by row) and Θ̂ inside the ball.
+- Dead zone: no adaptation while |ξ| < ε_ξ (the noise floor).
+- Saturation-aware (conditional integration, Åström & Rundqwist 1989): row i does not integrate while rotor i's
+  command is at a thrust limit and the update would push it further out — the wrench it cannot deliver is not
+  blamed on Θ̂.
+
+The gradient is never normalised: that would break the cancellation in V̇ (docs/equations.md).
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..kernel import KernelSpec
+from .adaptive import adaptive_energy
+from .base import GainAdaptiveAllocator
+
+#: The projection operator's tolerance ε: the operator starts acting at 1/√(1+ε) of the ball's radius.
+PROJECTION_TOLERANCE = 0.1
+# Offsets in the parameter row after [B (36), B⁻¹ (36), δ].
+LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN = 73, 74, 75, 76, 77
+THRUST_MIN, THRUST_MAX, RADIUS = 78, 84, 90
+PARAMETERS = 96
+
+
+@dataclass(frozen=True)
+class RobustModifications:
+    """Which modifications act, and how strongly (all off: the thesis's law).
+
+    leakage: σ (1/s); e_modification: μ (N², multiplies δ|ξ|); projection_min_effectiveness: Λ_min in (0, 1)
+    (0 = no projection); dead_zone: ε_ξ (units of ξ); saturation_aware: conditional integration at the limits.
+    """
+
+    leakage: float = 0.0
+    e_modification: float = 0.0
+    projection_min_effectiveness: float = 0.0
+    dead_zone: float = 0.0
+    saturation_aware: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("leakage", "e_modification", "dead_zone"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
+        if not 0.0 <= self.projection_min_effectiveness < 1.0:
+            raise ValueError(f"projection_min_effectiveness must be in [0, 1), got "
+                             f"{self.projection_min_effectiveness!r}")
+
+
+@njit(cache=True)
+def robust_kernel(
+    wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
+    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+) -> None:
+    """The allocation stage kernel. p: see `RobustAdaptiveAllocator.kernel_parameters`; state = Θ̂ (36, row-major).
+    Writes λ and Λ̂ of the current Θ̂, then advances Θ̂ by dt (explicit Euler, then the projection's hard bound)."""
+    rate = p[72] * dt
+    xi_norm = 0.0
+    for j in range(6):
+        xi_norm += adaptation_signal[j] * adaptation_signal[j]
+    xi_norm = math.sqrt(xi_norm)
+    for i in range(6):
+        acc = 0.0
+        diagonal = 0.0
+        for j in range(6):
+            acc += (p[36 + 6 * i + j] + state[6 * i + j]) * wrench_desired[j]
+            diagonal += (p[36 + 6 * i + j] + state[6 * i + j]) * p[6 * j + i]
+        thrust_out[i] = acc
+        estimate_out[i] = 1.0 / diagonal
+    if xi_norm < p[DEAD_ZONE]:
+        return
+    leak = p[LEAKAGE] * dt + rate * p[E_MODIFICATION] * xi_norm
+    span = p[PROJECTION_SPAN]
+    for i in range(6):
+        b_xi = 0.0
+        for j in range(6):
+            b_xi += p[6 * j + i] * adaptation_signal[j]
+        if p[SATURATION_AWARE] > 0.0 and (
+                (thrust_out[i] >= p[THRUST_MAX + i] and b_xi > 0.0)
+                or (thrust_out[i] <= p[THRUST_MIN + i] and b_xi < 0.0)):
+            continue
+        # The step y = rate (Bᵀξ)ᵢ W_desᵀ − leak θ̂ᵢ; with d = θ̂ᵢ − centre, the projection removes f (y·d) d/|d|²
+        # when f = ((1+ε)|d|² − r²)/(ε r²) > 0 and y points outwards.
+        radial = 0.0
+        if span > 0.0:
+            radius = p[RADIUS + i]
+            distance2 = 0.0
+            outward = 0.0
+            for j in range(6):
+                d = state[6 * i + j] - 0.5 * span * p[36 + 6 * i + j]
+                y = rate * b_xi * wrench_desired[j] - leak * state[6 * i + j]
+                distance2 += d * d
+                outward += y * d
+            f = ((1.0 + PROJECTION_TOLERANCE) * distance2 - radius * radius) / (PROJECTION_TOLERANCE * radius * radius)
+            if f > 0.0 and outward > 0.0 and distance2 > 0.0:
+                radial = min(f, 1.0) * outward / distance2
+        for j in range(6):
+            d = state[6 * i + j] - 0.5 * span * p[36 + 6 * i + j]
+            state[6 * i + j] += (rate * b_xi * wrench_desired[j] - leak * state[6 * i + j]) - radial * d
+        if span > 0.0:  # discrete time can step past the boundary: the hard bound |θ̂ᵢ − centre| ≤ r
+            radius = p[RADIUS + i]
+            distance2 = 0.0
+            for j in range(6):
+                d = state[6 * i + j] - 0.5 * span * p[36 + 6 * i + j]
+                distance2 += d * d
+            if distance2 > radius * radius:
+                shrink = radius / math.sqrt(distance2)
+                for j in range(6):
+                    centre = 0.5 * span * p[36 + 6 * i + j]
+                    state[6 * i + j] = centre + shrink * (state[6 * i + j] - centre)
+
+
+class RobustAdaptiveAllocator(GainAdaptiveAllocator):
+    """The direct adaptive law with `RobustModifications`; its state is Θ̂ (36), its energy the thesis law's."""
+
+    name = "robust"
+
+    def __init__(self, allocation_matrix: np.ndarray, gain: float, modifications: RobustModifications,
+                 thrust_min: np.ndarray, thrust_max: np.ndarray) -> None:
+        super().__init__(allocation_matrix, gain)
+        self.modifications = modifications
+        self.thrust_min = np.array(thrust_min, dtype=np.float64)
+        self.thrust_max = np.array(thrust_max, dtype=np.float64)
+        self.theta = np.zeros(36)
+        self._parameters = self.kernel_parameters()
+        self._unused_effectiveness = np.ones(6)  # in the kernel's signature; this law never reads it
+
+    def projection_span(self) -> float:
+        """c = 1/Λ_min − 1: θ*ᵢ = c' rowᵢ(B⁻¹) with c' ∈ [0, c] (0 when there is no projection)."""
+        low = self.modifications.projection_min_effectiveness
+        return 1.0 / low - 1.0 if low > 0.0 else 0.0
+
+    def projection_radius(self) -> np.ndarray:
+        """The ball's radius per row (6), in Θ̂'s units (1/N or 1/m)."""
+        row_norms = np.linalg.norm(self.allocation_inverse, axis=1)
+        return 0.5 * self.projection_span() * row_norms * math.sqrt(1.0 + PROJECTION_TOLERANCE)
+
+    def kernel_parameters(self) -> np.ndarray:
+        """[B (36), B⁻¹ (36), δ, σ, μ, ε_ξ, saturation_aware, c, T_min (6), T_max (6), radius (6)]."""
+        m = self.modifications
+        row = np.concatenate([
+            super().kernel_parameters(),
+            [m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span()],
+            self.thrust_min, self.thrust_max, self.projection_radius(),
+        ])
+        assert row.size == PARAMETERS
+        return row
+
+    def reset(self) -> None:
+        """Θ̂ = 0."""
+        self.theta[:] = 0.0
+
+    def allocate(self, wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float,
+                 thrust_out: np.ndarray, estimate_out: np.ndarray) -> None:
+        """λ = (B⁻¹ + Θ̂)W_des with the Θ̂ of this instant; then Θ̂ advances by dt (s)."""
+        robust_kernel(wrench_desired, adaptation_signal, dt, self._parameters, self.theta,
+                      self._unused_effectiveness, thrust_out, estimate_out)
+
+    def internal_state(self) -> np.ndarray:
+        """Θ̂ flattened row-major (36 values)."""
+        view = self.theta.view()
+        view.flags.writeable = False
+        return view
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernels, parameters and initial state Θ̂ = 0 (the energy is the thesis law's)."""
+        return KernelSpec(robust_kernel, self.kernel_parameters(), np.zeros(36), adaptive_energy)

@@ -1,0 +1,188 @@
+"""The robust adaptive allocation: each modification on a known case, the Lyapunov function with projection, the
+drift of the unmodified law under sensor noise that σ-, e-modification and projection stop, and the thesis's
+benefit kept on circle_fault."""
+
+import numpy as np
+import pytest
+from conftest import KeepLog, scenario_from
+from test_lyapunov import GAIN, SCENARIO, TOLERANCE, lyapunov_from_log
+
+from hexarotor.controllers.allocation import AdaptiveAllocator
+from hexarotor.controllers.allocation.robust import (
+    PROJECTION_TOLERANCE,
+    RobustAdaptiveAllocator,
+    RobustModifications,
+)
+from hexarotor.model import build_model
+from hexarotor.scenario import load_scenario
+from hexarotor.setup import build_simulation
+from hexarotor.vehicle import read_vehicle
+
+VEHICLE = read_vehicle(build_model())
+B = VEHICLE.allocation_matrix
+RNG = np.random.default_rng(11)
+
+
+def robust(gain: float = 0.5, **modifications) -> RobustAdaptiveAllocator:
+    return RobustAdaptiveAllocator(B, gain, RobustModifications(**modifications), VEHICLE.thrust_min,
+                                   VEHICLE.thrust_max)
+
+
+def step(allocator, wrench, xi, dt=0.001):
+    thrust, estimate = np.empty(6), np.empty(6)
+    allocator.allocate(wrench, xi, dt, thrust, estimate)
+    return thrust, estimate
+
+
+def random_wrench() -> np.ndarray:
+    return RNG.normal(size=6) * np.array([3, 3, 20, 0.5, 0.5, 0.3])
+
+
+def test_without_modifications_it_is_the_thesis_law_bit_for_bit() -> None:
+    plain, modified = AdaptiveAllocator(B, 0.5), robust(0.5, saturation_aware=False)
+    for _ in range(200):
+        wrench, xi = random_wrench(), RNG.normal(size=6)
+        np.testing.assert_array_equal(step(plain, wrench, xi)[0], step(modified, wrench, xi)[0])
+        np.testing.assert_array_equal(plain.internal_state(), modified.internal_state())
+
+
+def test_leakage_forgets_at_its_rate_and_e_modification_with_the_error() -> None:
+    leaky = robust(0.5, leakage=2.0)
+    leaky.theta[:] = 1.0
+    step(leaky, random_wrench(), np.zeros(6), dt=0.01)
+    np.testing.assert_allclose(leaky.theta, 1.0 - 2.0 * 0.01, rtol=1e-15)
+    e_mod = robust(0.5, e_modification=3.0)
+    e_mod.theta[:] = 1.0
+    xi = np.array([0.0, 0.0, 0.3, 0.0, 0.4, 0.0])  # |ξ| = 0.5
+    step(e_mod, np.zeros(6), xi, dt=0.01)
+    np.testing.assert_allclose(e_mod.theta, 1.0 - 0.5 * 3.0 * 0.5 * 0.01, rtol=1e-15)
+
+
+def test_the_dead_zone_freezes_adaptation_below_its_threshold_only() -> None:
+    frozen = robust(0.5, dead_zone=0.2)
+    wrench = random_wrench()
+    step(frozen, wrench, np.full(6, 0.08))  # |ξ| = 0.196
+    assert not frozen.theta.any()
+    step(frozen, wrench, np.full(6, 0.09))  # |ξ| = 0.220
+    assert frozen.theta.any()
+
+
+def test_saturation_aware_rows_stop_only_when_the_update_pushes_further_out() -> None:
+    aware, plain = robust(0.5, saturation_aware=True), robust(0.5)
+    wrench = np.linalg.solve(np.linalg.inv(B), np.array([12.0, 5, 5, 5, 5, -1.0]))  # λ₁ > T_max, λ₆ < T_min
+    for sign in (1.0, -1.0):
+        for allocator in (aware, plain):
+            allocator.reset()
+        xi = sign * np.linalg.solve(B.T, np.ones(6))  # Bᵀξ = ±1 on every rotor
+        step(aware, wrench, xi)
+        step(plain, wrench, xi)
+        frozen = 0 if sign > 0 else 5
+        assert not aware.theta.reshape(6, 6)[frozen].any()
+        moving = [i for i in range(6) if i != frozen]
+        np.testing.assert_array_equal(aware.theta.reshape(6, 6)[moving], plain.theta.reshape(6, 6)[moving])
+
+
+def centre_and_radius(allocator):
+    span = allocator.projection_span()
+    return 0.5 * span * allocator.allocation_inverse, allocator.projection_radius()
+
+
+def test_projection_keeps_every_row_in_its_ball_and_leaves_the_inner_ball_alone() -> None:
+    projected, plain = robust(50.0, projection_min_effectiveness=0.5), robust(50.0)
+    centre, radius = centre_and_radius(projected)
+    assert np.allclose(np.linalg.norm(centre, axis=1) * np.sqrt(1 + PROJECTION_TOLERANCE), radius)
+    ideal_far = (1 / 0.5 - 1) * projected.allocation_inverse  # θ* at Λ = Λ_min is inside the inner ball
+    assert (np.linalg.norm(ideal_far - centre, axis=1) <= radius / np.sqrt(1 + PROJECTION_TOLERANCE) + 1e-12).all()
+    wrench, xi = random_wrench(), RNG.normal(size=6)
+    projected.theta[:] = plain.theta[:] = centre.ravel()
+    step(projected, wrench, 1e-6 * xi)
+    step(plain, wrench, 1e-6 * xi)
+    np.testing.assert_array_equal(projected.theta, plain.theta)  # inside: the plain law
+    for _ in range(2000):
+        step(projected, wrench, xi)  # a constant push outwards
+    distance = np.linalg.norm(projected.theta.reshape(6, 6) - centre, axis=1)
+    assert (distance <= radius * (1 + 1e-12)).all()
+    assert (distance > 0.9 * radius).any()  # it did reach the boundary
+
+
+def test_with_projection_the_lyapunov_function_never_increases_and_the_projection_acted() -> None:
+    text = SCENARIO.replace('type = "adaptive"', 'type = "robust"\nprojection_min_effectiveness = 0.6\n'
+                            "saturation_aware = false")
+    simulation = build_simulation(scenario_from(text))
+    keep = KeepLog()
+    assert simulation.run([keep]).status == "completed"
+    log = keep.log
+    v = lyapunov_from_log(simulation, log)
+    np.testing.assert_allclose(log.lyapunov, v, rtol=1e-9)
+    assert np.diff(v).max() <= TOLERANCE * v[0]
+    centre, radius = centre_and_radius(simulation.allocator)
+    distance = np.linalg.norm(log.allocator_state.reshape(-1, 6, 6) - centre, axis=2)
+    inner = radius / np.sqrt(1 + PROJECTION_TOLERANCE)
+    assert (distance > inner).any(), "the projection never acted: the test would not see it"
+    assert (distance <= radius * (1 + 1e-12)).all()
+    assert GAIN == simulation.allocator.gain
+
+
+NOISY_HOVER = """
+duration = 60.0
+[simulation]
+seed = 1
+[reference]
+type = "hover"
+[allocation]
+type = "{kind}"
+gain = 0.1
+{options}
+[sensors]
+position_noise_std = 0.01
+velocity_noise_std = 0.05
+attitude_noise_std_deg = 0.5
+angular_velocity_noise_std = 0.02
+"""
+PLAIN = {"projection_min_effectiveness": "0.0", "saturation_aware": "false", "e_modification": "0.0"}
+
+
+def options(**changes: str) -> str:
+    """The TOML lines of the thesis's law as `robust` (every modification off), with `changes`."""
+    return "\n".join(f"{key} = {value}" for key, value in (PLAIN | changes).items())
+
+
+def drift(kind: str, options: str) -> np.ndarray:
+    simulation = build_simulation(scenario_from(NOISY_HOVER.format(kind=kind, options=options)))
+    keep = KeepLog()
+    assert simulation.run([keep]).status == "completed"
+    return keep.log.adaptation_norm
+
+
+def test_under_noise_the_thesis_law_drifts_and_the_modifications_stop_it() -> None:
+    """No fault, noisy sensors, 60 s: ‖Θ̂‖ of the thesis's law grows steadily (measured: 0.06 at 10 s, 0.36 at
+    60 s). With σ = 0.2/s (measured 0.031), μ = 20 N² (0.024) or the recommended defaults (0.024) it stays below
+    0.05 from 10 s on and does not grow; with the projection alone (Λ_min = 0.9) it stays within the balls'
+    bound ‖Θ̂‖ ≤ (Σᵢ (|cᵢ| + rᵢ)²)^½ = 0.59 (measured 0.45 at 60 s: projection bounds the drift but does not stop it)."""
+    plain = drift("adaptive", "")
+    assert plain[-1] > 0.3 and plain[-1] > 3 * plain[10_000]
+    np.testing.assert_array_equal(plain, drift("robust", options()))
+    for name, lines in (("leakage", options(leakage="0.2")), ("e_modification", options(e_modification="20.0")),
+                        ("recommended", "")):
+        norm = drift("robust", lines)
+        assert norm[10_000:].max() < 0.05, name
+        assert norm[50_000:].max() < 1.2 * norm[20_000:40_000].max(), name
+    projected = drift("robust", options(projection_min_effectiveness="0.9"))
+    centre, radius = centre_and_radius(robust(0.1, projection_min_effectiveness=0.9))
+    bound = np.sqrt(((np.linalg.norm(centre, axis=1) + radius) ** 2).sum())
+    assert projected.max() <= bound * (1 + 1e-12)
+    assert projected[-1] > 0.6 * bound > plain[10_000]
+
+
+@pytest.fixture(scope="module")
+def circle_fault_results() -> dict:
+    base = load_scenario("circle_fault")
+    return {kind: build_simulation(base.with_allocation(kind)).run() for kind in ("nominal", "robust")}
+
+
+def test_the_recommended_configuration_keeps_the_thesis_benefit_on_circle_fault(circle_fault_results) -> None:
+    """Post-fault position RMS at most 10 % of the nominal allocation's (measured: 9.0 mm against 417 mm)."""
+    nominal, recommended = circle_fault_results["nominal"], circle_fault_results["robust"]
+    assert recommended.status == nominal.status == "completed"
+    rms = {kind: r.metrics.to_json()["post_fault_position_rms_m"] for kind, r in circle_fault_results.items()}
+    assert rms["robust"] <= 0.1 * rms["nominal"]
