@@ -9,6 +9,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
+from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, ConstrainedOracleAllocator
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
 from hexarotor.controllers.allocation.robust import RobustAdaptiveAllocator, RobustModifications
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
@@ -97,6 +98,37 @@ register(Plugin(
         "saturation_aware": Field("bool", default=True,
                                   doc="a rotor's row stops integrating while its command is held at a limit"),
     },
+))
+
+PRIORITY = {
+    "roll_pitch_weight": Field("number", default=4.0, low=0.0, low_open=True, unit="1/m",
+                               doc="weight of a roll or pitch moment error against a force error (N)"),
+    "yaw_weight": Field("number", default=0.4, low=0.0, low_open=True, unit="1/m",
+                        doc="weight of a yaw moment error; the smallest, so yaw is given up first"),
+}
+
+
+def _weights(v: Mapping[str, Any]) -> tuple[float, ...]:
+    return (1.0, 1.0, 1.0, v["roll_pitch_weight"], v["roll_pitch_weight"], v["yaw_weight"])
+
+
+def _constrained(kind: type) -> Any:
+    def build(v: Mapping[str, Any], context: BuildContext) -> ConstrainedAllocator:
+        vehicle = context.vehicle
+        return kind(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max)
+
+    return build
+
+
+register(Plugin(
+    "allocation", "constrained",
+    "λ = argmin ‖S(Bλ − W_des)‖² within the thrust limits: the nominal inverse where it fits, else force and "
+    "roll/pitch before yaw",
+    _constrained(ConstrainedAllocator), PRIORITY,
+))
+register(Plugin(
+    "allocation", "constrained_oracle", "the constrained allocation with the true Λ: the best within the limits",
+    _constrained(ConstrainedOracleAllocator), PRIORITY,
 ))
 
 # Position references (world frame) ---------------------------------------------------------------------------
