@@ -63,20 +63,20 @@ def body_rate_matrix_derivative(eta: np.ndarray, eta_dot: np.ndarray, out: np.nd
 
 
 @njit(cache=True)
+def rotation_entries(phi: float, theta: float, psi: float) -> tuple:
+    """R = Rz(ψ) Ry(θ) Rx(φ) (body to world) as 9 row-major entries."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    stheta, ctheta = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+    return (cpsi * ctheta, cpsi * stheta * sphi - spsi * cphi, cpsi * stheta * cphi + spsi * sphi,
+            spsi * ctheta, spsi * stheta * sphi + cpsi * cphi, spsi * stheta * cphi - cpsi * sphi,
+            -stheta, ctheta * sphi, ctheta * cphi)
+
+
+@njit(cache=True)
 def rotation_from_euler(eta: np.ndarray, out: np.ndarray) -> None:
     """R = Rz(ψ) Ry(θ) Rx(φ) (3×3, body to world)."""
-    sphi, cphi = math.sin(eta[0]), math.cos(eta[0])
-    stheta, ctheta = math.sin(eta[1]), math.cos(eta[1])
-    spsi, cpsi = math.sin(eta[2]), math.cos(eta[2])
-    out[0, 0] = cpsi * ctheta
-    out[0, 1] = cpsi * stheta * sphi - spsi * cphi
-    out[0, 2] = cpsi * stheta * cphi + spsi * sphi
-    out[1, 0] = spsi * ctheta
-    out[1, 1] = spsi * stheta * sphi + cpsi * cphi
-    out[1, 2] = spsi * stheta * cphi - cpsi * sphi
-    out[2, 0] = -stheta
-    out[2, 1] = ctheta * sphi
-    out[2, 2] = ctheta * cphi
+    _fill(out, rotation_entries(eta[0], eta[1], eta[2]))
 
 
 @vectorize(["float64(float64)"], cache=True)

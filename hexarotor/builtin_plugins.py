@@ -11,6 +11,8 @@ from typing import Any
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
 from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, ConstrainedOracleAllocator
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
+from hexarotor.controllers.allocation.fdi import DetectorSettings, FdiAllocator
+from hexarotor.controllers.allocation.rls import EstimatorSettings, RlsAllocator
 from hexarotor.controllers.allocation.robust import RobustAdaptiveAllocator, RobustModifications
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.disturbances import ConstantWrench, NoDisturbance
@@ -129,6 +131,58 @@ register(Plugin(
 register(Plugin(
     "allocation", "constrained_oracle", "the constrained allocation with the true Λ: the best within the limits",
     _constrained(ConstrainedOracleAllocator), PRIORITY,
+))
+
+FILTER_TIME = Field("number", default=0.05, low=0.0, low_open=True, unit="s",
+                    doc="τ of the filter that differentiates the measured velocities")
+WARM_UP = Field("number", default=0.25, low=0.0, unit="s", doc="no estimation while the filters settle")
+
+
+def _rls(v: Mapping[str, Any], context: BuildContext) -> RlsAllocator:
+    vehicle = context.vehicle
+    settings = EstimatorSettings(v["filter_time"], v["forgetting_time"], v["initial_covariance"], v["warm_up"])
+    return RlsAllocator(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max,
+                        vehicle.mass, vehicle.inertia, vehicle.gravity, vehicle.motor_time_constant, settings,
+                        context.control_period)
+
+
+register(Plugin(
+    "allocation", "rls",
+    "recursive least-squares Λ̂ from the measured wrench, then the constrained allocation for Λ̂",
+    _rls,
+    {
+        **PRIORITY,
+        "filter_time": FILTER_TIME,
+        "forgetting_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
+                                 doc="old equations weigh e^(−age / this)"),
+        "initial_covariance": Field("number", default=0.01, low=0.0, low_open=True,
+                                    doc="P₀ = this · I; also caps the covariance's trace at 6 P₀"),
+        "warm_up": WARM_UP,
+    },
+))
+
+
+def _fdi(v: Mapping[str, Any], context: BuildContext) -> FdiAllocator:
+    vehicle = context.vehicle
+    settings = DetectorSettings(v["threshold"], v["delay"], v["filter_time"], v["warm_up"], v["max_failures"])
+    return FdiAllocator(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max,
+                        vehicle.mass, vehicle.inertia, vehicle.gravity, vehicle.motor_time_constant, settings)
+
+
+register(Plugin(
+    "allocation", "fdi",
+    "a flight stack's fault detection and isolation: a residual test declares a rotor failed, the constrained "
+    "allocation flies the others",
+    _fdi,
+    {
+        **PRIORITY,
+        "threshold": Field("number", default=0.7, low=0.0, low_open=True, high=1.0,
+                           doc="loss fraction 1 − Λ that counts as a failure; smaller losses are ignored"),
+        "delay": Field("number", default=0.1, low=0.0, unit="s", doc="how long the loss must persist"),
+        "filter_time": FILTER_TIME,
+        "warm_up": WARM_UP,
+        "max_failures": Field("integer", default=1, low=0, high=6, doc="rotors that may be declared failed"),
+    },
 ))
 
 # Position references (world frame) ---------------------------------------------------------------------------

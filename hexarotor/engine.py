@@ -39,13 +39,14 @@ IDS = 22  # actuator ids of the rotors, 6 of them
 EVENTS = 28  # events the kernel wrote for the vehicle at this step
 SENSOR_BLOCK = 29  # (start, end) of the sensor model's parameters in work[v]
 SENSOR_KIND, FAULT_KIND = 31, 32
+ISOLATED = 33  # bit i: the allocator declares rotor i failed (its Λ̂ᵢ = 0)
 ACTIVE_BASE = 1 << 24  # the step kernel returns events · ACTIVE_BASE + active vehicles
-INT_WIDTH = 33
+INT_WIDTH = 34
 
 # Event codes written by the kernel: (vehicle, step, code, rotor, value).
 EV_DIVERGED_ERROR, EV_DIVERGED_STATE, EV_SINGULAR, EV_SINGULAR_END = 0, 1, 2, 3
-EV_SATURATION, EV_SATURATION_END, EV_DIVERGED_THRUST = 10, 11, 12
-EVENT_CAPACITY = 32  # events of one vehicle in one control step (at most 6 saturation changes and 2 others)
+EV_SATURATION, EV_SATURATION_END, EV_DIVERGED_THRUST, EV_ISOLATED = 10, 11, 12, 13
+EVENT_CAPACITY = 32  # events of one vehicle in one control step (at most 6 saturation changes, 6 isolations, 2 others)
 #: A batch of one runs its steps inside numba (run_steps, calling mj_step by its C symbol) between the points where
 #: Python is needed; tests/test_engine.py checks that it is bit for bit the Python loop.
 FAST_SINGLE = True
@@ -191,6 +192,16 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chun
                 if (mask ^ iv[4]) & bit:
                     _event(events, iv, v, k, 10 if mask & bit else 11, i, command[i])
             iv[4] = mask
+        isolated = 0
+        for i in range(6):
+            if estimate[i] == 0.0:
+                isolated |= 1 << i
+        if isolated != iv[33]:
+            for i in range(6):
+                bit = 1 << i
+                if (isolated & bit) and not (iv[33] & bit):
+                    _event(events, iv, v, k, 13, i, 0.0)
+            iv[33] = isolated
         energy = 0.0
 {energy_dispatch}
         r[scratch_at + 27] = v0
@@ -337,7 +348,8 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]):
         controller_dispatch=_dispatch([f"controller_{i}" for i in range(len(stages["controller"]))],
                                       "v0 = {f}(measured, rotation, r[reference_all:reference_all + 18], p, wrench, "
                                       "xi, errors)"),
-        allocation_dispatch=_dispatch(allocation, "{f}(wrench, xi, dt, p, astate, effectiveness, command, estimate)"),
+        allocation_dispatch=_dispatch(
+            allocation, "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate)"),
         energy_dispatch=_dispatch([f"{a}_energy" for a in allocation],
                                   "energy = {f}(p, astate, effectiveness)"),
         sensor_dispatch=_dispatch([f"sensors_{i}" for i in range(len(stages["sensors"]))],
@@ -554,6 +566,7 @@ class BatchFlight:
         self.ints[:, STEPS_DONE] = 0
         self.ints[:, MASK] = 0
         self.ints[:, SINGULAR] = 0
+        self.ints[:, ISOLATED] = 0
 
     def run(self, sinks: Sequence[Sequence] = (), progress: Callable[[float], None] | None = None) -> list:
         """Fly every vehicle to its end (or divergence, or a stop signal), streaming each one's log to its sinks.
@@ -759,6 +772,10 @@ class BatchFlight:
                     emit(v, when, "diverged", "thrust command is not finite (or beyond 1e9 N)")
                     statuses[v] = "diverged"
                     flush(v)
+                elif code == EV_ISOLATED:
+                    name = self.simulations[v].allocator.name
+                    emit(v, when, "rotor_isolated", f"rotor {rotor + 1}: declared failed by the {name} allocation, "
+                                                    "which flies without it")
                 else:
                     kind = "saturation_start" if code == EV_SATURATION else "saturation_end"
                     emit(v, when, kind, f"rotor {rotor + 1}: command {row[4]:.3f} N")

@@ -113,6 +113,11 @@ class FaultSchedule:
             values = ", ".join(f"{e:g}" for e in fault.effectiveness)
             verb = "ramps to" if fault.ramp > 0 else "drops to"
             events.append((fault.start, "fault_start", f"rotors {rotors}: effectiveness {verb} {values}"))
+            for rotor, effectiveness in zip(fault.rotors, fault.effectiveness, strict=True):
+                if effectiveness == 0.0:
+                    events.append((fault.start + fault.ramp, "rotor_lost",
+                                   f"rotor {rotor}: total loss; five rotors cannot produce every wrench "
+                                   "(`hexarotor model` shows where hover stays feasible)"))
             if fault.ramp > 0:
                 events.append((fault.start + fault.ramp, "fault_ramp_end", f"rotors {rotors}: ramp complete"))
             if math.isfinite(fault.end):

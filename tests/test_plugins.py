@@ -32,9 +32,9 @@ type = "nominal"
 
 
 @njit(cache=True)
-def scaled_kernel(wrench, xi, dt, p, state, effectiveness, thrust_out, estimate_out) -> None:
+def scaled_kernel(wrench, xi, dt, p, state, effectiveness, measured, thrust_out, estimate_out) -> None:
     """The allocation stage kernel of ScaledNominal: p = [factor, B⁻¹ (36)]."""
-    nominal_kernel(wrench, xi, dt, p[1:], state, effectiveness, thrust_out, estimate_out)
+    nominal_kernel(wrench, xi, dt, p[1:], state, effectiveness, measured, thrust_out, estimate_out)
     for i in range(thrust_out.shape[0]):
         thrust_out[i] *= p[0]
 

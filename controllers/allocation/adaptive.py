@@ -65,7 +65,7 @@ def parameter_error_energy(
 @njit(cache=True)
 def adaptive_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel. p = [B (36), B⁻¹ (36), δ]; state = Θ̂ (36, row-major)."""
     adaptive_allocate(p[0:36], p[36:72], state, wrench_desired, adaptation_signal, p[72] * dt, thrust_out,

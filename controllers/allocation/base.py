@@ -1,9 +1,11 @@
 """The allocator interface shared by every allocation strategy."""
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numba import njit
+
+from ..kernel import KernelSpec
 
 
 @njit(cache=True)
@@ -44,6 +46,11 @@ class Allocator(Protocol):
         """A read-only view of the adaptive parameters (flattened; empty when there are none)."""
 
 
+#: The `measured` argument of a kernel called outside the engine by an allocator that does not read it.
+UNMEASURED = np.zeros(12)
+UNMEASURED.flags.writeable = False
+
+
 class StatelessAllocator:
     """Shared part of allocators without adaptive parameters: B, B⁻¹, a no-op reset and an empty state."""
 
@@ -82,3 +89,52 @@ class GainAdaptiveAllocator:
     def kernel_parameters(self) -> np.ndarray:
         """[B (36), B⁻¹ (36), δ]."""
         return np.concatenate([self.allocation_matrix.ravel(), self.allocation_inverse.ravel(), [self.gain]])
+
+
+class ObservesEffectiveness:
+    """For an allocator allowed to know the true Λ (`knows_effectiveness`): the simulation hands it the live array."""
+
+    knows_effectiveness = True
+
+    def observe_effectiveness(self, effectiveness: np.ndarray) -> None:
+        """Read Λ from `effectiveness` (a float64 array of 6, updated in place by whoever injects the faults)."""
+        if effectiveness.shape != (6,) or effectiveness.dtype != np.float64:
+            raise ValueError("effectiveness must be a float64 array of 6 values")
+        self.effectiveness = effectiveness
+
+
+class KernelAllocator:
+    """An allocator whose Python path is its engine kernel (`function`, a class attribute), called with its
+    parameter row and its state row, so the two can never disagree. Subclasses call `_use(parameters, state)`."""
+
+    function: Any
+    energy: Any = no_energy
+    has_estimate = True
+    knows_effectiveness = False
+
+    def _use(self, parameters: np.ndarray, initial_state: np.ndarray) -> None:
+        self._parameters = np.asarray(parameters, dtype=np.float64)
+        self._initial = np.asarray(initial_state, dtype=np.float64)
+        self.state = self._initial.copy()
+        self.effectiveness = np.ones(6)  # the true Λ, read only by allocators that know it
+
+    def reset(self) -> None:
+        """Back to the initial state."""
+        self.state[:] = self._initial
+
+    def allocate(self, wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float,
+                 thrust_out: np.ndarray, estimate_out: np.ndarray, measured: np.ndarray = UNMEASURED) -> None:
+        """Write λ and Λ̂ for this control period and advance the state by dt (s); `measured` (12: position,
+        world velocity, ZYX Euler angles, body rates) is read only by estimating allocators."""
+        type(self).function(wrench_desired, adaptation_signal, dt, self._parameters, self.state, self.effectiveness,
+                            measured, thrust_out, estimate_out)
+
+    def internal_state(self) -> np.ndarray:
+        """A read-only view of the state row."""
+        view = self.state.view()
+        view.flags.writeable = False
+        return view
+
+    def kernel(self) -> KernelSpec:
+        """The batched engine's kernels, a copy of the parameter row and the initial state."""
+        return KernelSpec(type(self).function, self._parameters.copy(), self._initial.copy(), type(self).energy)

@@ -13,8 +13,7 @@ lost: its command is held at the limit nearest zero and the other five fly.
 import numpy as np
 from numba import njit
 
-from ..kernel import KernelSpec
-from .base import StatelessAllocator, no_energy
+from .base import KernelAllocator, ObservesEffectiveness, StatelessAllocator
 from .bounded_least_squares import FIXED, SCRATCH, bounded_least_squares
 
 #: Effectiveness below which a rotor counts as lost.
@@ -76,7 +75,7 @@ def constrained_thrust(p: np.ndarray, estimate: np.ndarray, wrench_desired: np.n
 @njit(cache=True)
 def constrained_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel with Λ̂ = 1 (no estimate: NaN)."""
     for i in range(6):
@@ -89,7 +88,7 @@ def constrained_kernel(
 @njit(cache=True)
 def constrained_oracle_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel with the true Λ."""
     for i in range(6):
@@ -97,50 +96,28 @@ def constrained_oracle_kernel(
     constrained_thrust(p, estimate_out, wrench_desired, thrust_out)
 
 
-class ConstrainedAllocator(StatelessAllocator):
+class ConstrainedAllocator(KernelAllocator, StatelessAllocator):
     """Constrained allocation with Λ̂ = 1: the nominal inverse where it is within the limits, the best reachable
     wrench (by the priority weights S) where it is not."""
 
     name = "constrained"
-    _kernel = constrained_kernel
+    function = constrained_kernel
+    has_estimate = False
 
     def __init__(self, allocation_matrix: np.ndarray, weights: np.ndarray, thrust_min: np.ndarray,
                  thrust_max: np.ndarray) -> None:
-        super().__init__(allocation_matrix)
+        StatelessAllocator.__init__(self, allocation_matrix)
         weights = np.asarray(weights, dtype=np.float64)
         if weights.shape != (6,) or not (np.isfinite(weights).all() and (weights > 0).all()):
             raise ValueError(f"weights must be 6 finite positive numbers, got {weights!r}")
         self.weights = weights
-        self.thrust_min = np.asarray(thrust_min, dtype=np.float64)
-        self.thrust_max = np.asarray(thrust_max, dtype=np.float64)
-        self._parameters = self._row()
-        self.effectiveness = np.ones(6)
-
-    def _row(self) -> np.ndarray:
-        return allocation_parameters(self.allocation_matrix, self.weights, self.thrust_min, self.thrust_max)
-
-    def allocate(self, wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float,
-                 thrust_out: np.ndarray, estimate_out: np.ndarray) -> None:
-        """λ within [T_min, T_max] closest to W_des in the S-weighted norm."""
-        type(self)._kernel(wrench_desired, adaptation_signal, dt, self._parameters, self._EMPTY,
-                           self.effectiveness, thrust_out, estimate_out)
-
-    def kernel(self) -> KernelSpec:
-        """The batched engine's kernel and its parameter row (with the solver's scratch)."""
-        return KernelSpec(type(self)._kernel, self._row(), energy=no_energy)
+        self._use(allocation_parameters(allocation_matrix, weights, thrust_min, thrust_max), np.empty(0))
 
 
-class ConstrainedOracleAllocator(ConstrainedAllocator):
+class ConstrainedOracleAllocator(ObservesEffectiveness, ConstrainedAllocator):
     """Constrained allocation with the true Λ (read from the live array the simulation hands over with
     `observe_effectiveness`, as the oracle does): the best any allocator can do within the limits."""
 
     name = "constrained_oracle"
+    function = constrained_oracle_kernel
     has_estimate = True
-    knows_effectiveness = True
-    _kernel = constrained_oracle_kernel
-
-    def observe_effectiveness(self, effectiveness: np.ndarray) -> None:
-        """Read Λ from `effectiveness` (a float64 array of 6, updated in place by whoever injects the faults)."""
-        if effectiveness.shape != (6,) or effectiveness.dtype != np.float64:
-            raise ValueError("effectiveness must be a float64 array of 6 values")
-        self.effectiveness = effectiveness

@@ -11,14 +11,13 @@ compensates (docs/equations.md).
 import numpy as np
 from numba import njit
 
-from ..kernel import KernelSpec
-from .base import GainAdaptiveAllocator
+from .base import GainAdaptiveAllocator, KernelAllocator
 
 
 @njit(cache=True)
 def diagonal_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel. p = [B (36), B⁻¹ (36), δ] (row-major); state = d̂ (6). Writes λ and Λ̂ of the
     current d̂, then advances d̂ by dt (explicit Euler)."""
@@ -46,33 +45,14 @@ def diagonal_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray)
     return total / (2.0 * p[72])
 
 
-class DiagonalAdaptiveAllocator(GainAdaptiveAllocator):
+class DiagonalAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
     """Diagonal adaptive allocation with gain δ > 0 (same units as the full law's); its state is d̂ (6)."""
 
     name = "diagonal"
+    function = diagonal_kernel
+    energy = diagonal_energy
 
     def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
-        super().__init__(allocation_matrix, gain)
-        self.correction = np.zeros(6)
-        self._parameters = self.kernel_parameters()
-        self._unused_effectiveness = np.ones(6)  # the kernel's signature has it; this law never reads it
-
-    def reset(self) -> None:
-        """d̂ = 0."""
-        self.correction[:] = 0.0
-
-    def allocate(self, wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float,
-                 thrust_out: np.ndarray, estimate_out: np.ndarray) -> None:
-        """λ = (1 + d̂) ⊙ B⁻¹W_des with the d̂ of this instant; then d̂ advances by dt (s)."""
-        diagonal_kernel(wrench_desired, adaptation_signal, dt, self._parameters, self.correction,
-                        self._unused_effectiveness, thrust_out, estimate_out)
-
-    def internal_state(self) -> np.ndarray:
-        """d̂ (6)."""
-        view = self.correction.view()
-        view.flags.writeable = False
-        return view
-
-    def kernel(self) -> KernelSpec:
-        """The batched engine's kernels, parameters [B, B⁻¹, δ] and initial state d̂ = 0."""
-        return KernelSpec(diagonal_kernel, self.kernel_parameters(), np.zeros(6), diagonal_energy)
+        GainAdaptiveAllocator.__init__(self, allocation_matrix, gain)
+        self._use(self.kernel_parameters(), np.zeros(6))
+        self.correction = self.state  # d̂

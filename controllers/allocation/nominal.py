@@ -20,7 +20,7 @@ def matrix_vector(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> No
 @njit(cache=True)
 def nominal_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel: λ = B⁻¹ W_des. p = B⁻¹ (36, row-major)."""
     matrix_vector(p[0:36].reshape((6, 6)), wrench_desired, thrust_out)

@@ -4,7 +4,7 @@ import numpy as np
 from numba import njit
 
 from ..kernel import KernelSpec
-from .base import StatelessAllocator, no_energy
+from .base import ObservesEffectiveness, StatelessAllocator, no_energy
 
 #: Effectiveness below which a rotor is treated as this small (a lost rotor cannot be inverted).
 EFFECTIVENESS_FLOOR = 1e-6
@@ -25,7 +25,7 @@ def oracle_thrust(
 @njit(cache=True)
 def oracle_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel: λ = Λ⁻¹B⁻¹W_des with the true Λ. p = B⁻¹ (36, row-major)."""
     oracle_thrust(p[0:36].reshape((6, 6)), effectiveness, wrench_desired, thrust_out)
@@ -33,26 +33,19 @@ def oracle_kernel(
         estimate_out[i] = effectiveness[i]
 
 
-class OracleAllocator(StatelessAllocator):
+class OracleAllocator(ObservesEffectiveness, StatelessAllocator):
     """Knows the true effectiveness: reads the live array of Λ (6) that the simulation injects into the physics,
     handed to it with `observe_effectiveness` (every simulation does so for an allocator that `knows_effectiveness`);
     until then Λ = 1."""
 
     name = "oracle"
     has_estimate = True
-    knows_effectiveness = True
 
     def __init__(self, allocation_matrix: np.ndarray, effectiveness: np.ndarray | None = None) -> None:
         super().__init__(allocation_matrix)
         self.effectiveness = np.ones(6)
         if effectiveness is not None:
             self.observe_effectiveness(effectiveness)
-
-    def observe_effectiveness(self, effectiveness: np.ndarray) -> None:
-        """Read Λ from `effectiveness` (a float64 array of 6, updated in place by whoever injects the faults)."""
-        if effectiveness.shape != (6,) or effectiveness.dtype != np.float64:
-            raise ValueError("effectiveness must be a float64 array of 6 values")
-        self.effectiveness = effectiveness
 
     def allocate(
         self,

@@ -23,9 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..kernel import KernelSpec
 from .adaptive import adaptive_energy
-from .base import GainAdaptiveAllocator
+from .base import GainAdaptiveAllocator, KernelAllocator
 
 #: The projection operator's tolerance ε: the operator starts acting at 1/√(1+ε) of the ball's radius.
 PROJECTION_TOLERANCE = 0.1
@@ -62,7 +61,7 @@ class RobustModifications:
 @njit(cache=True)
 def robust_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
-    effectiveness: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
+    effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel. p: see `RobustAdaptiveAllocator.kernel_parameters`; state = Θ̂ (36, row-major).
     Writes λ and Λ̂ of the current Θ̂, then advances Θ̂ by dt (explicit Euler, then the projection's hard bound)."""
@@ -122,20 +121,21 @@ def robust_kernel(
                     state[6 * i + j] = centre + shrink * (state[6 * i + j] - centre)
 
 
-class RobustAdaptiveAllocator(GainAdaptiveAllocator):
+class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
     """The direct adaptive law with `RobustModifications`; its state is Θ̂ (36), its energy the thesis law's."""
 
     name = "robust"
+    function = robust_kernel
+    energy = adaptive_energy
 
     def __init__(self, allocation_matrix: np.ndarray, gain: float, modifications: RobustModifications,
                  thrust_min: np.ndarray, thrust_max: np.ndarray) -> None:
-        super().__init__(allocation_matrix, gain)
+        GainAdaptiveAllocator.__init__(self, allocation_matrix, gain)
         self.modifications = modifications
         self.thrust_min = np.array(thrust_min, dtype=np.float64)
         self.thrust_max = np.array(thrust_max, dtype=np.float64)
-        self.theta = np.zeros(36)
-        self._parameters = self.kernel_parameters()
-        self._unused_effectiveness = np.ones(6)  # in the kernel's signature; this law never reads it
+        self._use(self.kernel_parameters(), np.zeros(36))
+        self.theta = self.state  # Θ̂, row-major
 
     def projection_span(self) -> float:
         """c = 1/Λ_min − 1: θ*ᵢ = c' rowᵢ(B⁻¹) with c' ∈ [0, c] (0 when there is no projection)."""
@@ -157,23 +157,3 @@ class RobustAdaptiveAllocator(GainAdaptiveAllocator):
         ])
         assert row.size == PARAMETERS
         return row
-
-    def reset(self) -> None:
-        """Θ̂ = 0."""
-        self.theta[:] = 0.0
-
-    def allocate(self, wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float,
-                 thrust_out: np.ndarray, estimate_out: np.ndarray) -> None:
-        """λ = (B⁻¹ + Θ̂)W_des with the Θ̂ of this instant; then Θ̂ advances by dt (s)."""
-        robust_kernel(wrench_desired, adaptation_signal, dt, self._parameters, self.theta,
-                      self._unused_effectiveness, thrust_out, estimate_out)
-
-    def internal_state(self) -> np.ndarray:
-        """Θ̂ flattened row-major (36 values)."""
-        view = self.theta.view()
-        view.flags.writeable = False
-        return view
-
-    def kernel(self) -> KernelSpec:
-        """The batched engine's kernels, parameters and initial state Θ̂ = 0 (the energy is the thesis law's)."""
-        return KernelSpec(robust_kernel, self.kernel_parameters(), np.zeros(36), adaptive_energy)
