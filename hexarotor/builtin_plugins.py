@@ -278,16 +278,33 @@ register(Plugin(
 # Fault models (one per [[faults]] entry) ---------------------------------------------------------------------
 
 
-def _loss_of_effectiveness(v: Mapping[str, Any], context: BuildContext) -> Fault:
+ROTORS = Field("rotors", doc="numbering: `models/README.md`")
+START = Field("number", low=0.0, high=MAX_DURATION, unit="s", doc="when the fault begins")
+EFFECTIVENESS = Field("number_or_numbers", low=0.0, high=1.0, doc="Λ: one value, or one per rotor")
+END = Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True,
+            doc="when the rotor recovers at once (after start + ramp); inf = never; several entries make "
+                "intermittent faults")
+
+
+def _after_start(v: Mapping[str, Any], ramp: float = 0.0) -> None:
+    if not v["end"] > v["start"] + ramp:
+        raise OptionError("end", f"must be after start{' + ramp' if ramp else ''} ({v['start'] + ramp:g} s)")
+
+
+def _per_rotor(v: Mapping[str, Any]) -> tuple[float, ...]:
+    """`effectiveness`: one value per listed rotor, or one for all."""
     rotors, effectiveness = v["rotors"], v["effectiveness"]
-    if isinstance(effectiveness, tuple):
-        if len(effectiveness) != len(rotors):
-            raise OptionError("effectiveness", f"needs one value per rotor ({len(rotors)}) or a single value")
-    else:
-        effectiveness = (effectiveness,) * len(rotors)
-    if not v["end"] > v["start"] + v["ramp"]:
-        raise OptionError("end", f"must be after start + ramp ({v['start'] + v['ramp']:g} s)")
-    return Fault(rotors, effectiveness, v["start"], v["ramp"], v["end"])
+    if not isinstance(effectiveness, tuple):
+        return (effectiveness,) * len(rotors)
+    if len(effectiveness) != len(rotors):
+        raise OptionError("effectiveness", f"needs one value per rotor ({len(rotors)}) or a single value")
+    return effectiveness
+
+
+def _loss_of_effectiveness(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    effectiveness = _per_rotor(v)
+    _after_start(v, v["ramp"])
+    return Fault(v["rotors"], effectiveness, v["start"], v["ramp"], v["end"])
 
 
 register(Plugin(
@@ -295,13 +312,58 @@ register(Plugin(
     "rotors deliver Λ · commanded thrust from `start`, abruptly or ramped, until `end`; overlapping faults multiply",
     _loss_of_effectiveness,
     {
-        "rotors": Field("rotors", doc="numbering: `models/README.md`"),
-        "effectiveness": Field("number_or_numbers", low=0.0, high=1.0, doc="Λ: one value, or one per rotor"),
-        "start": Field("number", low=0.0, high=MAX_DURATION, unit="s", doc="when the fault begins"),
+        "rotors": ROTORS,
+        "effectiveness": EFFECTIVENESS,
+        "start": START,
         "ramp": Field("number", default=0.0, low=0.0, high=MAX_DURATION, unit="s",
                       doc="0 = abrupt; else Λ falls linearly from 1 over this long"),
-        "end": Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True,
-                     doc="after start + ramp; the rotor recovers (Λ = 1) at once; inf = never; several entries "
-                         "make intermittent faults"),
+        "end": END,
+    },
+))
+
+
+def _stuck(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    _after_start(v)
+    return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "stuck", v["thrust"])
+
+
+register(Plugin(
+    "fault", "stuck", "the rotors' thrust is frozen at `thrust` from `start` until `end`, whatever the command",
+    _stuck,
+    {"rotors": ROTORS, "thrust": Field("number", low=0.0, unit="N", doc="the frozen thrust"), "start": START,
+     "end": END},
+))
+
+
+def _bias(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    _after_start(v)
+    return Fault(v["rotors"], (1.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "bias", v["offset"])
+
+
+register(Plugin(
+    "fault", "bias", "an additive thrust error `offset` on the rotors from `start` until `end`",
+    _bias,
+    {"rotors": ROTORS, "offset": Field("number", unit="N", doc="added to the delivered thrust (may be negative)"),
+     "start": START, "end": END},
+))
+
+
+def _oscillating(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    mean = _per_rotor(v)
+    _after_start(v)
+    return Fault(v["rotors"], mean, v["start"], 0.0, v["end"], "oscillate", 0.0, v["amplitude"], v["frequency"])
+
+
+register(Plugin(
+    "fault", "oscillating",
+    "Λ(t) = clip(effectiveness + amplitude sin(2π frequency (t − start)), 0, 1) from `start` until `end`",
+    _oscillating,
+    {
+        "rotors": ROTORS,
+        "effectiveness": EFFECTIVENESS,
+        "amplitude": Field("number", low=0.0, high=1.0, doc="of Λ"),
+        "frequency": Field("number", low=0.0, low_open=True, unit="Hz"),
+        "start": START,
+        "end": END,
     },
 ))

@@ -12,6 +12,7 @@ import os
 import sys
 import time
 from contextlib import nullcontext
+from dataclasses import asdict
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -222,6 +223,8 @@ MAX_REPEATS = 1000
 
 
 def cmd_model(args: argparse.Namespace) -> int:
+    from hexarotor.feasibility import rotor_loss_hover  # scipy: loaded only for this command
+
     try:
         overrides = VehicleOverrides(tilt_deg=args.tilt_deg, arm_length=args.arm_length)
         vehicle = checked_vehicle(build_model(overrides), overrides)
@@ -237,6 +240,8 @@ def cmd_model(args: argparse.Namespace) -> int:
         "effectiveness_floor": vehicle.effectiveness_floor().tolist(),
         "mass_kg": vehicle.mass,
         "max_thrust_n": vehicle.thrust_max.tolist(),
+        "single_rotor_loss": [_finite_fields(asdict(r)) for r in rotor_loss_hover(
+            matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)],
     }
     if args.json:
         print(json.dumps(report, indent=2))
@@ -249,7 +254,21 @@ def cmd_model(args: argparse.Namespace) -> int:
     print("hover thrust [N]: " + " ".join(f"{v:.4f}" for v in report["hover_thrust_n"]))
     print("effectiveness floor (single-rotor fault, hover): "
           + " ".join(f"{v:.3f}" for v in report["effectiveness_floor"]))
+    print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
+    print("  lost  feasible  idle  roll [deg]  pitch [deg]  margin of the others [N]   level, yaw given up: "
+          "margin [N], yaw moment left [N·m]")
+    for r in report["single_rotor_loss"]:
+        idle = ",".join(str(i) for i in r["idle_rotors"]) or "-"
+        feasible = "at 0 N" if r["feasible"] and r["idle_rotors"] else ("yes" if r["feasible"] else "no")
+        print(f"  {r['rotor']:>4}  {feasible:>8}  {idle:>4}  {r['roll_deg']:>10.1f}  {r['pitch_deg']:>11.1f}  "
+              f"{r['working_margin_n']:>24.2f}   {r['level_margin_n']:>30.2f}, {r['level_yaw_moment_nm']:+.2f}")
+    print("  (\"at 0 N\": possible only with the idle rotor off, on the boundary of its range: no margin to steer)")
     return EXIT_OK
+
+
+def _finite_fields(fields: dict) -> dict:
+    """JSON has no inf: infinite margins (unlimited rotors) become None."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in fields.items()}
 
 
 def cmd_list(args: argparse.Namespace) -> int:

@@ -83,7 +83,7 @@ ACTIVE_BASE = 1 << 24
 
 
 @njit(cache=True, _nrt=False)
-def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chunk, slot, noise, events):
+def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, slot, noise, events):
     """One control step k (time t = k dt) of every active vehicle; returns events · ACTIVE_BASE + vehicles still
     active (the events are per vehicle, events[v, :ints[v, 28]]); see hexarotor.engine."""
     n = ints.shape[0]
@@ -170,11 +170,13 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chun
         v0 = 0.0
 {controller_dispatch}
         effectiveness = r[effectiveness_at:effectiveness_at + 6]
+        offset = r[scratch_at + 29:scratch_at + 35]
         p = r[iv[16]:iv[17]]
         kind = iv[32]
 {fault_dispatch}
         for i in range(6):
             gain[v, ids[i], 0] = effectiveness[i]
+            bias[v, ids[i], 0] = offset[i]
         p = r[iv[18]:iv[19]]
         kind = iv[7]
         command = r[command_at:command_at + 6]
@@ -220,7 +222,7 @@ mj_step_c = types.ExternalFunction("mj_step", types.void(types.intp, types.intp)
 
 @njit(cache=True)
 def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_address, data_address, ints,
-              work, layout, qpos, qvel, ctrl, force, gain, chunk, noise, events):
+              work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, noise, events):
     """A batch of one, stepped inside numba from step k on: kernel, then mj_step, until a step needs Python (the
     start of a chunk, a fault event, a progress report, a poll for stop signals, the end), returned as (k, -1)
     before its kernel, or until a kernel wrote events or stopped the vehicle, returned as (k, its result)."""
@@ -229,7 +231,7 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
         t = k * dt
         if k % rows == 0 or k >= max_steps or t >= next_fault - 1e-12 or k % report_every == 0 or k % poll == 0:
             return k, -1
-        result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chunk, k % rows, noise,
+        result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, k % rows, noise,
                             events)
         if result != 1:
             return k, result
@@ -355,7 +357,7 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]):
         sensor_dispatch=_dispatch([f"sensors_{i}" for i in range(len(stages["sensors"]))],
                                   "{f}(true_state, noise[v, slot], p, measured)"),
         fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
-                                 "{f}(t, p, effectiveness)"),
+                                 "{f}(t, p, effectiveness, offset)"),
     )
     modules = sorted({module for kernels in stages.values() for names in kernels for module, _ in names})
     source += f"\n# sources: {_source_digest(modules)}\n"
@@ -446,7 +448,7 @@ class BatchFlight:
         self.base = base
         columns = base.columns
         width = base.width
-        scratch_at, consts_at = width, width + 29
+        scratch_at, consts_at = width, width + 35  # scratch: measured, R, ξ, V₀, energy, thrust offsets
         blocks_at = consts_at + 49
         blocks = []
         for c, a, p, q, m, f in zip(controllers, allocators, positions, attitudes, sensors, faults, strict=True):
@@ -506,6 +508,7 @@ class BatchFlight:
             self.qpos, self.qvel, self.ctrl = data.qpos[None], data.qvel[None], data.ctrl[None]
             self.act, self.xfrc = (data.act[None] if first.model.na else None), data.xfrc_applied[None]
             self.gain = first.model.actuator_gainprm[None]
+            self.bias = first.model.actuator_biasprm[None]
             self.force = data.actuator_force[None]
             return
         self.data = None
@@ -514,6 +517,7 @@ class BatchFlight:
         self.act = self.batch.bind("act") if first.model.na else None
         self.xfrc = self.batch.bind("xfrc_applied")
         self.gain = self.batch.expand("actuator_gainprm")
+        self.bias = self.batch.expand("actuator_biasprm")
         self.force = self.batch.bind("actuator_force")
 
     def _physics_step(self, substeps: int) -> Callable[[], None]:
@@ -544,6 +548,7 @@ class BatchFlight:
             self.qvel[v, 0:3] = initial.velocity
             self.qvel[v, 3:6] = initial.angular_velocity
             self.gain[v, vehicle.actuator_ids, 0] = 1.0
+            self.bias[v, vehicle.actuator_ids, 0] = 0.0
             if act is not None:  # motors start spinning at hover thrust
                 hover = np.clip(vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)
                 act[v, s.model.actuator_actadr[vehicle.actuator_ids]] = hover
@@ -649,6 +654,7 @@ class BatchFlight:
         max_steps = max(s.steps for s in simulations)
         report_every = max(1, max_steps // 20)
         ints, work, layout, force, gain, chunk = self.ints, self.work, self.layout, self.force, self.gain, self.chunk
+        bias = self.bias
         qpos, qvel, ctrl = self.qpos, self.qvel, self.ctrl
         step_batch, physics_step = self.step_kernel, self._physics_step(substeps)
         fast = self.kernels.run_steps if (self.batch is None and FAST_SINGLE) else None
@@ -682,7 +688,7 @@ class BatchFlight:
                     if slot == 0:
                         for v in noisy:
                             noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
-                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, chunk, slot,
+                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, slot,
                                         noise, events)
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
@@ -701,8 +707,8 @@ class BatchFlight:
                 k += 1
                 if fast is not None and stop.signum is None:
                     k, result = fast(k, max_steps, dt, next_fault, every, POLL_STEPS, substeps, model_address,
-                                     data_address, ints, work, layout, qpos, qvel, ctrl, force, gain, chunk, noise,
-                                     events)
+                                     data_address, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk,
+                                     noise, events)
                     if warnings:  # raised by a step inside numba: at the last physics step's time
                         report_warnings((k - 1) * dt, [0])
                     if result >= 0:

@@ -1,9 +1,16 @@
-"""Rotor faults as loss of effectiveness: rotor i delivers Λᵢ(t) · commanded thrust, 0 ≤ Λᵢ ≤ 1.
+"""Rotor faults. Each fault acts on some rotors from `start` (s) until `end` (s; the rotor then recovers at once) or
+forever, in one of four modes:
 
-Each fault acts on some rotors from `start` (s): abrupt (ramp = 0) or ramped linearly over `ramp` seconds to its
-effectiveness, held until `end` (s; the rotor then recovers at once) or forever. Overlapping faults multiply.
-Injected into MuJoCo through the actuator gain (`actuator_gainprm[i, 0]`, per vehicle in a batch), which scales
-thrust and drag torque; the engine's kernel evaluates the table (`fault_kernel`) at every control step.
+- `scale` (loss of effectiveness): the rotor delivers Λᵢ · its thrust, abruptly (ramp = 0) or ramped linearly over
+  `ramp` seconds to its effectiveness;
+- `oscillate`: Λᵢ(t) = clip(effectiveness + amplitude · sin(2π frequency (t − start)), 0, 1);
+- `stuck`: the thrust is frozen at `value` (N) whatever the command (Λᵢ = 0 and an offset of `value`);
+- `bias`: an additive thrust error of `value` (N) on top of the scaled thrust.
+
+Overlapping faults multiply their Λ and add their offsets. Delivered thrust = Λᵢ · (the motor's thrust) + offsetᵢ,
+injected into MuJoCo through the actuator's gain and bias (`actuator_gainprm[i, 0]`, `actuator_biasprm[i, 0]`, per
+vehicle in a batch), which scale the thrust and drag torque together; the engine's kernel evaluates the table
+(`fault_kernel`) at every control step.
 """
 
 import math
@@ -18,15 +25,25 @@ from hexarotor.controllers.kernel import KernelSpec
 ROTORS = 6
 
 
+MODES = ("scale", "oscillate", "stuck", "bias")
+SCALE, OSCILLATE, STUCK, BIAS = range(4)
+
+
 @dataclass(frozen=True)
 class Fault:
-    """Loss of effectiveness on `rotors` (1-based). `effectiveness` holds one value per listed rotor."""
+    """A fault on `rotors` (1-based) in `mode` (see the module). `effectiveness` holds one value per listed rotor
+    (Λ for `scale`, the mean for `oscillate`; unused by `stuck` and `bias`); `value` is the stuck thrust or the
+    bias (N); `amplitude` (of Λ) and `frequency` (Hz) shape `oscillate`."""
 
     rotors: tuple[int, ...]
     effectiveness: tuple[float, ...]
     start: float
     ramp: float = 0.0
     end: float = math.inf
+    mode: str = "scale"
+    value: float = 0.0
+    amplitude: float = 0.0
+    frequency: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.rotors or any(r < 1 or r > ROTORS for r in self.rotors):
@@ -37,29 +54,72 @@ class Fault:
             raise ValueError(f"effectiveness must be in [0, 1], got {self.effectiveness}")
         if self.start < 0.0 or self.ramp < 0.0 or not self.end > self.start + self.ramp:
             raise ValueError("need start ≥ 0, ramp ≥ 0 and end > start + ramp")
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if not all(math.isfinite(x) for x in (self.value, self.amplitude, self.frequency)):
+            raise ValueError("value, amplitude and frequency must be finite")
+
+    def describe(self) -> str:
+        """One line for the fault_start event."""
+        rotors = ", ".join(str(r) for r in self.rotors)
+        values = ", ".join(f"{e:g}" for e in self.effectiveness)
+        if self.mode == "stuck":
+            return f"rotors {rotors}: thrust stuck at {self.value:g} N"
+        if self.mode == "bias":
+            return f"rotors {rotors}: thrust error of {self.value:+g} N"
+        if self.mode == "oscillate":
+            return (f"rotors {rotors}: effectiveness oscillates around {values} by ±{self.amplitude:g} at "
+                    f"{self.frequency:g} Hz")
+        verb = "ramps to" if self.ramp > 0 else "drops to"
+        return f"rotors {rotors}: effectiveness {verb} {values}"
+
+    def lost_rotors(self) -> tuple[int, ...]:
+        """Rotors this fault leaves without any thrust of their own (Λ = 0 or stuck at zero)."""
+        if self.mode == "scale":
+            return tuple(r for r, e in zip(self.rotors, self.effectiveness, strict=True) if e == 0.0)
+        if self.mode == "stuck" and self.value == 0.0:
+            return self.rotors
+        return ()
 
 
 @njit(cache=True)
-def effectiveness_at(
-    t: float, targets: np.ndarray, starts: np.ndarray, ramps: np.ndarray, ends: np.ndarray, out: np.ndarray
-) -> None:
-    """Λ(t) (6) from the fault table: targets (n×6, 1 where a fault leaves a rotor alone), starts/ramps/ends (n)."""
+def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np.ndarray, times: np.ndarray,
+                     shapes: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
+    """Λ(t) (6) and the thrust offsets (6, N) from the fault table: kinds (n), masks and targets (n×6), times (n×3:
+    start, ramp, end) and shapes (n×3: value, amplitude, frequency)."""
     for i in range(ROTORS):
         out[i] = 1.0
-    for k in range(starts.shape[0]):
-        if t < starts[k] or t >= ends[k]:
+        offset[i] = 0.0
+    for k in range(kinds.shape[0]):
+        start, ramp, end = times[k, 0], times[k, 1], times[k, 2]
+        if t < start or t >= end:
             continue
-        progress = 1.0 if ramps[k] <= 0.0 else min((t - starts[k]) / ramps[k], 1.0)
+        kind = kinds[k]
         for i in range(ROTORS):
-            out[i] *= 1.0 - (1.0 - targets[k, i]) * progress
+            if masks[k, i] == 0.0:
+                continue
+            if kind == 0:  # scale
+                progress = 1.0 if ramp <= 0.0 else min((t - start) / ramp, 1.0)
+                out[i] *= 1.0 - (1.0 - targets[k, i]) * progress
+            elif kind == 1:  # oscillate
+                level = targets[k, i] + shapes[k, 1] * math.sin(2.0 * math.pi * shapes[k, 2] * (t - start))
+                out[i] *= min(max(level, 0.0), 1.0)
+            elif kind == 2:  # stuck
+                out[i] = 0.0
+                offset[i] += shapes[k, 0]
+            else:  # bias
+                offset[i] += shapes[k, 0]
 
 
 @njit(cache=True)
-def fault_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
-    """Λ(t) (6) from a flat fault table p = [n, targets (6n, row-major), starts (n), ramps (n), ends (n)]."""
+def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
+    """Λ(t) and offsets (6 each) from a flat fault table p = [n, kinds (n), masks (6n), targets (6n), times (3n),
+    shapes (3n)], all row-major."""
     n = int(p[0])
-    effectiveness_at(t, p[1 : 1 + 6 * n].reshape((n, ROTORS)), p[1 + 6 * n : 1 + 7 * n],
-                     p[1 + 7 * n : 1 + 8 * n], p[1 + 8 * n : 1 + 9 * n], out)
+    at = 1 + n
+    effectiveness_at(t, p[1:at], p[at:at + 6 * n].reshape((n, ROTORS)),
+                     p[at + 6 * n:at + 12 * n].reshape((n, ROTORS)), p[at + 12 * n:at + 15 * n].reshape((n, 3)),
+                     p[at + 15 * n:at + 18 * n].reshape((n, 3)), out, offset)
 
 
 @dataclass(frozen=True)
@@ -71,14 +131,15 @@ class FaultSchedule:
 
     def __post_init__(self) -> None:
         n = len(self.faults)
-        targets = np.ones((n, ROTORS))
+        kinds = np.array([MODES.index(f.mode) for f in self.faults], dtype=np.float64)
+        masks, targets = np.zeros((n, ROTORS)), np.ones((n, ROTORS))
         for k, fault in enumerate(self.faults):
             for rotor, value in zip(fault.rotors, fault.effectiveness, strict=True):
+                masks[k, rotor - 1] = 1.0
                 targets[k, rotor - 1] = value
-        starts = np.array([f.start for f in self.faults], dtype=np.float64)
-        ramps = np.array([f.ramp for f in self.faults], dtype=np.float64)
-        ends = np.array([f.end for f in self.faults], dtype=np.float64)
-        object.__setattr__(self, "_table", (targets, starts, ramps, ends))
+        times = np.array([(f.start, f.ramp, f.end) for f in self.faults], dtype=np.float64).reshape(n, 3)
+        shapes = np.array([(f.value, f.amplitude, f.frequency) for f in self.faults], dtype=np.float64).reshape(n, 3)
+        object.__setattr__(self, "_table", (kinds, masks, targets, times, shapes))
 
     @classmethod
     def of(cls, faults: Sequence[Fault]) -> "FaultSchedule":
@@ -92,32 +153,32 @@ class FaultSchedule:
 
     def kernel_parameters(self) -> np.ndarray:
         """The flat table `fault_kernel` reads."""
-        targets, starts, ramps, ends = self._table
-        return np.concatenate([[len(self.faults)], targets.ravel(), starts, ramps, ends])
+        return np.concatenate([[len(self.faults)], *(a.ravel() for a in self._table)])
 
     def kernel(self) -> KernelSpec:
-        """The engine's fault-stage kernel, f(t, p, effectiveness_out[6]), and its table."""
+        """The engine's fault-stage kernel, f(t, p, effectiveness_out[6], offset_out[6]), and its table."""
         return KernelSpec(fault_kernel, self.kernel_parameters())
 
     def effectiveness(self, t: float) -> np.ndarray:
         """Λ(t), 6 values."""
-        out = np.empty(ROTORS)
-        effectiveness_at(t, *self._table, out)
-        return out
+        return self.effectiveness_and_offset(t)[0]
+
+    def effectiveness_and_offset(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Λ(t) and the thrust offsets (N), 6 values each."""
+        out, offset = np.empty(ROTORS), np.empty(ROTORS)
+        effectiveness_at(t, *self._table, out, offset)
+        return out, offset
 
     def events(self) -> list[tuple[float, str, str]]:
         """(time_s, kind, message) for every fault start, ramp end and recovery, in time order."""
         events = []
         for fault in self.faults:
             rotors = ", ".join(str(r) for r in fault.rotors)
-            values = ", ".join(f"{e:g}" for e in fault.effectiveness)
-            verb = "ramps to" if fault.ramp > 0 else "drops to"
-            events.append((fault.start, "fault_start", f"rotors {rotors}: effectiveness {verb} {values}"))
-            for rotor, effectiveness in zip(fault.rotors, fault.effectiveness, strict=True):
-                if effectiveness == 0.0:
-                    events.append((fault.start + fault.ramp, "rotor_lost",
-                                   f"rotor {rotor}: total loss; five rotors cannot produce every wrench "
-                                   "(`hexarotor model` shows where hover stays feasible)"))
+            events.append((fault.start, "fault_start", fault.describe()))
+            for rotor in fault.lost_rotors():
+                events.append((fault.start + fault.ramp, "rotor_lost",
+                               f"rotor {rotor}: total loss; five rotors cannot produce every wrench "
+                               "(`hexarotor model` shows where hover stays feasible)"))
             if fault.ramp > 0:
                 events.append((fault.start + fault.ramp, "fault_ramp_end", f"rotors {rotors}: ramp complete"))
             if math.isfinite(fault.end):

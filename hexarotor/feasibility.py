@@ -5,6 +5,7 @@ could survive at that wrench. For the square B of a hexarotor the solution is u 
 bounds), but the program holds for any number of rotors.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,3 +54,69 @@ def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectivene
         raise RuntimeError(f"feasibility LP failed: {result.message}")
     margin = float(-result.fun)
     return Feasibility(margin >= -TOLERANCE, margin)
+
+
+@dataclass(frozen=True)
+class RotorLossHover:
+    """Static hover of the vehicle that has lost `rotor` (1-based), Λ = 0 for it and 1 for the others.
+
+    Holding position with zero moment needs the five remaining thrusts u to meet six equations B₋ᵢ u = [m g f; 0],
+    f = Rᵀe₃ the world's up in the body frame: possible only for the force directions f on the great circle where
+    [f; 0] lies in the column space of B₋ᵢ (nᵀ[f; 0] = 0, n its left null vector). Along that circle u is unique.
+    On the alternating-tilt hexarotor one rotor (`idle_rotors`, the opposite one) is then at exactly zero thrust
+    at every attitude: hover is possible only on the boundary (`margin_n` = 0), with that rotor off and the other
+    four at `working_margin_n` from their limits at the best roll and pitch (`roll_deg`, `pitch_deg`, ZYX; yaw
+    free). Giving up yaw instead, at level: five equations (force, roll and pitch moment) for five thrusts, with
+    `level_margin_n` and the yaw moment `level_yaw_moment_nm` then left over (the vehicle spins up: this model has
+    no aerodynamic yaw damping).
+    """
+
+    rotor: int
+    feasible: bool
+    roll_deg: float
+    pitch_deg: float
+    margin_n: float
+    idle_rotors: tuple[int, ...]
+    working_margin_n: float
+    level_margin_n: float
+    level_yaw_moment_nm: float
+
+
+def _distances(thrust: np.ndarray, thrust_min: np.ndarray, thrust_max: np.ndarray) -> np.ndarray:
+    return np.minimum(thrust - thrust_min, thrust_max - thrust)
+
+
+def rotor_loss_hover(allocation_matrix: np.ndarray, weight_n: float, thrust_min: np.ndarray,
+                     thrust_max: np.ndarray, steps: int = 3600) -> list[RotorLossHover]:
+    """`RotorLossHover` for each single-rotor loss: B (6×6), the weight m g (N), the thrust range (6, N); the great
+    circle is searched in `steps` equal angles (0.1° by default), tilts below 90°."""
+    b = np.asarray(allocation_matrix, dtype=np.float64)
+    report = []
+    for lost in range(6):
+        kept = [i for i in range(6) if i != lost]
+        columns = b[:, kept]
+        low, high = np.asarray(thrust_min)[kept], np.asarray(thrust_max)[kept]
+        normal = np.linalg.svd(columns)[0][:, -1]  # left null vector: nᵀ B₋ᵢ = 0
+        force_normal = normal[:3] / np.linalg.norm(normal[:3])
+        a = np.cross(force_normal, [1.0, 0.0, 0.0] if abs(force_normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        c = np.cross(force_normal, a)
+        angles = np.linspace(0.0, 2.0 * math.pi, steps, endpoint=False)
+        ups = np.cos(angles)[:, None] * a + np.sin(angles)[:, None] * c
+        ups = ups[ups[:, 2] > 0.0]
+        wrenches = np.hstack([weight_n * ups, np.zeros((len(ups), 3))])
+        thrusts = np.linalg.lstsq(columns, wrenches.T, rcond=None)[0].T  # (angles, 5)
+        idle = np.all(np.abs(thrusts) <= 1e-9 * weight_n, axis=0)
+        distances = _distances(thrusts, low, high)
+        margins = distances.min(axis=1)
+        working = np.where(idle, np.inf, distances).min(axis=1)
+        score = np.where(margins >= -TOLERANCE, working, margins - 1e6)  # feasible first, then the working margin
+        best = int(np.argmax(score))
+        up = ups[best]
+        level = np.linalg.solve(columns[:5], np.array([0.0, 0.0, weight_n, 0.0, 0.0]))
+        report.append(RotorLossHover(
+            lost + 1, bool(margins[best] >= -TOLERANCE), math.degrees(math.atan2(up[1], up[2])),
+            math.degrees(-math.asin(max(-1.0, min(1.0, up[0])))), float(margins[best]),
+            tuple(kept[i] + 1 for i in np.flatnonzero(idle)), float(working[best]),
+            float(_distances(level, low, high).min()), float(columns[5] @ level)))
+    return report

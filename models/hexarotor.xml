@@ -16,7 +16,7 @@
       <site group="5"/>
       <!-- Thrust actuator: first-order motor lag (exact discretisation), thrust in newtons, 0 to 10 N. -->
       <general dyntype="filterexact" dynprm="0.02" actearly="true" gaintype="fixed" gainprm="1"
-               biastype="none" ctrlrange="0 10"/>
+               biastype="affine" biasprm="0 0 0" ctrlrange="0 10"/>
       <default class="hub">
         <geom type="cylinder" size="0.08 0.025" rgba="0.25 0.25 0.28 1"/>
       </default>

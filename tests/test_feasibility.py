@@ -5,7 +5,7 @@ u = B⁻¹W that the square B of a hexarotor admits."""
 import numpy as np
 import pytest
 
-from hexarotor.feasibility import thrust_margin
+from hexarotor.feasibility import rotor_loss_hover, thrust_margin
 from hexarotor.model import VehicleOverrides, build_model
 from hexarotor.vehicle import read_vehicle
 
@@ -53,3 +53,33 @@ def test_the_lp_agrees_with_the_closed_form_of_a_square_allocation_matrix() -> N
         result = margin(effectiveness, wrench)
         assert result.margin_n == pytest.approx(closed_form, abs=1e-7)
         assert result.feasible == (closed_form >= -1e-9)
+
+
+def body_weight(roll_deg: float, pitch_deg: float) -> np.ndarray:
+    """[m g Rᵀe₃; 0]: the hover wrench in the body frame at a roll and pitch (ZYX, yaw irrelevant)."""
+    phi, theta = np.radians(roll_deg), np.radians(pitch_deg)
+    up = np.array([-np.sin(theta), np.sin(phi) * np.cos(theta), np.cos(phi) * np.cos(theta)])
+    return np.concatenate([VEHICLE.mass * VEHICLE.gravity * up, np.zeros(3)])
+
+
+def test_after_a_total_loss_hover_exists_only_with_the_opposite_rotor_off() -> None:
+    """`hexarotor model`'s table, checked by the LP: at the reported attitude the loss is feasible with zero
+    margin and the four working rotors keep 3.66 N; on a 10° grid of roll and pitch (±60°) no attitude gives the
+    LP a positive margin, and the level, yaw-free solution leaves ±4.95 N·m of yaw."""
+    report = rotor_loss_hover(B, VEHICLE.mass * VEHICLE.gravity, VEHICLE.thrust_min, VEHICLE.thrust_max)
+    for r in report:
+        assert r.feasible and r.idle_rotors == ((r.rotor + 2) % 6 + 1,)  # the opposite rotor
+        effectiveness = np.ones(6)
+        effectiveness[r.rotor - 1] = 0.0
+        wrench = body_weight(r.roll_deg, r.pitch_deg)
+        assert abs(margin(effectiveness, wrench).margin_n) < 1e-6
+        kept = [i for i in range(6) if i != r.rotor - 1]
+        thrust = np.linalg.lstsq(B[:, kept], wrench, rcond=None)[0]
+        np.testing.assert_allclose(B[:, kept] @ thrust, wrench, atol=1e-9)
+        working = [t for i, t in zip(kept, thrust, strict=True) if i + 1 not in r.idle_rotors]
+        assert r.working_margin_n == pytest.approx(min(min(working), 10.0 - max(working)), abs=1e-6)
+        assert r.working_margin_n == pytest.approx(3.66, abs=0.01)
+        assert abs(r.level_yaw_moment_nm) == pytest.approx(4.946, abs=1e-3)
+        angles = range(-60, 61, 10)
+        grid = [margin(effectiveness, body_weight(a, b)).margin_n for a in angles for b in angles]
+        assert max(grid) < 1e-6

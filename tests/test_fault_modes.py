@@ -1,0 +1,91 @@
+"""The fault modes beyond loss of effectiveness: the table's known answers (stuck, bias, oscillating, overlaps),
+the thrust MuJoCo actually applies (Λ · motor thrust + offset, through the actuator's gain and bias), the events,
+and scenario validation of the new keys."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import KeepLog, scenario_from
+
+from hexarotor.faults import Fault, FaultSchedule
+from hexarotor.schema import ScenarioError
+from hexarotor.setup import build_simulation
+
+
+def test_the_table_gives_the_known_answers() -> None:
+    schedule = FaultSchedule.of([
+        Fault((1, 2), (0.5, 0.5), 1.0),                                   # scale
+        Fault((2,), (1.0,), 2.0, mode="bias", value=-0.5),                # bias on top
+        Fault((3,), (0.0,), 1.0, end=3.0, mode="stuck", value=2.5),       # stuck, then recovers
+        Fault((4,), (0.6,), 1.0, mode="oscillate", amplitude=0.5, frequency=0.25),
+    ])
+    effectiveness, offset = schedule.effectiveness_and_offset(0.5)
+    np.testing.assert_array_equal(effectiveness, 1.0)
+    np.testing.assert_array_equal(offset, 0.0)
+    effectiveness, offset = schedule.effectiveness_and_offset(2.0)  # oscillation at a quarter period: 0.6 + 0.5
+    np.testing.assert_allclose(effectiveness, [0.5, 0.5, 0.0, 1.0, 1.0, 1.0], rtol=1e-15)
+    np.testing.assert_array_equal(offset, [0.0, -0.5, 2.5, 0.0, 0.0, 0.0])
+    effectiveness, offset = schedule.effectiveness_and_offset(3.0 + 2.0 / 3.0)  # sin = −√3/2: clipped at 0
+    assert effectiveness[2] == 1.0 and offset[2] == 0.0
+    assert effectiveness[3] == pytest.approx(max(0.6 - 0.5 * math.sqrt(3) / 2, 0.0), abs=1e-12)
+    effectiveness, _ = schedule.effectiveness_and_offset(5.0)  # sin(2π · 0.25 · 4) = 0
+    assert effectiveness[3] == pytest.approx(0.6, abs=1e-12)
+
+
+def fly(faults: str, duration: float = 3.0):
+    text = f'duration = {duration}\n[reference]\ntype = "hover"\n[allocation]\ntype = "nominal"\n{faults}'
+    simulation = build_simulation(scenario_from(text))
+    keep = KeepLog()
+    result = simulation.run([keep])
+    return result, keep.log
+
+
+def test_mujoco_applies_the_stuck_thrust_and_the_bias() -> None:
+    """Rotor 2 stuck at 3 N and rotor 5 with a +1.5 N bias from 1 s: MuJoCo's actuator force is exactly 3 N, and
+    the biased rotor's force exceeds the unbiased motor thrust by exactly 1.5 N."""
+    _, healthy = fly("")
+    result, log = fly('[[faults]]\ntype = "stuck"\nrotors = [2]\nthrust = 3.0\nstart = 1.0\n'
+                      '[[faults]]\ntype = "bias"\nrotors = [5]\noffset = 1.5\nstart = 1.0\n')
+    after = log.time >= 1.0
+    np.testing.assert_array_equal(log.thrust_delivered[after, 1], 3.0)
+    before = log.time < 1.0 - 1e-9
+    np.testing.assert_array_equal(log.thrust_delivered[before], healthy.thrust_delivered[before])
+    # With a 20 ms motor lag the delivered thrust is the motor state plus the bias; the motor follows the command.
+    motor = log.thrust_delivered[after, 4] - 1.5
+    command = log.thrust_command[after, 4]
+    assert np.abs(motor[-500:] - command[-500:]).max() < 0.05
+    kinds = [e.kind for e in result.events]
+    assert "fault_start" in kinds and "rotor_lost" not in kinds
+    messages = [e.message for e in result.events if e.kind == "fault_start"]
+    assert "rotors 2: thrust stuck at 3 N" in messages and "rotors 5: thrust error of +1.5 N" in messages
+
+
+def test_mujoco_applies_the_oscillating_effectiveness() -> None:
+    _, log = fly('[[faults]]\ntype = "oscillating"\nrotors = [1]\neffectiveness = 0.7\namplitude = 0.2\n'
+                 'frequency = 2.0\nstart = 1.0\n')
+    after = log.time >= 1.0
+    expected = 0.7 + 0.2 * np.sin(2 * np.pi * 2.0 * (log.time[after] - 1.0))
+    np.testing.assert_allclose(log.effectiveness[after, 0], expected, atol=1e-12)
+    assert log.effectiveness[after, 0].min() < 0.51 and log.effectiveness[after, 0].max() > 0.89
+
+
+def test_a_rotor_stuck_at_zero_is_reported_lost() -> None:
+    result, _ = fly('[[faults]]\ntype = "stuck"\nrotors = [3]\nthrust = 0.0\nstart = 1.0\n', duration=1.5)
+    lost = [e for e in result.events if e.kind == "rotor_lost"]
+    assert len(lost) == 1 and lost[0].message.startswith("rotor 3:")
+
+
+@pytest.mark.parametrize("entry, message", [
+    ('type = "stuck"\nrotors = [1]\nthrust = -1.0\nstart = 1.0', "faults[1].thrust"),
+    ('type = "stuck"\nrotors = [1]\nthrust = 1.0\nstart = 1.0\nramp = 1.0', "faults[1].ramp: unknown key"),
+    ('type = "bias"\nrotors = [1]\nstart = 1.0', "faults[1].offset"),
+    ('type = "oscillating"\nrotors = [1, 2]\neffectiveness = [0.5]\namplitude = 0.1\nfrequency = 1.0\nstart = 0.0',
+     "faults[1].effectiveness"),
+    ('type = "oscillating"\nrotors = [1]\neffectiveness = 0.5\namplitude = 0.1\nfrequency = 0.0\nstart = 0.0',
+     "faults[1].frequency"),
+    ('type = "bias"\nrotors = [1]\noffset = 1.0\nstart = 2.0\nend = 1.0', "faults[1].end"),
+])
+def test_bad_fault_keys_name_the_key(entry: str, message: str) -> None:
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        scenario_from(f'duration = 3\n[reference]\ntype = "hover"\n[[faults]]\n{entry}\n')
