@@ -15,12 +15,12 @@ from hexarotor.controllers.allocation.fdi import DetectorSettings, FdiAllocator
 from hexarotor.controllers.allocation.rls import EstimatorSettings, RlsAllocator
 from hexarotor.controllers.allocation.robust import RobustAdaptiveAllocator, RobustModifications
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
-from hexarotor.disturbances import ConstantWrench, NoDisturbance
+from hexarotor.disturbances import ConstantWrench, NoDisturbance, Wind
 from hexarotor.faults import Fault
 from hexarotor.plugins import BuildContext, OptionError, Plugin, register
 from hexarotor.references import Sinusoid, Steps, circle, hover
 from hexarotor.schema import MAX_DURATION, Field
-from hexarotor.sensors import GaussianSensors
+from hexarotor.sensors import GaussianSensors, RealisticSensors
 
 
 def _radians(values: tuple[float, ...]) -> tuple[float, ...]:
@@ -259,19 +259,64 @@ register(Plugin(
     },
 ))
 
+register(Plugin(
+    "disturbance", "wind",
+    "a mean wind plus Dryden turbulence (seeded) plus a 1 − cos gust, acting through a quadratic body drag",
+    lambda v, context: Wind(v["velocity"], v["turbulence_std"], v["turbulence_length"], v["drag"],
+                            v["gust_velocity"], v["gust_start"], v["gust_duration"]),
+    {
+        "velocity": Field("vector", default=(0.0, 0.0, 0.0), unit="m/s", doc="mean wind, world frame"),
+        "turbulence_std": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, unit="m/s",
+                                doc="σ of the Dryden turbulence along world x, y, z (MIL-HDBK-1797 light "
+                                    "turbulence at 3 m: 1.5, 1.5, 0.77)"),
+        "turbulence_length": Field("vector", default=(23.0, 23.0, 3.05), low=0.0, low_open=True, unit="m",
+                                   doc="Dryden scale lengths (MIL-HDBK-1797 at 3 m altitude)"),
+        "drag": Field("vector", default=(0.06, 0.06, 0.1), low=0.0, unit="N·s²/m²",
+                      doc="k of F = −k|v|v per body axis (½ρC_dA, estimated for a 0.1 m² frame)"),
+        "gust_velocity": Field("vector", default=(0.0, 0.0, 0.0), unit="m/s", doc="peak of the 1 − cos gust"),
+        "gust_start": Field("number", default=math.inf, low=0.0, allow_inf=True, unit="s",
+                            doc="inf = no gust"),
+        "gust_duration": Field("number", default=1.0, low=0.0, low_open=True, unit="s"),
+    },
+))
+
 # Sensors (what the controller measures) ----------------------------------------------------------------------
+
+SENSOR_NOISE = {
+    "position_noise_std": Field("number", default=0.0, low=0.0, unit="m", doc="σ of each world coordinate"),
+    "velocity_noise_std": Field("number", default=0.0, low=0.0, unit="m/s", doc="σ of each world component"),
+    "attitude_noise_std_deg": Field("number", default=0.0, low=0.0, unit="deg", doc="σ of each Euler angle"),
+    "angular_velocity_noise_std": Field("number", default=0.0, low=0.0, unit="rad/s", doc="σ of each body rate"),
+}
+
+
+def _noise(v: Mapping[str, Any]) -> tuple[float, ...]:
+    return ((v["position_noise_std"],) * 3 + (v["velocity_noise_std"],) * 3
+            + (math.radians(v["attitude_noise_std_deg"]),) * 3 + (v["angular_velocity_noise_std"],) * 3)
+
 
 register(Plugin(
     "sensors", "gaussian", "the true state plus white Gaussian noise (all σ zero: exact), drawn from `seed`",
-    lambda v, context: GaussianSensors(
-        (v["position_noise_std"],) * 3 + (v["velocity_noise_std"],) * 3
-        + (math.radians(v["attitude_noise_std_deg"]),) * 3 + (v["angular_velocity_noise_std"],) * 3),
+    lambda v, context: GaussianSensors(_noise(v)), SENSOR_NOISE,
+))
+
+register(Plugin(
+    "sensors", "realistic",
+    "Gaussian noise plus a constant bias, a delay and a slower update rate (sample and hold)",
+    lambda v, context: RealisticSensors(
+        _noise(v), (*v["position_bias"], *v["velocity_bias"], *_radians(v["attitude_bias_deg"]),
+                    *v["angular_velocity_bias"]), v["delay_steps"], v["hold_steps"]),
     {
-        "position_noise_std": Field("number", default=0.0, low=0.0, unit="m", doc="σ of each world coordinate"),
-        "velocity_noise_std": Field("number", default=0.0, low=0.0, unit="m/s", doc="σ of each world component"),
-        "attitude_noise_std_deg": Field("number", default=0.0, low=0.0, unit="deg", doc="σ of each Euler angle"),
-        "angular_velocity_noise_std": Field("number", default=0.0, low=0.0, unit="rad/s",
-                                            doc="σ of each body rate"),
+        **SENSOR_NOISE,
+        "position_bias": Field("vector", default=(0.0, 0.0, 0.0), unit="m", doc="added to the position"),
+        "velocity_bias": Field("vector", default=(0.0, 0.0, 0.0), unit="m/s", doc="added to the velocity"),
+        "attitude_bias_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg", doc="added to the Euler angles"),
+        "angular_velocity_bias": Field("vector", default=(0.0, 0.0, 0.0), unit="rad/s",
+                                       doc="added to the body rates (a gyro bias)"),
+        "delay_steps": Field("integer", default=0, low=0, high=200,
+                             doc="the measurement is this many control steps old (1 ms each at 1 kHz)"),
+        "hold_steps": Field("integer", default=1, low=1, high=100_000,
+                            doc="a new measurement every this many control steps, held in between"),
     },
 ))
 

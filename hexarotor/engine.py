@@ -40,8 +40,9 @@ EVENTS = 28  # events the kernel wrote for the vehicle at this step
 SENSOR_BLOCK = 29  # (start, end) of the sensor model's parameters in work[v]
 SENSOR_KIND, FAULT_KIND = 31, 32
 ISOLATED = 33  # bit i: the allocator declares rotor i failed (its Λ̂ᵢ = 0)
+DISTURBANCE_BLOCK, DISTURBANCE_KIND, DISTURBANCE_DRAWS = 34, 36, 37  # block (start, end), kind, first draw
 ACTIVE_BASE = 1 << 24  # the step kernel returns events · ACTIVE_BASE + active vehicles
-INT_WIDTH = 34
+INT_WIDTH = 38
 
 # Event codes written by the kernel: (vehicle, step, code, rotor, value).
 EV_DIVERGED_ERROR, EV_DIVERGED_STATE, EV_SINGULAR, EV_SINGULAR_END = 0, 1, 2, 3
@@ -83,7 +84,8 @@ ACTIVE_BASE = 1 << 24
 
 
 @njit(cache=True, _nrt=False)
-def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, slot, noise, events):
+def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, slot, noise,
+               events):
     """One control step k (time t = k dt) of every active vehicle; returns events · ACTIVE_BASE + vehicles still
     active (the events are per vehicle, events[v, :ints[v, 28]]); see hexarotor.engine."""
     n = ints.shape[0]
@@ -94,7 +96,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
     state_at, reference_all, errors_at, wrench_desired_at = layout[9], layout[10], layout[11], layout[12]
     command_at, estimate_at, saturated_at, effectiveness_at = layout[13], layout[14], layout[15], layout[16]
     scratch_at, consts_at = layout[17], layout[18]
-    errors_end = layout[19]
+    errors_end, body = layout[19], layout[20]
     previous = slot - 1 if slot > 0 else chunk.shape[1] - 1
     for v in range(n):
         iv = ints[v]
@@ -177,6 +179,12 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
         for i in range(6):
             gain[v, ids[i], 0] = effectiveness[i]
             bias[v, ids[i], 0] = offset[i]
+        p = r[iv[34]:iv[35]]
+        kind = iv[36]
+        disturbance = r[scratch_at + 35:scratch_at + 41]
+{disturbance_dispatch}
+        for i in range(6):
+            xfrc[v, body, i] = disturbance[i]
         p = r[iv[18]:iv[19]]
         kind = iv[7]
         command = r[command_at:command_at + 6]
@@ -222,7 +230,7 @@ mj_step_c = types.ExternalFunction("mj_step", types.void(types.intp, types.intp)
 
 @njit(cache=True)
 def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_address, data_address, ints,
-              work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, noise, events):
+              work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, noise, events):
     """A batch of one, stepped inside numba from step k on: kernel, then mj_step, until a step needs Python (the
     start of a chunk, a fault event, a progress report, a poll for stop signals, the end), returned as (k, -1)
     before its kernel, or until a kernel wrote events or stopped the vehicle, returned as (k, its result)."""
@@ -231,7 +239,8 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
         t = k * dt
         if k % rows == 0 or k >= max_steps or t >= next_fault - 1e-12 or k % report_every == 0 or k % poll == 0:
             return k, -1
-        result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, k % rows, noise,
+        result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, k % rows,
+                            noise,
                             events)
         if result != 1:
             return k, result
@@ -358,6 +367,8 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]):
                                   "{f}(true_state, noise[v, slot], p, measured)"),
         fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
                                  "{f}(t, p, effectiveness, offset)"),
+        disturbance_dispatch=_dispatch([f"disturbance_{i}" for i in range(len(stages["disturbance"]))],
+                                       "{f}(t, dt, true_state, noise[v, slot, iv[37]:], p, disturbance)"),
     )
     modules = sorted({module for kernels in stages.values() for names in kernels for module, _ in names})
     source += f"\n# sources: {_source_digest(modules)}\n"
@@ -435,9 +446,11 @@ class BatchFlight:
         attitudes = [s.attitude_reference.kernel() for s in self.simulations]
         sensors = [s.sensors.kernel() for s in self.simulations]
         faults = [s.faults.kernel() for s in self.simulations]
+        disturbances = [s.disturbance.kernel() for s in self.simulations]
         stages, kinds = {}, {}
         for stage, specs in (("controller", controllers), ("allocation", allocators), ("position", positions),
-                             ("attitude", attitudes), ("sensors", sensors), ("faults", faults)):
+                             ("attitude", attitudes), ("sensors", sensors), ("faults", faults),
+                             ("disturbance", disturbances)):
             stages[stage], kinds[stage] = _kinds([spec.names for spec in specs])
         # One thread: the kernel costs ≈0.5 µs a vehicle, and waking numba's threads for it cost more than they
         # saved (measured); MuJoCo's own threads step the batch.
@@ -448,12 +461,13 @@ class BatchFlight:
         self.base = base
         columns = base.columns
         width = base.width
-        scratch_at, consts_at = width, width + 35  # scratch: measured, R, ξ, V₀, energy, thrust offsets
+        scratch_at, consts_at = width, width + 41  # scratch: measured, R, ξ, V₀, energy, thrust offsets, xfrc
         blocks_at = consts_at + 49
         blocks = []
-        for c, a, p, q, m, f in zip(controllers, allocators, positions, attitudes, sensors, faults, strict=True):
+        for c, a, p, q, m, f, d in zip(controllers, allocators, positions, attitudes, sensors, faults, disturbances,
+                                       strict=True):
             blocks.append([c.parameters, a.parameters, p.parameters, q.parameters, f.parameters, a.state,
-                           m.parameters])
+                           m.parameters, d.parameters])
         row_width = blocks_at + max(sum(b.size for b in parts) for parts in blocks)
         self.work = np.zeros((n, row_width))
         self.ints = np.zeros((n, INT_WIDTH), dtype=np.int64)
@@ -473,13 +487,16 @@ class BatchFlight:
             iv[CONTROLLER_KIND], iv[ALLOCATION_KIND] = kinds["controller"][v], kinds["allocation"][v]
             iv[POSITION_KIND], iv[ATTITUDE_KIND] = kinds["position"][v], kinds["attitude"][v]
             # bounds: controller, allocation, position, attitude, faults, state, sensors → the kernel's order
-            c0, c1, a0, a1, p0, p1, q0, q1, f0, f1, s0, s1, m0, m1 = bounds
+            c0, c1, a0, a1, p0, p1, q0, q1, f0, f1, s0, s1, m0, m1, d0, d1 = bounds
             iv[10:22] = (c0, c1, p0, p1, q0, q1, f0, f1, a0, a1, s0, s1)
             iv[SENSOR_BLOCK:SENSOR_BLOCK + 2] = (m0, m1)
             iv[SENSOR_KIND], iv[FAULT_KIND] = kinds["sensors"][v], kinds["faults"][v]
+            iv[DISTURBANCE_BLOCK:DISTURBANCE_BLOCK + 2] = (d0, d1)
+            iv[DISTURBANCE_KIND] = kinds["disturbance"][v]
+            iv[DISTURBANCE_DRAWS] = s.sensors.draws
             iv[IDS:IDS + 6] = vehicle.actuator_ids
+        self._initial_work = self.work.copy()
         self.state_sizes = [a.state.size for a in allocators]
-        self.initial_states = [a.state.copy() for a in allocators]
         self.layouts = [LogLayout(size, base.error_fields) for size in self.state_sizes]
         # Memory stays bounded whatever the batch: CHUNK_BUDGET rows in all (a vehicle's log is the same whatever
         # its chunk size: chunks only decide when rows are handed on, and the noise is drawn in the same sequence).
@@ -493,7 +510,8 @@ class BatchFlight:
             base.span(name for name, _ in base.error_fields).start, columns["wrench_desired"].start,
             columns["thrust_command"].start, columns["effectiveness_estimate"].start, columns["saturated"].start,
             columns["effectiveness"].start, scratch_at, consts_at,
-            base.span(name for name, _ in base.error_fields).stop, 0, 0, 0,
+            base.span(name for name, _ in base.error_fields).stop,
+            first.model.body(VEHICLE_BODY).id, 0, 0,
         ], dtype=np.int64)
 
 
@@ -552,17 +570,15 @@ class BatchFlight:
             if act is not None:  # motors start spinning at hover thrust
                 hover = np.clip(vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)
                 act[v, s.model.actuator_actadr[vehicle.actuator_ids]] = hover
-            wrench = np.zeros(6)
-            s.disturbance.wrench(0.0, wrench)
-            xfrc[v, body] = wrench
+            xfrc[v, body] = 0.0  # the kernel writes the disturbance at every step
             s.allocator.reset()
         if self.batch is not None:
             self.batch.forward()
         else:
             mujoco.mj_forward(self.simulations[0].model, self.data)
-        at = self.ints[:, 20]
-        for v, initial in enumerate(self.initial_states):
-            self.work[v, at[v]:at[v] + initial.size] = initial
+        # Every plug-in's parameter row and state as built: kernels that keep state in their rows (the allocator's
+        # Θ̂, a sensor's delay ring, the wind's filters) start afresh at every run of the batch.
+        self.work[:] = self._initial_work
         self.work[:, : self.base.width] = 0.0
         effectiveness = self.base.columns["effectiveness"]
         self.work[:, effectiveness] = 1.0
@@ -634,7 +650,7 @@ class BatchFlight:
         pending_faults = [list(s.faults.events()) for s in simulations]
         next_fault = min((p[0][0] for p in pending_faults if p), default=math.inf)
         generators = [np.random.default_rng(s.settings.seed) for s in simulations]
-        draws = [s.sensors.draws for s in simulations]
+        draws = [s.sensors.draws + s.disturbance.draws for s in simulations]
         noisy = [v for v in range(n) if draws[v]]
         noise = np.zeros((n, rows, max(STATE_SIZE, *draws)))  # zeros for a vehicle without draws
         events = np.zeros((n, EVENT_CAPACITY, 5))
@@ -655,7 +671,7 @@ class BatchFlight:
         report_every = max(1, max_steps // 20)
         ints, work, layout, force, gain, chunk = self.ints, self.work, self.layout, self.force, self.gain, self.chunk
         bias = self.bias
-        qpos, qvel, ctrl = self.qpos, self.qvel, self.ctrl
+        qpos, qvel, ctrl, xfrc = self.qpos, self.qvel, self.ctrl, self.xfrc
         step_batch, physics_step = self.step_kernel, self._physics_step(substeps)
         fast = self.kernels.run_steps if (self.batch is None and FAST_SINGLE) else None
         model_address = simulations[0].model._address if fast else 0
@@ -688,7 +704,8 @@ class BatchFlight:
                     if slot == 0:
                         for v in noisy:
                             noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
-                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk, slot,
+                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk,
+                                        slot,
                                         noise, events)
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
@@ -707,8 +724,8 @@ class BatchFlight:
                 k += 1
                 if fast is not None and stop.signum is None:
                     k, result = fast(k, max_steps, dt, next_fault, every, POLL_STEPS, substeps, model_address,
-                                     data_address, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, chunk,
-                                     noise, events)
+                                     data_address, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc,
+                                     chunk, noise, events)
                     if warnings:  # raised by a step inside numba: at the last physics step's time
                         report_warnings((k - 1) * dt, [0])
                     if result >= 0:

@@ -19,6 +19,7 @@ from hexarotor.model import (
     VehicleError,
     VehicleOverrides,
 )
+from hexarotor.model_error import ModelError
 from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
 from hexarotor.references import Reference
 from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
@@ -53,14 +54,22 @@ VEHICLE = {
     "thrust_limits": Field("bool", default=None),
     "motor_time_constant": Field("number", default=None, low=0.0, unit="s"),
 }
+MODEL_ERROR = {
+    "mass_scale": Field("number", default=1.0, low=0.0, low_open=True, doc="believed / true mass"),
+    "inertia_scale": Field("number", default=1.0, low=0.0, low_open=True, doc="believed / true inertia"),
+    "tilt_error_deg": Field("number", default=0.0, low=-45.0, high=45.0, unit="deg", doc="believed − true tilt"),
+    "arm_length_error": Field("number", default=0.0, low=-0.2, high=1.0, unit="m", doc="believed − true arm length"),
+    "center_of_mass_offset": Field("vector", default=(0.0, 0.0, 0.0), unit="m",
+                                   doc="the believed centre of mass, body frame, from the true one"),
+}
 INITIAL = {
     "position": Field("vector", default=(0.0, 0.0, 0.0), unit="m"),
     "velocity": Field("vector", default=(0.0, 0.0, 0.0), unit="m/s"),
     "attitude_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
     "angular_velocity": Field("vector", default=(0.0, 0.0, 0.0), unit="rad/s"),
 }
-SECTIONS = ("simulation", "vehicle", "initial", "reference", "attitude", "controller", "allocation", "sensors",
-            "disturbance")
+SECTIONS = ("simulation", "vehicle", "model_error", "initial", "reference", "attitude", "controller", "allocation",
+            "sensors", "disturbance")
 #: The default plug-in of each stage whose table may be left out (a [reference] table is required).
 DEFAULT_TYPES = {"controller": "backstepping", "allocation": "adaptive", "attitude": "constant",
                  "disturbance": "none", "sensors": "gaussian", "fault": "loss_of_effectiveness"}
@@ -94,6 +103,7 @@ class Scenario:
     sensors: SensorModel
     faults: FaultSchedule
     disturbance: Disturbance = field(default_factory=NoDisturbance)
+    model_error: ModelError = field(default_factory=ModelError)
     path: Path | None = None
     text: str = ""
 
@@ -215,6 +225,8 @@ def parse_scenario(
         vehicle = VehicleOverrides(**veh)
     except VehicleError as error:
         check.fail(f"vehicle.{error.key}" if error.key else "vehicle", error.reason)
+    errors = check.section(check.table(document.get("model_error"), "model_error"), "model_error.", MODEL_ERROR)
+    model_error = ModelError(**errors)
     init = check.section(check.table(document.get("initial"), "initial"), "initial.", INITIAL)
     controller, controller_options = _plugin_table(check, document, "controller")
     allocation, allocation_options = _plugin_table(check, document, "allocation")
@@ -247,6 +259,7 @@ def parse_scenario(
         sensors=sensors,
         faults=_faults(check, document.get("faults")),
         disturbance=disturbance,
+        model_error=model_error,
         text=text,
     )
 

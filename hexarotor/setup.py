@@ -3,6 +3,7 @@
 import mujoco
 
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
+from hexarotor.model_error import believed_vehicle
 from hexarotor.plugins import BuildContext, options_for, plugin
 from hexarotor.scenario import Scenario
 from hexarotor.schema import ScenarioError
@@ -45,7 +46,7 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
     """A fresh Simulation for one run of `scenario`, with its own model or `model` (one compiled by
     `build_model_for` for the same vehicle, timestep and integrator: flights may share it)."""
     model = build_model_for(scenario) if model is None else model
-    context = BuildContext(read_vehicle(model), 1.0 / scenario.control_rate)
+    context = BuildContext(believed_vehicle(model, scenario.vehicle, scenario.model_error), 1.0 / scenario.control_rate)
     controller = plugin("controller", scenario.controller).build(
         options_for("controller", scenario.controller, scenario.controller_options), context)
     allocator = plugin("allocation", scenario.allocation).build(

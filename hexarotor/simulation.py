@@ -115,8 +115,6 @@ class Simulation:
         # The log's columns: the controller names its own error fields; the allocator's state follows the row.
         error_fields = getattr(self.controller, "error_fields", DEFAULT_ERROR_FIELDS)
         self.layout = LogLayout(self.allocator.internal_state().size, error_fields)
-        if not self.disturbance.constant:
-            raise ValueError("time-varying disturbances are not supported by the engine yet")
         # NaNs propagate to our divergence check instead of MuJoCo silently resetting the state.
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 

@@ -173,9 +173,9 @@ class BiasedSensors:
 def test_a_new_sensor_model_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(registry._REGISTRY, "sensors", plugins("sensors"))
     register(Plugin("sensors", "biased", "a constant position bias",
-                    lambda v, context: BiasedSensors(np.r_[v["position_bias"], np.zeros(9)]),
-                    {"position_bias": Field("vector", default=(0.0, 0.0, 0.0), unit="m")}))
-    scenario = parse_scenario(HOVER + '[sensors]\ntype = "biased"\nposition_bias = [0.0, 0.0, 0.05]\n', "s.toml")
+                    lambda v, context: BiasedSensors(np.r_[v["position_offset"], np.zeros(9)]),
+                    {"position_offset": Field("vector", default=(0.0, 0.0, 0.0), unit="m")}))
+    scenario = parse_scenario(HOVER + '[sensors]\ntype = "biased"\nposition_offset = [0.0, 0.0, 0.05]\n', "s.toml")
     keep = KeepLog()
     build_simulation(scenario).run([keep])
     # The controller believes it is 5 cm high: its position error is −5 cm in z while the true one is 0.
