@@ -77,7 +77,8 @@ register(Plugin(
 
 def _robust(v: Mapping[str, Any], context: BuildContext) -> RobustAdaptiveAllocator:
     modifications = RobustModifications(v["leakage"], v["e_modification"], v["projection_min_effectiveness"],
-                                        v["dead_zone"], v["saturation_aware"])
+                                        v["dead_zone"], v["saturation_aware"], v["fallback_fraction"],
+                                        v["fallback_time"])
     vehicle = context.vehicle
     return RobustAdaptiveAllocator(vehicle.allocation_matrix, v["gain"], modifications, vehicle.thrust_min,
                                    vehicle.thrust_max)
@@ -99,6 +100,11 @@ register(Plugin(
         "dead_zone": Field("number", default=0.0, low=0.0, doc="no adaptation while |ξ| is below this"),
         "saturation_aware": Field("bool", default=True,
                                   doc="a rotor's row stops integrating while its command is held at a limit"),
+        "fallback_fraction": Field("number", default=0.5, low=0.0, high=1.0, high_open=True,
+                                   doc="once one rotor has been at a limit this fraction of the recent time, Θ̂ = 0 "
+                                       "and adaptation stops for good (the nominal allocation flies on); 0 = never"),
+        "fallback_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
+                               doc="the time constant of that recent fraction"),
     },
 ))
 

@@ -139,7 +139,8 @@ velocity_noise_std = 0.05
 attitude_noise_std_deg = 0.5
 angular_velocity_noise_std = 0.02
 """
-PLAIN = {"projection_min_effectiveness": "0.0", "saturation_aware": "false", "e_modification": "0.0"}
+PLAIN = {"projection_min_effectiveness": "0.0", "saturation_aware": "false", "e_modification": "0.0",
+         "fallback_fraction": "0.0"}
 
 
 def options(**changes: str) -> str:
@@ -186,3 +187,40 @@ def test_the_recommended_configuration_keeps_the_thesis_benefit_on_circle_fault(
     assert recommended.status == nominal.status == "completed"
     rms = {kind: r.metrics.to_json()["post_fault_position_rms_m"] for kind, r in circle_fault_results.items()}
     assert rms["robust"] <= 0.1 * rms["nominal"]
+
+
+def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nominal_allocation() -> None:
+    allocator = robust(0.5, fallback_fraction=0.5, fallback_time=0.2)
+    normal, xi = random_wrench(), RNG.normal(size=6)
+    step(allocator, normal, xi)
+    assert allocator.theta.any()
+    beyond = np.linalg.solve(np.linalg.inv(B), np.array([12.0, 5, 5, 5, 5, 5]))  # rotor 1 asked for 12 N
+    for _ in range(130):  # 0.13 s < 0.2 ln 2 s: the recent saturated fraction is still below one half
+        step(allocator, beyond, np.zeros(6))
+    assert allocator.theta.any()
+    for _ in range(20):
+        step(allocator, beyond, np.zeros(6))
+    assert not allocator.theta.any()  # latched: Θ̂ = 0 …
+    thrust, _ = step(allocator, normal, xi)
+    assert not allocator.theta.any()  # … and no more adaptation
+    np.testing.assert_allclose(thrust, np.linalg.solve(B, normal), rtol=1e-12)  # the nominal allocation
+    allocator.reset()
+    step(allocator, normal, xi)
+    assert allocator.theta.any()  # a new flight adapts again
+
+
+def test_on_a_total_loss_the_fallback_keeps_what_the_nominal_allocation_survives() -> None:
+    """Rotor 1 lost during the circle (a campaign case): the nominal allocation wanders (1.35 m RMS) but stays
+    within the divergence limit, the thesis's law and the robust law without fallback diverge, the recommended
+    configuration falls back and flies as the nominal allocation does."""
+    text = load_scenario("circle_fault").text.replace(
+        "effectiveness = [0.7, 0.8, 0.65, 0.75, 0.85, 0.7]\nstart = 12.0", "effectiveness = 0.0\nstart = 11.5")
+    text = text.replace('rotors = "all"', "rotors = [1]")
+    status = {}
+    for name, allocation in (("nominal", 'type = "nominal"'), ("adaptive", 'type = "adaptive"\ngain = 0.1'),
+                             ("without fallback", 'type = "robust"\nfallback_fraction = 0.0'),
+                             ("robust", 'type = "robust"')):
+        scenario = scenario_from(text.replace('type = "adaptive"\ngain = 0.1', allocation))
+        status[name] = build_simulation(scenario).run().status
+    assert status == {"nominal": "completed", "adaptive": "diverged", "without fallback": "diverged",
+                      "robust": "completed"}

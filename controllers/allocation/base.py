@@ -113,14 +113,16 @@ class KernelAllocator:
     knows_effectiveness = False
 
     def _use(self, parameters: np.ndarray, initial_state: np.ndarray) -> None:
-        self._parameters = np.asarray(parameters, dtype=np.float64)
+        self._parameters = np.array(parameters, dtype=np.float64)
+        self._pristine = self._parameters.copy()
         self._initial = np.asarray(initial_state, dtype=np.float64)
         self.state = self._initial.copy()
         self.effectiveness = np.ones(6)  # the true Λ, read only by allocators that know it
 
     def reset(self) -> None:
-        """Back to the initial state."""
+        """Back to the initial state (and the parameter row as built: a kernel may keep state in its tail)."""
         self.state[:] = self._initial
+        self._parameters[:] = self._pristine
 
     def allocate(self, wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float,
                  thrust_out: np.ndarray, estimate_out: np.ndarray, measured: np.ndarray = UNMEASURED) -> None:
@@ -137,4 +139,4 @@ class KernelAllocator:
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernels, a copy of the parameter row and the initial state."""
-        return KernelSpec(type(self).function, self._parameters.copy(), self._initial.copy(), type(self).energy)
+        return KernelSpec(type(self).function, self._pristine.copy(), self._initial.copy(), type(self).energy)

@@ -13,6 +13,9 @@ bounded when the proof's assumptions fail (noise, saturation, motor lag), each s
 - Saturation-aware (conditional integration, Åström & Rundqwist 1989): row i does not integrate while rotor i's
   command is at a thrust limit and the update would push it further out — the wrench it cannot deliver is not
   blamed on Θ̂.
+- Fallback: once one rotor has been at a limit for `fallback_fraction` of the recent time (an exponential average
+  with time constant `fallback_time`), the fault asks for more than that rotor has; Θ̂ is set to 0 and adaptation
+  stops for good, so the nominal allocation flies on (it is what the fault campaign showed to be survivable).
 
 The gradient is never normalised: that would break the cancellation in V̇ (docs/equations.md).
 """
@@ -31,7 +34,10 @@ PROJECTION_TOLERANCE = 0.1
 # Offsets in the parameter row after [B (36), B⁻¹ (36), δ].
 LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN = 73, 74, 75, 76, 77
 THRUST_MIN, THRUST_MAX, RADIUS = 78, 84, 90
-PARAMETERS = 96
+FALLBACK_FRACTION, FALLBACK_TIME = 96, 97
+# Kept in the row's tail (the engine rewrites it at every start): a recent saturated fraction per rotor, the latch.
+SATURATED, FALLEN_BACK = 98, 104
+PARAMETERS = 105
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,8 @@ class RobustModifications:
     projection_min_effectiveness: float = 0.0
     dead_zone: float = 0.0
     saturation_aware: bool = False
+    fallback_fraction: float = 0.0
+    fallback_time: float = 0.2
 
     def __post_init__(self) -> None:
         for name in ("leakage", "e_modification", "dead_zone"):
@@ -78,7 +86,15 @@ def robust_kernel(
             diagonal += (p[36 + 6 * i + j] + state[6 * i + j]) * p[6 * j + i]
         thrust_out[i] = acc
         estimate_out[i] = 1.0 / diagonal
-    if xi_norm < p[DEAD_ZONE]:
+    for i in range(6):
+        at_limit = 0.0 if p[THRUST_MIN + i] < thrust_out[i] < p[THRUST_MAX + i] else 1.0
+        if p[FALLBACK_FRACTION] > 0.0 and p[FALLEN_BACK] == 0.0:
+            p[SATURATED + i] += min(dt / p[FALLBACK_TIME], 1.0) * (at_limit - p[SATURATED + i])
+            if p[SATURATED + i] > p[FALLBACK_FRACTION]:
+                p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
+                for k in range(36):
+                    state[k] = 0.0
+    if p[FALLEN_BACK] > 0.0 or xi_norm < p[DEAD_ZONE]:
         return
     leak = p[LEAKAGE] * dt + rate * p[E_MODIFICATION] * xi_norm
     span = p[PROJECTION_SPAN]
@@ -148,12 +164,14 @@ class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
         return 0.5 * self.projection_span() * row_norms * math.sqrt(1.0 + PROJECTION_TOLERANCE)
 
     def kernel_parameters(self) -> np.ndarray:
-        """[B (36), B⁻¹ (36), δ, σ, μ, ε_ξ, saturation_aware, c, T_min (6), T_max (6), radius (6)]."""
+        """[B (36), B⁻¹ (36), δ, σ, μ, ε_ξ, saturation_aware, c, T_min (6), T_max (6), radius (6), fallback fraction,
+        its time constant (s), then the fallback's state: six recent saturated fractions and the latch]."""
         m = self.modifications
         row = np.concatenate([
             super().kernel_parameters(),
             [m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span()],
             self.thrust_min, self.thrust_max, self.projection_radius(),
+            [m.fallback_fraction, m.fallback_time], np.zeros(7),
         ])
         assert row.size == PARAMETERS
         return row
