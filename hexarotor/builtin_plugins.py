@@ -78,7 +78,7 @@ register(Plugin(
 def _robust(v: Mapping[str, Any], context: BuildContext) -> RobustAdaptiveAllocator:
     modifications = RobustModifications(v["leakage"], v["e_modification"], v["projection_min_effectiveness"],
                                         v["dead_zone"], v["saturation_aware"], v["fallback_fraction"],
-                                        v["fallback_time"])
+                                        v["fallback_time"], v["resume_fraction"])
     vehicle = context.vehicle
     return RobustAdaptiveAllocator(vehicle.allocation_matrix, v["gain"], modifications, vehicle.thrust_min,
                                    vehicle.thrust_max)
@@ -105,6 +105,9 @@ register(Plugin(
                                        "and adaptation stops for good (the nominal allocation flies on); 0 = never"),
         "fallback_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
                                doc="the time constant of that recent fraction"),
+        "resume_fraction": Field("number", default=-1.0, low=-1.0, high=1.0,
+                                 doc="adapt again (from Θ̂ = 0) once every rotor's recent fraction is below this; "
+                                     "−1 = never"),
     },
 ))
 

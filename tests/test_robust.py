@@ -208,6 +208,19 @@ def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nomi
     step(allocator, normal, xi)
     assert allocator.theta.any()  # a new flight adapts again
 
+    resuming = robust(0.5, fallback_fraction=0.5, fallback_time=0.2, resume_fraction=0.1)
+    for _ in range(200):  # 0.2 s at the limit: the recent fraction is 1 − e⁻¹ = 0.63
+        step(resuming, beyond, np.zeros(6))
+    assert not resuming.theta.any()
+    for _ in range(300):  # below 0.1 only after 0.2 ln 6.3 = 0.37 s within the limits
+        step(resuming, normal, np.zeros(6))
+    step(resuming, normal, xi)
+    assert not resuming.theta.any()
+    for _ in range(100):
+        step(resuming, normal, np.zeros(6))
+    step(resuming, normal, xi)
+    assert resuming.theta.any()  # every rotor has long been within its limits: it adapts again
+
 
 def test_on_a_total_loss_the_fallback_keeps_what_the_nominal_allocation_survives() -> None:
     """Rotor 1 lost during the circle (a campaign case): the nominal allocation wanders (1.35 m RMS) but stays

@@ -15,7 +15,8 @@ bounded when the proof's assumptions fail (noise, saturation, motor lag), each s
   blamed on Θ̂.
 - Fallback: once one rotor has been at a limit for `fallback_fraction` of the recent time (an exponential average
   with time constant `fallback_time`), the fault asks for more than that rotor has; Θ̂ is set to 0 and adaptation
-  stops for good, so the nominal allocation flies on (it is what the fault campaign showed to be survivable).
+  stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable), for good or,
+  with `resume_fraction` ≥ 0, until every rotor's recent fraction has fallen below it (then from Θ̂ = 0).
 
 The gradient is never normalised: that would break the cancellation in V̇ (docs/equations.md).
 """
@@ -36,8 +37,8 @@ LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN = 73, 74, 
 THRUST_MIN, THRUST_MAX, RADIUS = 78, 84, 90
 FALLBACK_FRACTION, FALLBACK_TIME = 96, 97
 # Kept in the row's tail (the engine rewrites it at every start): a recent saturated fraction per rotor, the latch.
-SATURATED, FALLEN_BACK = 98, 104
-PARAMETERS = 105
+SATURATED, FALLEN_BACK, RESUME_FRACTION = 98, 104, 105
+PARAMETERS = 106
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,7 @@ class RobustModifications:
     saturation_aware: bool = False
     fallback_fraction: float = 0.0
     fallback_time: float = 0.2
+    resume_fraction: float = -1.0
 
     def __post_init__(self) -> None:
         for name in ("leakage", "e_modification", "dead_zone"):
@@ -86,14 +88,19 @@ def robust_kernel(
             diagonal += (p[36 + 6 * i + j] + state[6 * i + j]) * p[6 * j + i]
         thrust_out[i] = acc
         estimate_out[i] = 1.0 / diagonal
-    for i in range(6):
-        at_limit = 0.0 if p[THRUST_MIN + i] < thrust_out[i] < p[THRUST_MAX + i] else 1.0
-        if p[FALLBACK_FRACTION] > 0.0 and p[FALLEN_BACK] == 0.0:
+    if p[FALLBACK_FRACTION] > 0.0:
+        quiet = True
+        for i in range(6):
+            at_limit = 0.0 if p[THRUST_MIN + i] < thrust_out[i] < p[THRUST_MAX + i] else 1.0
             p[SATURATED + i] += min(dt / p[FALLBACK_TIME], 1.0) * (at_limit - p[SATURATED + i])
-            if p[SATURATED + i] > p[FALLBACK_FRACTION]:
+            if p[SATURATED + i] > p[FALLBACK_FRACTION] and p[FALLEN_BACK] == 0.0:
                 p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
                 for k in range(36):
                     state[k] = 0.0
+            if p[SATURATED + i] > p[RESUME_FRACTION]:
+                quiet = False
+        if quiet and p[FALLEN_BACK] > 0.0:
+            p[FALLEN_BACK] = 0.0  # every rotor has long been within its limits: adapt again, from Θ̂ = 0
     if p[FALLEN_BACK] > 0.0 or xi_norm < p[DEAD_ZONE]:
         return
     leak = p[LEAKAGE] * dt + rate * p[E_MODIFICATION] * xi_norm
@@ -171,7 +178,7 @@ class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
             super().kernel_parameters(),
             [m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span()],
             self.thrust_min, self.thrust_max, self.projection_radius(),
-            [m.fallback_fraction, m.fallback_time], np.zeros(7),
+            [m.fallback_fraction, m.fallback_time], np.zeros(7), [m.resume_fraction],
         ])
         assert row.size == PARAMETERS
         return row
