@@ -112,9 +112,9 @@ register(Plugin(
 ))
 
 PRIORITY = {
-    "roll_pitch_weight": Field("number", default=4.0, low=0.0, low_open=True, unit="1/m",
+    "roll_pitch_weight": Field("number", default=4.0, low=1e-3, high=1e3, unit="1/m",
                                doc="weight of a roll or pitch moment error against a force error (N)"),
-    "yaw_weight": Field("number", default=0.4, low=0.0, low_open=True, unit="1/m",
+    "yaw_weight": Field("number", default=0.4, low=1e-3, high=1e3, unit="1/m",
                         doc="weight of a yaw moment error; the smallest, so yaw is given up first"),
 }
 
@@ -147,7 +147,16 @@ FILTER_TIME = Field("number", default=0.05, low=0.0, low_open=True, unit="s",
 WARM_UP = Field("number", default=0.25, low=0.0, unit="s", doc="no estimation while the filters settle")
 
 
+def _filters_resolved(v: Mapping[str, Any], context: BuildContext, keys: tuple[str, ...]) -> None:
+    """Time constants the control rate can resolve: at least two control periods."""
+    for key in keys:
+        if v[key] < 2.0 * context.control_period:
+            raise OptionError(key, f"{v[key]:g} s is shorter than two control periods "
+                                   f"({2.0 * context.control_period:g} s)")
+
+
 def _rls(v: Mapping[str, Any], context: BuildContext) -> RlsAllocator:
+    _filters_resolved(v, context, ("filter_time", "forgetting_time"))
     vehicle = context.vehicle
     settings = EstimatorSettings(v["filter_time"], v["forgetting_time"], v["initial_covariance"], v["warm_up"])
     return RlsAllocator(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max,
@@ -164,7 +173,7 @@ register(Plugin(
         "filter_time": FILTER_TIME,
         "forgetting_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
                                  doc="old equations weigh e^(−age / this)"),
-        "initial_covariance": Field("number", default=0.01, low=0.0, low_open=True,
+        "initial_covariance": Field("number", default=0.01, low=0.0, low_open=True, high=1e3,
                                     doc="P₀ = this · I; also caps the covariance's trace at 6 P₀"),
         "warm_up": WARM_UP,
     },
@@ -172,6 +181,7 @@ register(Plugin(
 
 
 def _fdi(v: Mapping[str, Any], context: BuildContext) -> FdiAllocator:
+    _filters_resolved(v, context, ("filter_time",))
     vehicle = context.vehicle
     settings = DetectorSettings(v["threshold"], v["delay"], v["filter_time"], v["warm_up"], v["max_failures"])
     return FdiAllocator(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max,

@@ -254,6 +254,10 @@ def cmd_model(args: argparse.Namespace) -> int:
     print("hover thrust [N]: " + " ".join(f"{v:.4f}" for v in report["hover_thrust_n"]))
     print("effectiveness floor (single-rotor fault, hover): "
           + " ".join(f"{v:.3f}" for v in report["effectiveness_floor"]))
+    hover = np.asarray(report["hover_thrust_n"])
+    if np.any(hover > vehicle.thrust_max) or np.any(hover < vehicle.thrust_min):
+        print("note: even the healthy vehicle cannot hover level: its hover thrust is beyond the rotors' range, so "
+              "the floor above exceeds 1 and the table below is academic")
     print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
     print("  lost  feasible  idle  roll [deg]  pitch [deg]  margin of the others [N]   level, yaw given up: "
           "margin [N], yaw moment left [N·m]")

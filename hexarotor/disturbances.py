@@ -86,7 +86,7 @@ def wind_velocity(t: float, dt: float, draws: np.ndarray, p: np.ndarray, out: np
 
     Dryden, with τ = L/V: the x component is a first-order Gauss–Markov process (spectrum of the handbook's u,
     discretised exactly); y and z follow σ √(τ) (1 + √3 τ s)/(1 + τ s)² driven by white noise (the handbook's v and w,
-    forward Euler at dt ≪ τ), so that each has the standard deviation σ."""
+    backward Euler), so that each has the standard deviation σ."""
     if t < 0.5 * dt:
         for i in range(5):
             p[FILTERS + i] = 0.0
@@ -101,10 +101,12 @@ def wind_velocity(t: float, dt: float, draws: np.ndarray, p: np.ndarray, out: np
         rate = 1.0 / tau
         at = FILTERS + 1 + 2 * (axis - 1)
         x1, x2 = p[at], p[at + 1]
-        # white noise of two-sided density σ²τ: the output variance σ²τ / τ = σ²
+        # white noise of two-sided density σ²τ: the output variance σ²τ / τ = σ²; backward Euler, stable however
+        # short τ = L/V is against dt
         eta = p[STD + axis] * math.sqrt(tau / dt) * draws[axis]
-        p[at] = x1 + dt * (-rate * x1 + eta)
-        p[at + 1] = x2 + dt * (-rate * x2 + x1)
+        x1 = (x1 + dt * eta) / (1.0 + dt * rate)
+        p[at] = x1
+        p[at + 1] = (x2 + dt * x1) / (1.0 + dt * rate)
         turbulence = (1.0 - math.sqrt(3.0)) * rate * rate * x2 + math.sqrt(3.0) * rate * x1
         out[axis] = p[MEAN + axis] + turbulence
     start, duration = p[GUST_START], p[GUST_DURATION]

@@ -86,29 +86,27 @@ class Fault:
 def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np.ndarray, times: np.ndarray,
                      shapes: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
     """Λ(t) (6) and the thrust offsets (6, N) from the fault table: kinds (n), masks and targets (n×6), times (n×3:
-    start, ramp, end) and shapes (n×3: value, amplitude, frequency)."""
+    start, ramp, end) and shapes (n×3: value, amplitude, frequency). A stuck rotor holds the value of the last
+    active `stuck` entry (stuck faults do not add up); biases add on top."""
     for i in range(ROTORS):
-        out[i] = 1.0
-        offset[i] = 0.0
-    for k in range(kinds.shape[0]):
-        start, ramp, end = times[k, 0], times[k, 1], times[k, 2]
-        if t < start or t >= end:
-            continue
-        kind = kinds[k]
-        for i in range(ROTORS):
-            if masks[k, i] == 0.0:
+        effectiveness, bias, held, stuck = 1.0, 0.0, 0.0, False
+        for k in range(kinds.shape[0]):
+            start, ramp, end = times[k, 0], times[k, 1], times[k, 2]
+            if masks[k, i] == 0.0 or t < start or t >= end:
                 continue
+            kind = kinds[k]
             if kind == 0:  # scale
                 progress = 1.0 if ramp <= 0.0 else min((t - start) / ramp, 1.0)
-                out[i] *= 1.0 - (1.0 - targets[k, i]) * progress
+                effectiveness *= 1.0 - (1.0 - targets[k, i]) * progress
             elif kind == 1:  # oscillate
                 level = targets[k, i] + shapes[k, 1] * math.sin(2.0 * math.pi * shapes[k, 2] * (t - start))
-                out[i] *= min(max(level, 0.0), 1.0)
+                effectiveness *= min(max(level, 0.0), 1.0)
             elif kind == 2:  # stuck
-                out[i] = 0.0
-                offset[i] += shapes[k, 0]
+                stuck, held = True, shapes[k, 0]
             else:  # bias
-                offset[i] += shapes[k, 0]
+                bias += shapes[k, 0]
+        out[i] = 0.0 if stuck else effectiveness
+        offset[i] = bias + held
 
 
 @njit(cache=True)

@@ -59,7 +59,7 @@ MODEL_ERROR = {
     "inertia_scale": Field("number", default=1.0, low=0.0, low_open=True, doc="believed / true inertia"),
     "tilt_error_deg": Field("number", default=0.0, low=-45.0, high=45.0, unit="deg", doc="believed − true tilt"),
     "arm_length_error": Field("number", default=0.0, low=-0.2, high=1.0, unit="m", doc="believed − true arm length"),
-    "center_of_mass_offset": Field("vector", default=(0.0, 0.0, 0.0), unit="m",
+    "center_of_mass_offset": Field("vector", default=(0.0, 0.0, 0.0), low=-0.5, high=0.5, unit="m",
                                    doc="the believed centre of mass, body frame, from the true one"),
 }
 INITIAL = {

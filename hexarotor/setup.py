@@ -4,7 +4,7 @@ import mujoco
 
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
 from hexarotor.model_error import believed_vehicle
-from hexarotor.plugins import BuildContext, options_for, plugin
+from hexarotor.plugins import BuildContext, OptionError, options_for, plugin
 from hexarotor.scenario import Scenario
 from hexarotor.schema import ScenarioError
 from hexarotor.simulation import InitialState, Simulation, SimulationSettings
@@ -28,6 +28,29 @@ def checked_vehicle(model: mujoco.MjModel, overrides: VehicleOverrides) -> Vehic
     return vehicle
 
 
+#: The [model_error] key behind each vehicle parameter of the believed vehicle.
+MODEL_ERROR_KEYS = {"tilt_deg": "tilt_error_deg", "arm_length": "arm_length_error", "mass": "mass_scale",
+                    "inertia": "inertia_scale"}
+
+
+def _believed(model: mujoco.MjModel, scenario: Scenario) -> VehicleProperties:
+    """The vehicle the plug-ins are built from, or a ScenarioError naming the [model_error] key that made it
+    impossible (refused by the model, or not fully actuated)."""
+    try:
+        vehicle = believed_vehicle(model, scenario.vehicle, scenario.model_error)
+        problem = None if scenario.model_error.exact else vehicle.actuation_problem()
+    except VehicleError as error:
+        key, problem = MODEL_ERROR_KEYS.get(error.key, ""), error.reason
+    else:
+        changed = [k for k, v in (("tilt_error_deg", scenario.model_error.tilt_error_deg),
+                                  ("arm_length_error", scenario.model_error.arm_length_error)) if v]
+        key = changed[0] if len(changed) == 1 else ""
+    if problem:
+        where = f"model_error.{key}" if key else "model_error"
+        raise ScenarioError(f"{scenario.source}: {where}: the believed vehicle: {problem}")
+    return vehicle
+
+
 def build_model_for(scenario: Scenario) -> mujoco.MjModel:
     """The scenario's vehicle, compiled, with its timestep and integrator. Raises ScenarioError (naming the
     scenario and the vehicle key) for a vehicle MuJoCo refuses or that is not fully actuated."""
@@ -46,11 +69,16 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
     """A fresh Simulation for one run of `scenario`, with its own model or `model` (one compiled by
     `build_model_for` for the same vehicle, timestep and integrator: flights may share it)."""
     model = build_model_for(scenario) if model is None else model
-    context = BuildContext(believed_vehicle(model, scenario.vehicle, scenario.model_error), 1.0 / scenario.control_rate)
-    controller = plugin("controller", scenario.controller).build(
-        options_for("controller", scenario.controller, scenario.controller_options), context)
-    allocator = plugin("allocation", scenario.allocation).build(
-        options_for("allocation", scenario.allocation, scenario.allocation_options), context)
+    context = BuildContext(_believed(model, scenario), 1.0 / scenario.control_rate)
+    try:
+        stage = "controller"
+        controller = plugin("controller", scenario.controller).build(
+            options_for("controller", scenario.controller, scenario.controller_options), context)
+        stage = "allocation"
+        allocator = plugin("allocation", scenario.allocation).build(
+            options_for("allocation", scenario.allocation, scenario.allocation_options), context)
+    except OptionError as error:
+        raise ScenarioError(f"{scenario.source}: {stage}.{error.key}: {error.reason}") from None
     return Simulation(
         model=model,
         controller=controller,

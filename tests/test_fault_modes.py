@@ -89,3 +89,12 @@ def test_a_rotor_stuck_at_zero_is_reported_lost() -> None:
 def test_bad_fault_keys_name_the_key(entry: str, message: str) -> None:
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
         scenario_from(f'duration = 3\n[reference]\ntype = "hover"\n[[faults]]\n{entry}\n')
+
+
+def test_overlapping_stuck_faults_hold_one_value_and_biases_add() -> None:
+    schedule = FaultSchedule.of([Fault((2,), (0.0,), 1.0, mode="stuck", value=3.0),
+                                 Fault((2,), (0.0,), 1.5, mode="stuck", value=3.0),
+                                 Fault((2,), (1.0,), 1.0, mode="bias", value=0.5),
+                                 Fault((2,), (1.0,), 1.0, mode="bias", value=0.25)])
+    effectiveness, offset = schedule.effectiveness_and_offset(2.0)
+    assert effectiveness[1] == 0.0 and offset[1] == 3.75  # 3 N stuck (not 6) plus 0.75 N of bias

@@ -38,6 +38,20 @@ def one_line_error(capsys: pytest.CaptureFixture, *args: str) -> str:
     ('"fo\\no" = 1\n', "fo\\no: unknown key"),
     ('[vehicle]\n"ma\\u001b[2Jss" = 1\n', "vehicle.ma\\x1b[2Jss: unknown key"),
     ("[reference]\n" * 0 + "a = " + "[" * 5000 + "]" * 5000 + "\n", "nested too deeply"),
+    # issue 9's keys (a second hostile check): a believed vehicle that cannot exist, time constants the control
+    # rate cannot resolve, weights that overflow the solver
+    ("[model_error]\nmass_scale = 1e-12\n", "model_error.mass_scale: the believed vehicle: must be a number ≥"),
+    ("[model_error]\ninertia_scale = 1e-12\n", "model_error.inertia_scale: the believed vehicle"),
+    ("[model_error]\ntilt_error_deg = 45\n", "model_error.tilt_error_deg: the believed vehicle: must be a number in"),
+    ("[vehicle]\ntilt_deg = 45\n[model_error]\ntilt_error_deg = -44.9\n",
+     "model_error.tilt_error_deg: the believed vehicle: the allocation matrix is badly conditioned"),
+    ("[vehicle]\narm_length = 0.1\n[model_error]\narm_length_error = -0.1\n", "model_error.arm_length_error"),
+    ("[model_error]\ncenter_of_mass_offset = [0, 0, 1e300]\n", "model_error.center_of_mass_offset[2]"),
+    ('[allocation]\ntype = "rls"\nforgetting_time = 1e-6\n', "allocation.forgetting_time: 1e-06 s is shorter"),
+    ('[allocation]\ntype = "rls"\nfilter_time = 1e-300\n', "allocation.filter_time"),
+    ('[allocation]\ntype = "fdi"\nfilter_time = 1e-6\n', "allocation.filter_time"),
+    ('[allocation]\ntype = "constrained"\nyaw_weight = 1e-200\n', "allocation.yaw_weight"),
+    ('[allocation]\ntype = "rls"\ninitial_covariance = 1e300\n', "allocation.initial_covariance"),
 ])
 def test_hostile_scenario_values(tmp_path: Path, capsys: pytest.CaptureFixture, extra: str, expected: str) -> None:
     text = (extra + HOVER) if extra.startswith(("faults =", '"fo', "a = ")) else (HOVER + extra)

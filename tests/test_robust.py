@@ -191,7 +191,8 @@ def test_the_recommended_configuration_keeps_the_thesis_benefit_on_circle_fault(
 
 def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nominal_allocation() -> None:
     allocator = robust(0.5, fallback_fraction=0.5, fallback_time=0.2)
-    normal, xi = random_wrench(), RNG.normal(size=6)
+    normal = B @ np.array([5.0, 4.5, 5.5, 5.2, 4.8, 5.1])  # thrusts well within 0-10 N
+    xi = np.array([0.1, -0.2, 0.3, 0.05, -0.1, 0.02])
     step(allocator, normal, xi)
     assert allocator.theta.any()
     beyond = np.linalg.solve(np.linalg.inv(B), np.array([12.0, 5, 5, 5, 5, 5]))  # rotor 1 asked for 12 N
