@@ -114,7 +114,7 @@ MUTANTS = (
            "true_state[9 + i] = qvel[3 + i]", "true_state[9 + i] = qvel[3 + (i + 1) % 3]",
            ("test_sensing.py",), "body rates read from the wrong qvel entries"),
     Mutant("ramp_ignored", "hexarotor/faults.py",
-           "out[i] *= 1.0 - (1.0 - targets[k, i]) * progress", "out[i] *= targets[k, i]",
+           "effectiveness *= 1.0 - (1.0 - targets[k, i]) * progress", "effectiveness *= targets[k, i]",
            ("test_faults.py",), "a ramped fault acts at once"),
     Mutant("drag_torque_dropped", "hexarotor/vehicle.py",
            "matrix[3:, column] = np.cross(position, force) + rotation @ actuator.gear[3:] * gain",
