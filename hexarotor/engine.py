@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+from hexarotor.disturbances import NoDisturbance
 from hexarotor.events import Event, EventRecord
 from hexarotor.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import SUMS, MetricsAccumulator, accumulate_batch, final_window, metric_columns
@@ -40,9 +41,10 @@ EVENTS = 28  # events the kernel wrote for the vehicle at this step
 SENSOR_BLOCK = 29  # (start, end) of the sensor model's parameters in work[v]
 SENSOR_KIND, FAULT_KIND = 31, 32
 ISOLATED = 33  # bit i: the allocator declares rotor i failed (its Λ̂ᵢ = 0)
-DISTURBANCE_BLOCK, DISTURBANCE_KIND, DISTURBANCE_DRAWS = 34, 36, 37  # block (start, end), kind, first draw
+DISTURBANCE_BLOCK, DISTURBANCE_KIND, DISTURBANCE_DRAWS = 34, 36, 37  # block (start, end), kind (−1: none), first draw
+OFFSETS = 38  # 1 when the vehicle's faults set thrust offsets (stuck, bias)
 ACTIVE_BASE = 1 << 24  # the step kernel returns events · ACTIVE_BASE + active vehicles
-INT_WIDTH = 38
+INT_WIDTH = 39
 
 # Event codes written by the kernel: (vehicle, step, code, rotor, value).
 EV_DIVERGED_ERROR, EV_DIVERGED_STATE, EV_SINGULAR, EV_SINGULAR_END = 0, 1, 2, 3
@@ -178,13 +180,16 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
 {fault_dispatch}
         for i in range(6):
             gain[v, ids[i], 0] = effectiveness[i]
-            bias[v, ids[i], 0] = offset[i]
-        p = r[iv[34]:iv[35]]
+        if iv[38]:
+            for i in range(6):
+                bias[v, ids[i], 0] = offset[i]
         kind = iv[36]
-        disturbance = r[scratch_at + 35:scratch_at + 41]
+        if kind >= 0:  # a vehicle without a disturbance keeps the zeros written at the start
+            p = r[iv[34]:iv[35]]
+            disturbance = r[scratch_at + 35:scratch_at + 41]
 {disturbance_dispatch}
-        for i in range(6):
-            xfrc[v, body, i] = disturbance[i]
+            for i in range(6):
+                xfrc[v, body, i] = disturbance[i]
         p = r[iv[18]:iv[19]]
         kind = iv[7]
         command = r[command_at:command_at + 6]
@@ -368,7 +373,8 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]):
         fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
                                  "{f}(t, p, effectiveness, offset)"),
         disturbance_dispatch=_dispatch([f"disturbance_{i}" for i in range(len(stages["disturbance"]))],
-                                       "{f}(t, dt, true_state, noise[v, slot, iv[37]:], p, disturbance)"),
+                                       "{f}(t, dt, true_state, noise[v, slot, iv[37]:], p, disturbance)",
+                                       indent="            "),
     )
     modules = sorted({module for kernels in stages.values() for names in kernels for module, _ in names})
     source += f"\n# sources: {_source_digest(modules)}\n"
@@ -492,7 +498,8 @@ class BatchFlight:
             iv[SENSOR_BLOCK:SENSOR_BLOCK + 2] = (m0, m1)
             iv[SENSOR_KIND], iv[FAULT_KIND] = kinds["sensors"][v], kinds["faults"][v]
             iv[DISTURBANCE_BLOCK:DISTURBANCE_BLOCK + 2] = (d0, d1)
-            iv[DISTURBANCE_KIND] = kinds["disturbance"][v]
+            iv[DISTURBANCE_KIND] = -1 if isinstance(s.disturbance, NoDisturbance) else kinds["disturbance"][v]
+            iv[OFFSETS] = int(s.faults.has_offsets)
             iv[DISTURBANCE_DRAWS] = s.sensors.draws
             iv[IDS:IDS + 6] = vehicle.actuator_ids
         self._initial_work = self.work.copy()
@@ -515,6 +522,15 @@ class BatchFlight:
         ], dtype=np.int64)
 
 
+    @property
+    def _offsets(self) -> bool:
+        return any(s.faults.has_offsets for s in self.simulations)
+
+    def _no_bias(self):
+        """A scratch stand-in for the actuator biases (written, never read) when no fault sets them."""
+        model = self.simulations[0].model
+        return np.zeros((len(self.simulations), model.nu, model.actuator_biasprm.shape[1]))
+
     def _bind(self) -> None:
         """The physics: one MjData for a batch of one (mujoco.batch's per-call copies of the state rows cost
         ≈3 µs a step, a third of the physics), else a mujoco.batch.Batch. Both are bit-identical to mj_step."""
@@ -526,7 +542,7 @@ class BatchFlight:
             self.qpos, self.qvel, self.ctrl = data.qpos[None], data.qvel[None], data.ctrl[None]
             self.act, self.xfrc = (data.act[None] if first.model.na else None), data.xfrc_applied[None]
             self.gain = first.model.actuator_gainprm[None]
-            self.bias = first.model.actuator_biasprm[None]
+            self.bias = first.model.actuator_biasprm[None] if self._offsets else self._no_bias()
             self.force = data.actuator_force[None]
             return
         self.data = None
@@ -535,7 +551,8 @@ class BatchFlight:
         self.act = self.batch.bind("act") if first.model.na else None
         self.xfrc = self.batch.bind("xfrc_applied")
         self.gain = self.batch.expand("actuator_gainprm")
-        self.bias = self.batch.expand("actuator_biasprm")
+        # Expanding a model field costs per-vehicle copies at every step: the biases only when a fault needs them.
+        self.bias = self.batch.expand("actuator_biasprm") if self._offsets else self._no_bias()
         self.force = self.batch.bind("actuator_force")
 
     def _physics_step(self, substeps: int) -> Callable[[], None]:

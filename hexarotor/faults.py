@@ -139,6 +139,11 @@ class FaultSchedule:
         shapes = np.array([(f.value, f.amplitude, f.frequency) for f in self.faults], dtype=np.float64).reshape(n, 3)
         object.__setattr__(self, "_table", (kinds, masks, targets, times, shapes))
 
+    @property
+    def has_offsets(self) -> bool:
+        """True when a fault adds thrust of its own (stuck, bias): the engine then writes the actuator biases."""
+        return any(f.mode in ("stuck", "bias") for f in self.faults)
+
     @classmethod
     def of(cls, faults: Sequence[Fault]) -> "FaultSchedule":
         """Schedule from a sequence of faults."""
