@@ -155,13 +155,18 @@ def _filters_resolved(v: Mapping[str, Any], context: BuildContext, keys: tuple[s
                                    f"({2.0 * context.control_period:g} s)")
 
 
+def _observed_vehicle(v: Mapping[str, Any], context: BuildContext) -> tuple:
+    """What an allocator that observes the wrench needs of the vehicle: B, the priority weights, the thrust range,
+    m, J, g and the motor lag."""
+    vehicle = context.vehicle
+    return (vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max, vehicle.mass,
+            vehicle.inertia, vehicle.gravity, vehicle.motor_time_constant)
+
+
 def _rls(v: Mapping[str, Any], context: BuildContext) -> RlsAllocator:
     _filters_resolved(v, context, ("filter_time", "forgetting_time"))
-    vehicle = context.vehicle
     settings = EstimatorSettings(v["filter_time"], v["forgetting_time"], v["initial_covariance"], v["warm_up"])
-    return RlsAllocator(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max,
-                        vehicle.mass, vehicle.inertia, vehicle.gravity, vehicle.motor_time_constant, settings,
-                        context.control_period)
+    return RlsAllocator(*_observed_vehicle(v, context), settings, context.control_period)
 
 
 register(Plugin(
@@ -182,10 +187,8 @@ register(Plugin(
 
 def _fdi(v: Mapping[str, Any], context: BuildContext) -> FdiAllocator:
     _filters_resolved(v, context, ("filter_time",))
-    vehicle = context.vehicle
     settings = DetectorSettings(v["threshold"], v["delay"], v["filter_time"], v["warm_up"], v["max_failures"])
-    return FdiAllocator(vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max,
-                        vehicle.mass, vehicle.inertia, vehicle.gravity, vehicle.motor_time_constant, settings)
+    return FdiAllocator(*_observed_vehicle(v, context), settings)
 
 
 register(Plugin(

@@ -245,8 +245,7 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
         if k % rows == 0 or k >= max_steps or t >= next_fault - 1e-12 or k % report_every == 0 or k % poll == 0:
             return k, -1
         result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, k % rows,
-                            noise,
-                            events)
+                            noise, events)
         if result != 1:
             return k, result
         for _ in range(substeps):
@@ -722,8 +721,7 @@ class BatchFlight:
                         for v in noisy:
                             noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
                     result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk,
-                                        slot,
-                                        noise, events)
+                                        slot, noise, events)
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
                 produced, active = divmod(result, ACTIVE_BASE)

@@ -16,19 +16,20 @@ import numpy as np
 from numba import njit
 
 from .base import KernelAllocator, StatelessAllocator
-from .constrained import ALLOCATION_PARAMETERS, THRUST_MAX, THRUST_MIN, allocation_parameters, constrained_thrust
+from .constrained import MATRIX, THRUST_MAX, THRUST_MIN, constrained_thrust
 from .wrench_observer import (
     CLOCK,
     MOTOR_FILTERED,
+    OBSERVER,
     OBSERVER_PARAMETERS,
     OBSERVER_STATE,
+    OWN,
     observe_wrench,
-    observer_parameters,
+    observing_row,
     remember_command,
 )
 
-OBSERVER = ALLOCATION_PARAMETERS
-THRESHOLD = OBSERVER + OBSERVER_PARAMETERS
+THRESHOLD = OWN
 DELAY, WARM_UP, MAX_FAILURES = THRESHOLD + 1, THRESHOLD + 2, THRESHOLD + 3
 PARAMETERS = THRESHOLD + 4
 TIMERS = OBSERVER_STATE
@@ -74,25 +75,25 @@ def fdi_kernel(
         declared += 1 if state[DECLARED + i] > 0.0 else 0
     if state[CLOCK] > p[WARM_UP] and declared < p[MAX_FAILURES]:
         thrust = state[MOTOR_FILTERED:MOTOR_FILTERED + 6]
+        residual = p[MATRIX:MATRIX + 6]  # e = y − B H[u], in the constrained allocation's scratch (free until it runs)
+        for r in range(6):
+            predicted = 0.0
+            for c in range(6):
+                predicted += p[6 * r + c] * thrust[c]
+            residual[r] = produced[r] - predicted
         best, best_fit, best_loss = -1, np.inf, 0.0
         for i in range(6):
             if state[DECLARED + i] > 0.0 or thrust[i] < JUDGED_THRUST:
                 continue
             column_norm, projection = 0.0, 0.0
             for r in range(6):
-                predicted = 0.0
-                for c in range(6):
-                    predicted += p[6 * r + c] * thrust[c]
                 column = p[6 * r + i] * thrust[i]
                 column_norm += column * column
-                projection += column * (produced[r] - predicted)
+                projection += column * residual[r]
             loss = -projection / column_norm
             fit = 0.0
             for r in range(6):
-                predicted = 0.0
-                for c in range(6):
-                    predicted += p[6 * r + c] * thrust[c]
-                misfit = produced[r] - predicted + loss * p[6 * r + i] * thrust[i]
+                misfit = residual[r] + loss * p[6 * r + i] * thrust[i]
                 fit += misfit * misfit
             if fit < best_fit:
                 best, best_fit, best_loss = i, fit, loss
@@ -121,9 +122,7 @@ class FdiAllocator(KernelAllocator, StatelessAllocator):
                  motor_time_constant: float, settings: DetectorSettings) -> None:
         StatelessAllocator.__init__(self, allocation_matrix)
         self.settings = settings
-        self._use(np.concatenate([
-            allocation_parameters(allocation_matrix, weights, thrust_min, thrust_max),
-            observer_parameters(mass, inertia, gravity, settings.filter_time, motor_time_constant),
-            [settings.threshold, settings.delay, settings.warm_up, float(settings.max_failures)],
-        ]), np.zeros(STATE))
+        own = [settings.threshold, settings.delay, settings.warm_up, float(settings.max_failures)]
+        self._use(observing_row(allocation_matrix, weights, thrust_min, thrust_max, mass, inertia, gravity,
+                                settings.filter_time, motor_time_constant, own), np.zeros(STATE))
         assert self._parameters.size == PARAMETERS

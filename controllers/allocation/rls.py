@@ -14,27 +14,21 @@ import numpy as np
 from numba import njit
 
 from .base import KernelAllocator, StatelessAllocator
-from .constrained import (
-    ALLOCATION_PARAMETERS,
-    MATRIX,
-    THRUST_MAX,
-    THRUST_MIN,
-    allocation_parameters,
-    constrained_thrust,
-)
+from .constrained import MATRIX, THRUST_MAX, THRUST_MIN, constrained_thrust
 from .wrench_observer import (
     CLOCK,
     MOTOR_FILTERED,
+    OBSERVER,
     OBSERVER_PARAMETERS,
     OBSERVER_STATE,
+    OWN,
     observe_wrench,
-    observer_parameters,
+    observing_row,
     remember_command,
 )
 
 # The parameter row: the constrained allocation's, the observer's, then these.
-OBSERVER = ALLOCATION_PARAMETERS
-GROWTH = OBSERVER + OBSERVER_PARAMETERS
+GROWTH = OWN
 INITIAL_COVARIANCE, MAX_TRACE, WARM_UP = GROWTH + 1, GROWTH + 2, GROWTH + 3
 PARAMETERS = GROWTH + 4
 # The state row: the observer's, then Λ̂ and P.
@@ -130,12 +124,9 @@ class RlsAllocator(KernelAllocator, StatelessAllocator):
                  motor_time_constant: float, settings: EstimatorSettings, dt: float) -> None:
         StatelessAllocator.__init__(self, allocation_matrix)
         self.settings = settings
-        # [constrained allocation row, observer block, e^(dt/T_f) (P grows by it: forgetting), P₀, trace cap 6P₀,
-        # warm-up (s)]
-        self._use(np.concatenate([
-            allocation_parameters(allocation_matrix, weights, thrust_min, thrust_max),
-            observer_parameters(mass, inertia, gravity, settings.filter_time, motor_time_constant),
-            [math.exp(dt / settings.forgetting_time), settings.initial_covariance, 6.0 * settings.initial_covariance,
-             settings.warm_up],
-        ]), np.zeros(STATE))
+        # own parameters: e^(dt/T_f) (P grows by it: forgetting), P₀, trace cap 6P₀, warm-up (s)
+        own = [math.exp(dt / settings.forgetting_time), settings.initial_covariance, 6.0 * settings.initial_covariance,
+               settings.warm_up]
+        self._use(observing_row(allocation_matrix, weights, thrust_min, thrust_max, mass, inertia, gravity,
+                                settings.filter_time, motor_time_constant, own), np.zeros(STATE))
         assert self._parameters.size == PARAMETERS

@@ -17,11 +17,16 @@ import numpy as np
 from numba import njit
 
 from ..kinematics import rotation_entries
+from .constrained import ALLOCATION_PARAMETERS, allocation_parameters
 
 OBSERVER_PARAMETERS = 13
 MASS, INERTIA, GRAVITY, FILTER_TIME, MOTOR_TIME = 0, 1, 10, 11, 12
 VELOCITY_FILTERED, RATE_FILTERED, MOTOR, MOTOR_FILTERED, COMMAND, CLOCK = 0, 3, 6, 12, 18, 24
 OBSERVER_STATE = 25
+#: An observing allocator's parameter row: the constrained allocation's, the observer block at OBSERVER, then its
+#: own parameters from OWN.
+OBSERVER = ALLOCATION_PARAMETERS
+OWN = OBSERVER + OBSERVER_PARAMETERS
 
 
 def observer_parameters(mass: float, inertia: np.ndarray, gravity: float, filter_time: float,
@@ -29,6 +34,15 @@ def observer_parameters(mass: float, inertia: np.ndarray, gravity: float, filter
     """The observer's parameter block: [m (kg), J (9, kg·m²), g (m/s²), τ (s), τ_m (s)]."""
     return np.array([mass, *np.asarray(inertia, dtype=np.float64).ravel(), gravity, filter_time,
                      motor_time_constant])
+
+
+def observing_row(allocation_matrix: np.ndarray, weights: np.ndarray, thrust_min: np.ndarray,
+                  thrust_max: np.ndarray, mass: float, inertia: np.ndarray, gravity: float, filter_time: float,
+                  motor_time_constant: float, own: list[float]) -> np.ndarray:
+    """[constrained allocation row (`allocation_parameters`), observer block, `own`]: the row of an allocator that
+    observes the wrench and then allocates within the limits (rls, fdi)."""
+    return np.concatenate([allocation_parameters(allocation_matrix, weights, thrust_min, thrust_max),
+                           observer_parameters(mass, inertia, gravity, filter_time, motor_time_constant), own])
 
 
 @njit(cache=True)
