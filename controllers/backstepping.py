@@ -21,6 +21,7 @@ from .kinematics import (
     euler_rate_entries,
     wrap_angle,
 )
+from .position_loop import INERTIA, K3, K4, position_loop
 
 
 def _as_gain(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
@@ -82,8 +83,9 @@ def attitude_virtual_control(
         u2_dot[i] = u[3 + i]
 
 
-# The controller's parameter row (BacksteppingController.kernel): m, J (row-major), K₁…K₄, g, Tᵀe_η flag.
-MASS, INERTIA, K1, K2, K3, K4, GRAVITY, TRANSPOSE_CROSS_TERM = 0, 1, 10, 13, 16, 19, 22, 23
+# The controller's parameter row (BacksteppingController.kernel): m, J (row-major), K₁…K₄, g (the position loop's
+# offsets), then the Tᵀe_η flag.
+TRANSPOSE_CROSS_TERM = 23
 PARAMETERS = 24
 
 
@@ -92,26 +94,11 @@ def backstepping_kernel(
     state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray, errors_out: np.ndarray,
 ) -> float:
-    """One control step: state (12), R body→world, reference (18), parameter row p → W_des (body frame), ξ, the
+    """One control step: state (12), R body→world, reference (33), parameter row p → W_des (body frame), ξ, the
     errors (layouts: controllers.state_layout); returns V₀. Gravity g (m/s²) acts along −z of the world. Reads p by
     index and keeps its temporaries in registers (array views cost ≈ 20 ns each here: more than the arithmetic).
     p[TRANSPOSE_CROSS_TERM] = 0 reproduces the thesis's erratum (T e_η instead of Tᵀe_η)."""
-    mass = p[MASS]
-    # Position loop: e_x, e₁ into the error row, then F_des in the world frame.
-    for i in range(3):
-        errors_out[i] = reference[i] - state[i]
-        errors_out[3 + i] = reference[3 + i] + p[K1 + i] * errors_out[i] - state[3 + i]
-    f_world = (
-        mass * reference[6] + mass * p[K1] * (reference[3] - state[3]) + errors_out[0] + p[K2] * errors_out[3],
-        mass * reference[7] + mass * p[K1 + 1] * (reference[4] - state[4]) + errors_out[1] + p[K2 + 1] * errors_out[4],
-        mass * reference[8] + mass * p[K1 + 2] * (reference[5] - state[5]) + errors_out[2] + p[K2 + 2] * errors_out[5]
-        + mass * p[GRAVITY],
-    )
-    for i in range(3):
-        wrench_out[i] = rotation[0, i] * f_world[0] + rotation[1, i] * f_world[1] + rotation[2, i] * f_world[2]
-        adaptation_signal_out[i] = (
-            rotation[0, i] * errors_out[3] + rotation[1, i] * errors_out[4] + rotation[2, i] * errors_out[5]
-        )
+    v0 = position_loop(state, rotation, reference, p, wrench_out, adaptation_signal_out, errors_out)
 
     # Attitude loop.
     sphi, cphi = math.sin(state[6]), math.cos(state[6])
@@ -147,11 +134,9 @@ def backstepping_kernel(
             + gyroscopic[i] + cross + p[K4 + i] * e_2
         )
 
-    # Baseline Lyapunov function V₀.
-    v0 = 0.0
+    # Baseline Lyapunov function V₀ = V_x + ½|e_η|² + ½e₂ᵀJe₂.
     for i in range(3):
         e_2j = j[3 * i] * errors_out[9] + j[3 * i + 1] * errors_out[10] + j[3 * i + 2] * errors_out[11]
-        v0 += 0.5 * errors_out[i] ** 2 + 0.5 * mass * errors_out[3 + i] ** 2
         v0 += 0.5 * errors_out[6 + i] ** 2 + 0.5 * errors_out[9 + i] * e_2j
     return v0
 
@@ -209,6 +194,6 @@ class BacksteppingController:
         adaptation_signal_out: np.ndarray,
         errors_out: np.ndarray,
     ) -> float:
-        """state (12), rotation R body→world (3×3), reference (18) → W_des (6), ξ (6), errors (12); returns V₀."""
+        """state (12), rotation R body→world (3×3), reference (33) → W_des (6), ξ (6), errors (12); returns V₀."""
         return backstepping_kernel(state, rotation, reference, self._parameters, wrench_out,
                                    adaptation_signal_out, errors_out)

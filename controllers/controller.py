@@ -9,7 +9,7 @@ class Controller(Protocol):
     """A control law for the fully actuated vehicle.
 
     W_des = [F; M]: body-frame force (N) and moment about the centre of mass (N·m). ξ: the adaptation signal
-    g(x)ᵀ∂V₀/∂x of the controller's own Lyapunov function V₀, which lets every allocator (the adaptive one
+    −g(x)ᵀ∂V₀/∂x of the controller's own Lyapunov function V₀, which lets every allocator (the adaptive one
     included) work with it unchanged. Layouts of state and reference: controllers.state_layout.
     """
 
@@ -26,4 +26,4 @@ class Controller(Protocol):
         adaptation_signal_out: np.ndarray,
         errors_out: np.ndarray,
     ) -> float:
-        """state (12), R body→world (3×3), reference (18) → W_des (6), ξ (6), errors; returns V₀."""
+        """state (12), R body→world (3×3), reference (33) → W_des (6), ξ (6), errors; returns V₀."""

@@ -3,10 +3,11 @@ flat float64 parameters (and, for an allocator, the initial state) it reads.
 
 Stage signatures (all arrays float64; p = the plug-in's parameter row, s = its state row):
 
-    controller:  f(measured[12], rotation[3, 3], reference[18], p, wrench_out[6], xi_out[6], errors_out) -> V₀
+    controller:  f(measured[12], rotation[3, 3], reference[33], p, wrench_out[6], xi_out[6], errors_out) -> V₀
     allocation:  f(wrench[6], xi[6], dt, p, s, effectiveness[6], measured[12], thrust_out[6], estimate_out[6]) -> None
                  energy(p, s, effectiveness[6]) -> (1/2δ) tr(Θ̃ᵀΛΘ̃) or 0, for the log's full Lyapunov function
-    reference:   f(t, p, out[9]) -> None          (value, rate, acceleration)
+    position reference:  f(t, p, out[9]) -> None       (value, rate, acceleration)
+    attitude reference:  f(t, p, out[24]) -> None      (η, η̇, η̈, then R (9), Ω, Ω̇: hexarotor.attitude_references)
 
 `effectiveness` is the true Λ: only an allocator that `knows_effectiveness` may read it in `f`; `energy` is the
 testbed's diagnostic and may always. `measured` is the state the controller sees (position m, world velocity m/s,

@@ -84,3 +84,57 @@ def wrap_angle(angle: float) -> float:
     """An angle (rad) wrapped to (−π, π]: the one wrapping of the project, for a number in a kernel and for arrays
     (it is a NumPy ufunc) in the metrics and the recording alike."""
     return angle - 2.0 * math.pi * math.ceil((angle - math.pi) / (2.0 * math.pi))
+
+
+#: |cos θ| is held at least this far from zero when a rotation is turned into Euler-angle rates (θ = ±90°).
+EULER_RATE_COS_FLOOR = 1e-9
+
+
+@njit(cache=True)
+def euler_from_rotation(r: np.ndarray, out: np.ndarray) -> None:
+    """ZYX Euler angles (φ, θ, ψ), θ in [−π/2, π/2], of R (9 entries, row-major, body to world)."""
+    out[0] = math.atan2(r[7], r[8])
+    out[1] = math.asin(min(1.0, max(-1.0, -r[6])))
+    out[2] = math.atan2(r[3], r[0])
+
+
+@njit(cache=True)
+def rotation_form_of_euler(out: np.ndarray) -> None:
+    """An attitude reference's rotation form from its Euler form: out[0:9] = (η, η̇, η̈) → out[9:18] = R(η)
+    (row-major), out[18:21] = Ω = W(η) η̇, out[21:24] = Ω̇ = Ẇ η̇ + W η̈ (body frame). Defined for every η."""
+    sphi, cphi = math.sin(out[0]), math.cos(out[0])
+    stheta, ctheta = math.sin(out[1]), math.cos(out[1])
+    r = rotation_entries(out[0], out[1], out[2])
+    w = body_rate_entries(sphi, cphi, stheta, ctheta)
+    w_dot = body_rate_derivative_entries(sphi, cphi, stheta, ctheta, out[3], out[4])
+    for i in range(9):
+        out[9 + i] = r[i]
+    for i in range(3):
+        rate = 0.0
+        acceleration = 0.0
+        for j in range(3):
+            rate += w[3 * i + j] * out[3 + j]
+            acceleration += w_dot[3 * i + j] * out[3 + j] + w[3 * i + j] * out[6 + j]
+        out[18 + i] = rate
+        out[21 + i] = acceleration
+
+
+@njit(cache=True)
+def euler_form_of_rotation(out: np.ndarray) -> None:
+    """An attitude reference's Euler form from its rotation form: out[9:24] = (R, Ω, Ω̇) → out[0:9] = (η, η̇, η̈)
+    with η̇ = T(η) Ω and η̈ = T(η)(Ω̇ − Ẇ η̇). Singular at θ = ±90°, where |cos θ| is held at
+    EULER_RATE_COS_FLOOR: the rates are then huge but finite (a controller on Euler angles cannot follow there)."""
+    euler_from_rotation(out[9:18], out[0:3])
+    sphi, cphi = math.sin(out[0]), math.cos(out[0])
+    stheta, ctheta = math.sin(out[1]), math.cos(out[1])
+    if abs(ctheta) < EULER_RATE_COS_FLOOR:
+        ctheta = EULER_RATE_COS_FLOOR
+    t = euler_rate_entries(sphi, cphi, ctheta, stheta / ctheta)
+    for i in range(3):
+        out[3 + i] = t[3 * i] * out[18] + t[3 * i + 1] * out[19] + t[3 * i + 2] * out[20]
+    w_dot = body_rate_derivative_entries(sphi, cphi, stheta, ctheta, out[3], out[4])
+    residual = (out[21] - (w_dot[0] * out[3] + w_dot[1] * out[4] + w_dot[2] * out[5]),
+                out[22] - (w_dot[3] * out[3] + w_dot[4] * out[4] + w_dot[5] * out[5]),
+                out[23] - (w_dot[6] * out[3] + w_dot[7] * out[4] + w_dot[8] * out[5]))
+    for i in range(3):
+        out[6 + i] = t[3 * i] * residual[0] + t[3 * i + 1] * residual[1] + t[3 * i + 2] * residual[2]

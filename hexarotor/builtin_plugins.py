@@ -8,6 +8,12 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from hexarotor.attitude_references import (
+    AxisRotation,
+    EulerAttitude,
+    rotation_from_euler_angles,
+    rotation_from_quaternion,
+)
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
 from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, ConstrainedOracleAllocator
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
@@ -15,6 +21,8 @@ from hexarotor.controllers.allocation.fdi import DetectorSettings, FdiAllocator
 from hexarotor.controllers.allocation.rls import EstimatorSettings, RlsAllocator
 from hexarotor.controllers.allocation.robust import RobustAdaptiveAllocator, RobustModifications
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
+from hexarotor.controllers.geometric import GeometricController
+from hexarotor.controllers.impedance import ImpedanceController, ImpedanceGains
 from hexarotor.disturbances import ConstantWrench, NoDisturbance, Wind
 from hexarotor.faults import Fault
 from hexarotor.plugins import BuildContext, OptionError, Plugin, register
@@ -38,16 +46,41 @@ def _backstepping(v: Mapping[str, Any], context: BuildContext) -> BacksteppingCo
                                   v["attitude_cross_term"] == "thesis", context.vehicle.gravity)
 
 
+GAINS = {
+    "k1": Field("vector", default=(2.0,) * 3, doc="position gain K₁ (1/s)", **GAIN),
+    "k2": Field("vector", default=(8.0,) * 3, doc="velocity-error gain K₂ (N·s/m)", **GAIN),
+    "k3": Field("vector", default=(6.0,) * 3, doc="attitude gain K₃ (1/s)", **GAIN),
+    "k4": Field("vector", default=(0.6,) * 3, doc="body-rate-error gain K₄ (N·m·s)", **GAIN),
+}
 register(Plugin(
     "controller", "backstepping", "the thesis's backstepping position and attitude controller (docs/equations.md)",
     _backstepping,
     {
-        "k1": Field("vector", default=(2.0,) * 3, doc="position gain K₁ (1/s)", **GAIN),
-        "k2": Field("vector", default=(8.0,) * 3, doc="velocity-error gain K₂ (N·s/m)", **GAIN),
-        "k3": Field("vector", default=(6.0,) * 3, doc="attitude gain K₃ (1/s)", **GAIN),
-        "k4": Field("vector", default=(0.6,) * 3, doc="body-rate-error gain K₄ (N·m·s)", **GAIN),
+        **GAINS,
         "attitude_cross_term": Field("string", default="transpose", choices=("transpose", "thesis"),
                                      doc='"thesis" reproduces the erratum T e_η instead of Tᵀe_η'),
+    },
+))
+register(Plugin(
+    "controller", "geometric",
+    "tracking on SE(3) with the rotation error e_R: no Euler angles, no singularity (docs/equations.md)",
+    lambda v, context: GeometricController(context.vehicle.mass, context.vehicle.inertia,
+                                           BacksteppingGains(v["k1"], v["k2"], v["k3"], v["k4"]),
+                                           context.vehicle.gravity),
+    GAINS,
+))
+register(Plugin(
+    "controller", "impedance",
+    "the thesis's first attempt (Appendix A.1): spatial impedance (PD) on SE(3), V̇ only negative semi-definite",
+    lambda v, context: ImpedanceController(context.vehicle.mass, context.vehicle.inertia,
+                                           ImpedanceGains(v["kp"], v["kd"], v["kr"], v["kw"]),
+                                           v["gravity_compensation"], context.vehicle.gravity),
+    {
+        "kp": Field("vector", default=(17.0,) * 3, doc="position stiffness K_p (N/m)", **GAIN),
+        "kd": Field("vector", default=(12.0,) * 3, doc="velocity damping K_d (N·s/m)", **GAIN),
+        "kr": Field("number", default=4.6, low=0.0, low_open=True, unit="N·m", doc="rotation stiffness K_R"),
+        "kw": Field("vector", default=(0.6,) * 3, doc="body-rate damping K_W (N·m·s)", **GAIN),
+        "gravity_compensation": Field("bool", default=True, doc="add m g e₃ to the force (γ = 1)"),
     },
 ))
 
@@ -251,21 +284,60 @@ register(Plugin(
     },
 ))
 
-# Attitude references (ZYX Euler) -----------------------------------------------------------------------------
+# Attitude references (ZYX Euler angles or rotations; each gives both forms) ----------------------------------
 
 register(Plugin(
-    "attitude", "constant", "a fixed attitude", lambda v, context: hover(_radians(v["value_deg"])),
+    "attitude", "constant", "a fixed attitude (ZYX Euler angles)",
+    lambda v, context: EulerAttitude(hover(_radians(v["value_deg"]))),
     {"value_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg")},
 ))
 register(Plugin(
     "attitude", "lissajous", "per axis sinusoid `offset + amplitude sin(2π frequency t + phase)`",
-    lambda v, context: Sinusoid(_radians(v["amplitude_deg"]), v["frequency"], _radians(v["phase_deg"]),
-                                _radians(v["offset_deg"])),
+    lambda v, context: EulerAttitude(Sinusoid(_radians(v["amplitude_deg"]), v["frequency"],
+                                              _radians(v["phase_deg"]), _radians(v["offset_deg"]))),
     {
         "amplitude_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
         "frequency": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, unit="Hz"),
         "phase_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
         "offset_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg"),
+    },
+))
+
+
+
+def _quaternion(v: Mapping[str, Any], context: BuildContext) -> AxisRotation:
+    try:
+        return AxisRotation(rotation_from_quaternion(v["quaternion"]))
+    except ValueError as error:
+        raise OptionError("quaternion", "must be non-zero (it is normalised)") from error
+
+
+def _rotation(v: Mapping[str, Any], context: BuildContext) -> AxisRotation:
+    if not any(v["axis"]):
+        raise OptionError("axis", "must be a non-zero vector")
+    if v["rate_deg"] == 0.0 and v["angle_deg"] != 0.0:
+        raise OptionError("rate_deg", "must be > 0 deg/s to turn by a non-zero angle_deg")
+    duration = abs(v["angle_deg"]) / v["rate_deg"] if v["angle_deg"] else 1.0
+    return AxisRotation(rotation_from_euler_angles(_radians(v["initial_deg"])), v["axis"],
+                        math.radians(v["angle_deg"]), v["start"], duration)
+
+
+register(Plugin(
+    "attitude", "quaternion", "a fixed attitude given as a unit quaternion (w, x, y, z), body to world",
+    _quaternion,
+    {"quaternion": Field("vector", default=(1.0, 0.0, 0.0, 0.0), length=4, doc="normalised here")},
+))
+register(Plugin(
+    "attitude", "rotation",
+    "from `initial_deg`, turn by `angle_deg` about the body axis `axis` at the mean rate `rate_deg` from `start` "
+    "(rate 1 − cos shaped: zero at both ends), then hold; 360 about (0, 1, 0) is a pitch flip",
+    _rotation,
+    {
+        "initial_deg": Field("vector", default=(0.0, 0.0, 0.0), unit="deg", doc="ZYX Euler angles of the start"),
+        "axis": Field("vector", default=(0.0, 1.0, 0.0), doc="body axis of the turn (normalised here)"),
+        "angle_deg": Field("number", default=360.0, unit="deg", doc="signed: right-handed about `axis`"),
+        "rate_deg": Field("number", default=360.0, low=0.0, unit="deg/s", doc="mean rate (the peak is twice it)"),
+        "start": Field("number", default=0.0, low=0.0, unit="s"),
     },
 ))
 

@@ -74,22 +74,21 @@ def _model(s):
 def _peak_wrench(simulation, duration: float) -> np.ndarray:
     """The feedforward wrench of the reference where it demands the most force: the controller's W_des at zero
     tracking error (the state on the reference), over PEAK_SAMPLES instants of the flight."""
-    from hexarotor.controllers.kinematics import body_rate_matrix, rotation_from_euler
+    from hexarotor.controllers.state_layout import REF_BODY_RATE, REF_ROTATION, REFERENCE_SIZE
 
     controller = simulation.controller.kernel()
     position, attitude = simulation.position_reference.kernel(), simulation.attitude_reference.kernel()
-    reference = np.zeros(18)
-    state, rotation, w = np.zeros(12), np.zeros((3, 3)), np.zeros((3, 3))
+    reference = np.zeros(REFERENCE_SIZE)
+    state = np.zeros(12)
     wrench, xi, errors = np.zeros(6), np.zeros(6), np.zeros(controller_errors(simulation))
     best, best_force = np.zeros(6), -1.0
     for t in np.linspace(0.0, duration, PEAK_SAMPLES):
         position.function(float(t), position.parameters, reference[0:9])
-        attitude.function(float(t), attitude.parameters, reference[9:18])
+        attitude.function(float(t), attitude.parameters, reference[9:REFERENCE_SIZE])
         state[0:6] = reference[0:6]
         state[6:9] = reference[9:12]
-        body_rate_matrix(reference[9:12], w)
-        state[9:12] = w @ reference[12:15]
-        rotation_from_euler(state[6:9], rotation)
+        state[9:12] = reference[REF_BODY_RATE]
+        rotation = reference[REF_ROTATION].reshape(3, 3)
         controller.function(state, rotation, reference, controller.parameters, wrench, xi, errors)
         force = float(np.linalg.norm(wrench[:3]))
         if force > best_force:

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
 ALLOCATORS = tuple(plugins("allocation"))
+CONTROLLERS = tuple(plugins("controller"))
 STOPPED = ("interrupted", "terminated")
 
 
@@ -48,16 +49,30 @@ def _progress(label: str):
     return report
 
 
+def _names(scenarios: list[Scenario]) -> list[str]:
+    """What each flight is called in tables and recordings: its allocation, prefixed by its controller when the
+    flights do not all share one."""
+    if len({s.controller for s in scenarios}) == 1:
+        return [s.allocation for s in scenarios]
+    return [f"{s.controller}-{s.allocation}" for s in scenarios]
+
+
 def _fly(scenarios: list[Scenario], recording: "Recording | None") -> tuple[list[RunResult], list[dict]]:
     """Fly the scenarios as one batch (one vehicle each, recording each into its subtree if asked); return their
     results and JSON summaries, in order."""
-    label = f"{scenarios[0].name} / {', '.join(s.allocation for s in scenarios)}"
+    names = _names(scenarios)
+    label = f"{scenarios[0].name} / {', '.join(names)}"
     progress = _progress(label)
     simulations = [build_simulation(scenario) for scenario in scenarios]
-    recorders = [recording.run(scenario.allocation, simulation.model, scenario.control_rate)
-                 for scenario, simulation in zip(scenarios, simulations, strict=True)] if recording else []
+    recorders = [recording.run(name, simulation.model, scenario.control_rate)
+                 for name, scenario, simulation in zip(names, scenarios, simulations, strict=True)] if recording else []
+    sinks = [[r] for r in recorders] or [[] for _ in scenarios]
+    results: list[RunResult | None] = [None] * len(simulations)
     try:
-        results = BatchFlight(simulations).run([[r] for r in recorders] or [[] for _ in scenarios], progress)
+        for members in _batches(simulations):
+            flown = BatchFlight([simulations[i] for i in members]).run([sinks[i] for i in members], progress)
+            for i, result in zip(members, flown, strict=True):
+                results[i] = result
     except BaseException as error:
         for recorder in recorders:
             recorder.fail(error)
@@ -106,8 +121,8 @@ TABLE_ROWS = (
 )
 
 
-def _table(summaries: list[dict]) -> str:
-    header = ["", *(s["allocation"] for s in summaries)]
+def _table(summaries: list[dict], names: list[str]) -> str:
+    header = ["", *names]
     rows = [header] + [[label, *(cell(s) for s in summaries)] for label, cell in TABLE_ROWS]
     widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
     lines = ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
@@ -126,11 +141,21 @@ def _events_text(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _batches(simulations: list) -> list[list[int]]:
+    """The flights' indices, one batch per log layout: controllers with other error columns cannot share one."""
+    groups: dict[tuple, list[int]] = {}
+    for i, simulation in enumerate(simulations):
+        groups.setdefault(tuple(simulation.controller.error_fields), []).append(i)
+    return list(groups.values())
+
+
 def _warm_up(scenarios: list[Scenario]) -> float:
-    """Compile (or load from the cache) the batch's step kernel by flying the same batch for two control steps, so
-    that the wall times reported afterwards are the flights' own. Returns seconds taken."""
+    """Compile (or load from the cache) the batches' step kernels by flying the same batches for two control steps,
+    so that the wall times reported afterwards are the flights' own. Returns seconds taken."""
     start = time.perf_counter()
-    BatchFlight([build_simulation(s.with_duration(2.0 / s.control_rate)) for s in scenarios]).run()
+    short = [build_simulation(s.with_duration(2.0 / s.control_rate)) for s in scenarios]
+    for members in _batches(short):
+        BatchFlight([short[i] for i in members]).run()
     return time.perf_counter() - start
 
 
@@ -180,27 +205,37 @@ def cmd_run(args: argparse.Namespace) -> int:
     # cost the user the run.
     with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
         (result,), (summary,) = _fly([scenario], recording)
-        written = _report(outputs, summary, scenario, _table([summary]), startup, _events_text(summary))
+        written = _report(outputs, summary, scenario, _table([summary], _names([scenario])), startup,
+                          _events_text(summary))
     return _exit_code([result]) or written
 
 
-def cmd_compare(args: argparse.Namespace) -> int:
-    names = [n.strip() for n in args.allocations.split(",") if n.strip()]
-    unknown = [n for n in names if n not in ALLOCATORS]
+def _listed(option: str, text: str, allowed: tuple[str, ...]) -> list[str]:
+    """A comma-separated list of plug-in names, each allowed and given once."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in allowed]
     repeated = sorted({n for n in names if names.count(n) > 1})
-    allowed = f"a comma-separated list of {', '.join(ALLOCATORS)}"
+    choices = f"a comma-separated list of {', '.join(allowed)}"
     if not names:
-        raise UsageError(f"--allocations: empty; give {allowed}")
+        raise UsageError(f"{option}: empty; give {choices}")
     if unknown or repeated:
         problem = f"unknown {', '.join(unknown)}" if unknown else f"{', '.join(repeated)} listed twice"
-        raise UsageError(f"--allocations: {problem} (allowed: {allowed})")
+        raise UsageError(f"{option}: {problem} (allowed: {choices})")
+    return names
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    allocations = _listed("--allocations", args.allocations, ALLOCATORS)
     scenario = _prepare(args)
-    variants = [scenario.with_allocation(name) for name in names]
+    controllers = _listed("--controllers", args.controllers, CONTROLLERS) if args.controllers else [
+        scenario.controller]
+    variants = [scenario.with_controller(c).with_allocation(a) for c in controllers for a in allocations]
+    names = _names(variants)
     outputs, startup = _flight_plan(args, variants, scenario.name + "-compare")
     with _recording(scenario, names, outputs) or nullcontext() as recording:
-        results, summaries = _fly(variants, recording)  # one batch: a vehicle per allocation, in lockstep
-        written = _report(outputs, {"scenario": scenario.name, "runs": summaries}, scenario, _table(summaries),
-                          startup, "")
+        results, summaries = _fly(variants, recording)  # one batch: a vehicle per variant, in lockstep
+        written = _report(outputs, {"scenario": scenario.name, "runs": summaries}, scenario,
+                          _table(summaries, names), startup, "")
     return _exit_code(results) or written
 
 
@@ -209,6 +244,9 @@ def _prepare(args: argparse.Namespace) -> Scenario:
     allocation = getattr(args, "allocation", None)
     if allocation is not None:
         scenario = scenario.with_allocation(allocation)
+    controller = getattr(args, "controller", None)
+    if controller is not None:
+        scenario = scenario.with_controller(controller)
     return scenario
 
 
@@ -349,6 +387,7 @@ def _parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="fly one scenario")
     run.add_argument("scenario", help="a scenario file or the name of a shipped scenario (see `hexarotor list`)")
     run.add_argument("--allocation", help=f"override the allocator ({', '.join(ALLOCATORS)})")
+    run.add_argument("--controller", help=f"override the controller ({', '.join(CONTROLLERS)})")
     run.add_argument("--duration", type=float, help="override the duration (s)")
     run.add_argument("--summary", help="where to write the JSON summary (default: a new folder under runs/)")
     _recording_options(run)
@@ -358,6 +397,8 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("scenario")
     compare.add_argument("--allocations", default="nominal,adaptive,oracle",
                          help="comma-separated allocators (" + ", ".join(ALLOCATORS) + ")")
+    compare.add_argument("--controllers", help="comma-separated controllers, each flown with every allocator ("
+                         + ", ".join(CONTROLLERS) + "; default: the scenario's)")
     compare.add_argument("--duration", type=float, help="override the duration (s)")
     compare.add_argument("--summary", help="where to write the JSON summaries (default: a new folder under runs/)")
     _recording_options(compare)

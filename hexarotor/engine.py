@@ -160,7 +160,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
             iv[5] = singular
             _event(events, iv, v, k, 2 if singular else 3, -1, r[state_at + 7])
         position_reference = r[reference_all:reference_all + 9]
-        attitude_reference = r[reference_all + 9:reference_all + 18]
+        attitude_reference = r[reference_all + 9:reference_all + 33]
         p = r[iv[12]:iv[13]]
         kind = iv[8]
 {position_dispatch}
@@ -361,7 +361,7 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]]):
         attitude_dispatch=_dispatch([f"attitude_{i}" for i in range(len(stages["attitude"]))],
                                     "{f}(t, p, attitude_reference)"),
         controller_dispatch=_dispatch([f"controller_{i}" for i in range(len(stages["controller"]))],
-                                      "v0 = {f}(measured, rotation, r[reference_all:reference_all + 18], p, wrench, "
+                                      "v0 = {f}(measured, rotation, r[reference_all:reference_all + 33], p, wrench, "
                                       "xi, errors)"),
         allocation_dispatch=_dispatch(
             allocation, "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate)"),
@@ -797,7 +797,8 @@ class BatchFlight:
                     stopped_before_control = True
                     flush(v)
                 elif code == EV_SINGULAR:
-                    emit(v, when, "euler_singularity", f"pitch {math.degrees(row[4]):.3f} deg: |cos θ| < 1e-3")
+                    emit(v, when, "euler_singularity",
+                         f"pitch {math.degrees(row[4]):.3f} deg: |cos θ| < {SINGULARITY_COS_THETA:g}")
                 elif code == EV_SINGULAR_END:
                     emit(v, when, "euler_singularity_end", f"pitch {math.degrees(row[4]):.3f} deg")
             controlled = not stopped_before_control and k < self.ints[v, STEPS_TOTAL]

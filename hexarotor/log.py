@@ -32,6 +32,9 @@ FIELDS: tuple[tuple[str, int], ...] = (
     ("reference_attitude", 3),
     ("reference_attitude_rate", 3),
     ("reference_attitude_acceleration", 3),
+    ("reference_rotation", 9),  # R_d, body to world, row-major (the attitude reference's rotation form)
+    ("reference_body_rate", 3),  # Ω_d, body, rad/s
+    ("reference_body_acceleration", 3),  # Ω̇_d, body, rad/s²
     *DEFAULT_ERROR_FIELDS,
     ("wrench_desired", 6),  # W_des = [F; M], N and N·m
     ("wrench_delivered", 6),  # B · delivered thrust

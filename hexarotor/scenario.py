@@ -114,6 +114,13 @@ class Scenario:
             raise ScenarioError(f"--allocation: unknown allocation {allocation!r} (allowed: {', '.join(allowed)})")
         return replace(self, allocation=allocation)
 
+    def with_controller(self, controller: str) -> "Scenario":
+        """The same scenario flown with another controller (with the [controller] keys the file gave for it)."""
+        allowed = plugins("controller")
+        if controller not in allowed:
+            raise ScenarioError(f"--controller: unknown controller {controller!r} (allowed: {', '.join(allowed)})")
+        return replace(self, controller=controller)
+
     def with_duration(self, duration: float) -> "Scenario":
         """The same scenario with another duration (s), at least one control period."""
         if not (math.isfinite(duration) and 0.0 < duration <= MAX_DURATION):

@@ -8,8 +8,9 @@ import math
 import numpy as np
 from numba import njit
 
-#: |cos θ| below this is reported as passing the Euler singularity (θ = ±90°).
-SINGULARITY_COS_THETA = 1e-3
+#: |cos θ| below this is reported as passing the Euler singularity (θ within 1.15° of ±90°, where T(η) amplifies
+#: by 1/|cos θ| > 50): wide enough that a flip at 720°/s shows it at 1 kHz.
+SINGULARITY_COS_THETA = 0.02
 
 
 @njit(cache=True)

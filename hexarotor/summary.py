@@ -8,7 +8,8 @@ from hexarotor.scenario import Scenario
 from hexarotor.simulation import RunResult
 
 #: 2: `allocation_settings` (the flown allocator's own keys) replaces `adaptation_gain`; `events_omitted` added.
-SCHEMA_VERSION = 2
+#: 3: `controller` and `controller_settings` (the flown controller and its keys) added.
+SCHEMA_VERSION = 3
 
 
 def _finite_or_none(value: object) -> object:
@@ -26,6 +27,8 @@ def run_summary(scenario: Scenario, result: RunResult) -> dict:
         "schema_version": SCHEMA_VERSION,
         "scenario": scenario.name,
         "scenario_file": str(scenario.path) if scenario.path else None,
+        "controller": scenario.controller,
+        "controller_settings": options_for("controller", scenario.controller, scenario.controller_options),
         "allocation": scenario.allocation,
         "allocation_settings": options_for("allocation", scenario.allocation, scenario.allocation_options),
         "seed": scenario.seed,

@@ -95,6 +95,42 @@ def test_compare_writes_one_summary_per_allocation(tmp_path: Path) -> None:
     assert all(SUMMARY_KEYS <= r.keys() for r in document["runs"])
 
 
+def test_compare_flies_every_controller_with_every_allocator(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "c.json"
+    assert main(["compare", "pitch_flip", "--duration", "4", "--controllers", "backstepping,geometric",
+                 "--allocations", "nominal,robust", "--summary", str(path), "--no-record"]) == 0
+    runs = json.loads(path.read_text())["runs"]
+    assert [(r["controller"], r["allocation"]) for r in runs] == [
+        ("backstepping", "nominal"), ("backstepping", "robust"), ("geometric", "nominal"), ("geometric", "robust")]
+    assert "backstepping-nominal" in capsys.readouterr().out
+    singular = [[e["kind"] for e in r["events"] if e["kind"] == "euler_singularity"] for r in runs]
+    assert singular[0] and singular[1]  # backstepping's vehicle passes pitch ±90° as it tumbles
+    assert runs[2]["controller_settings"] == {"k1": [2.0] * 3, "k2": [8.0] * 3, "k3": [6.0] * 3, "k4": [0.6] * 3}
+    assert main(["compare", "hover", "--controllers", "geometric,magic"]) == 2
+    assert main(["run", "hover", "--controller", "magic"]) == 2
+
+
+def test_every_shipped_scenario_flies_with_the_other_controllers() -> None:
+    """Each shipped scenario for 0.3 s with each controller: batched by vehicle (one kernel to compile each)."""
+    from hexarotor.engine import BatchFlight
+    from hexarotor.scenario import load_scenario, shipped_scenarios
+    from hexarotor.setup import build_model_for, build_simulation
+
+    groups: dict[tuple, list] = {}
+    for name in shipped_scenarios():
+        for controller in ("backstepping", "geometric", "impedance"):
+            scenario = load_scenario(name).with_controller(controller).with_duration(0.3)
+            groups.setdefault((scenario.vehicle, scenario.timestep, scenario.integrator, controller), []).append(
+                scenario)
+    flown = 0
+    for scenarios in groups.values():
+        model = build_model_for(scenarios[0])
+        results = BatchFlight([build_simulation(s, model) for s in scenarios]).run()
+        assert [r.status for r in results] == ["completed"] * len(scenarios), [s.name for s in scenarios]
+        flown += len(scenarios)
+    assert flown == 3 * len(shipped_scenarios())
+
+
 def test_model_json(capsys: pytest.CaptureFixture) -> None:
     assert main(["model", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

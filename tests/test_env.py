@@ -1,0 +1,164 @@
+"""The dm_env task: dm_env's own conformance tests, a scripted policy (backstepping + the adaptive law) that must
+reproduce `hexarotor run` to 1e-9, a random policy, hand-checked observations and rewards, and the episode sampler."""
+
+import math
+import unittest
+
+import numpy as np
+import pytest
+from conftest import KeepLog
+from dm_env import test_utils
+
+from hexarotor import env as hexarotor_env
+from hexarotor.controllers.kinematics import rotation_from_euler
+from hexarotor.scenario import load_scenario
+from hexarotor.schema import ScenarioError
+from hexarotor.setup import build_simulation
+from hexarotor.state import quaternion_from_euler
+
+
+class ThrustEnvironmentTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    def make_object_under_test(self):
+        return hexarotor_env.load("circle_fault", seed=1, duration=0.03, faults="allocators")
+
+
+class CorrectionEnvironmentTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    def make_object_under_test(self):
+        return hexarotor_env.load("circle_wind", action="correction", seed=2, duration=0.03, position_spread=0.2)
+
+
+def engine_log(scenario):
+    keep = KeepLog()
+    assert build_simulation(scenario).run([keep]).status == "completed"
+    return keep.log
+
+
+@pytest.fixture(scope="module")
+def circle_fault_run():
+    return engine_log(load_scenario("circle_fault"))
+
+
+def test_a_scripted_policy_reproduces_hexarotor_run(circle_fault_run) -> None:
+    """Backstepping and the adaptive law, run by the policy from the observations, through the thrust action:
+    the flight of `hexarotor run circle_fault` (30 s, a fault at 12 s, motor lag, limits) to 1e-9."""
+    environment = hexarotor_env.load("circle_fault", seed=0)
+    policy = build_simulation(load_scenario("circle_fault"))
+    controller, allocator = policy.controller.kernel(), policy.allocator.kernel()
+    theta = allocator.state.copy()
+    rotation, wrench, xi, errors = np.empty((3, 3)), np.empty(6), np.empty(6), np.empty(12)
+    thrust, estimate = np.empty(6), np.empty(6)
+    timestep = environment.reset()
+    positions = [timestep.observation["position"]]
+    while not timestep.last():
+        o = timestep.observation
+        measured = np.concatenate([o["position"], o["velocity"], o["attitude"], o["body_rates"]])
+        rotation_from_euler(measured[6:9], rotation)
+        controller.function(measured, rotation, o["reference"], controller.parameters, wrench, xi, errors)
+        allocator.function(wrench, xi, policy.control_period, allocator.parameters, theta, np.ones(6), measured,
+                           thrust, estimate)
+        timestep = environment.step(thrust)
+        positions.append(timestep.observation["position"])
+    flown = np.array(positions)
+    logged = circle_fault_run.position
+    assert flown.shape[0] == logged.shape[0] + 1  # the env also shows the state after the last step
+    np.testing.assert_allclose(flown[:-1], logged, rtol=0.0, atol=1e-9)
+    assert np.abs(logged[-1] - logged[12000]).max() > 0.1  # it flew the circle, through the fault
+
+
+def test_the_correction_action_with_zeros_is_the_scenario_s_own_flight(circle_fault_run) -> None:
+    environment = hexarotor_env.load("circle_fault", action="correction", seed=0)
+    timestep, positions = environment.reset(), []
+    while not timestep.last():
+        positions.append(timestep.observation["position"])
+        timestep = environment.step(np.zeros(6))
+    np.testing.assert_allclose(np.array(positions), circle_fault_run.position, rtol=0.0, atol=1e-9)
+
+
+def test_a_random_policy_runs_a_thousand_steps() -> None:
+    environment = hexarotor_env.load("circle_fault", seed=3, duration=0.4, faults="allocators",
+                                     position_spread=0.5, attitude_spread_deg=20.0)
+    spec = environment.action_spec()
+    rng = np.random.default_rng(0)
+    timestep, episodes = environment.reset(), 1
+    for _ in range(1000):
+        timestep = environment.step(rng.uniform(spec.minimum, spec.maximum))
+        assert np.isfinite(timestep.reward) and 0.0 < timestep.reward <= 1.0
+        if timestep.last():
+            timestep, episodes = environment.reset(), episodes + 1
+    assert episodes >= 2
+
+
+def test_observation_and_reward_at_a_known_state() -> None:
+    """`hover`'s set point is (1, 1, 2): placed 0.1 m off it and rolled by 0.2 rad, each factor of the reward is
+    1/2."""
+    environment = hexarotor_env.load("hover", seed=0, duration=1.0)
+    environment.reset()
+    physics, task = environment.physics, environment.task
+    with physics.reset_context():
+        physics.data.qpos[0:3] = (1.1, 1.0, 2.0)
+        physics.data.qpos[3:7] = quaternion_from_euler(np.array([0.2, 0.0, 0.0]))
+        physics.data.qvel[:] = (0.5, 0.0, 0.0, 0.0, 0.0, 0.3)
+    task._sense(physics)
+    observation = task.get_observation(physics)
+    np.testing.assert_allclose(observation["position"], (1.1, 1.0, 2.0), atol=1e-15)
+    np.testing.assert_allclose(observation["velocity"], (0.5, 0.0, 0.0), atol=1e-15)
+    np.testing.assert_allclose(observation["attitude"], (0.2, 0.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(observation["body_rates"], (0.0, 0.0, 0.3), atol=1e-15)
+    np.testing.assert_allclose(observation["quaternion"], (math.cos(0.1), math.sin(0.1), 0.0, 0.0), atol=1e-15)
+    np.testing.assert_allclose(observation["reference"][0:3], (1.0, 1.0, 2.0), atol=1e-15)
+    np.testing.assert_allclose(observation["reference"][18:27], np.eye(3).ravel(), atol=1e-15)
+    assert task.attitude_error(physics) == pytest.approx(0.2, abs=1e-12)
+    assert task.get_reward(physics) == pytest.approx(0.25, abs=1e-12)
+    physics.data.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+    assert task.get_reward(physics) == pytest.approx(0.5, abs=1e-12)
+    assert task.get_termination(physics) is None
+    physics.data.qpos[0:3] = (61.0, 1.0, 2.0)  # beyond the 50 m divergence limit
+    assert task.get_termination(physics) == 0.0
+    np.testing.assert_array_equal(physics.effectiveness(), 1.0)
+
+
+def test_episodes_sample_faults_reproducibly_from_the_seed() -> None:
+    def faults_seen(seed: int) -> list[tuple]:
+        environment = hexarotor_env.load("circle_fault", seed=seed, duration=0.01, faults="allocators")
+        seen = []
+        for _ in range(4):
+            environment.reset()
+            schedule = environment.task.faults
+            seen.append(tuple(np.round(schedule.kernel().parameters, 12)))
+        return seen
+
+    first = faults_seen(7)
+    assert first == faults_seen(7)
+    assert len(set(first)) == 4  # a new fault each episode
+    assert first != faults_seen(8)
+
+
+@pytest.mark.parametrize(("arguments", "key"), [
+    ({"action": "torque"}, "action"),
+    ({"position_spread": -1.0}, "position_spread"),
+    ({"attitude_spread_deg": float("nan")}, "attitude_spread_deg"),
+    ({"faults": 3}, "faults"),
+    ({"allocation": "magic"}, "allocation"),
+])
+def test_bad_arguments_are_one_line_errors(arguments: dict, key: str) -> None:
+    with pytest.raises(ScenarioError, match=key):
+        hexarotor_env.load("hover", **arguments)
+
+
+def test_gymnasium_through_shimmy() -> None:
+    """The README's example: the environment as a Gymnasium one, through shimmy's dm_control wrapper."""
+    from shimmy.dm_control_compatibility import DmControlCompatibilityV0
+
+    environment = DmControlCompatibilityV0(hexarotor_env.load("hover", seed=0, duration=0.05))
+    observation, _ = environment.reset(seed=0)
+    assert set(observation) == {"position", "velocity", "attitude", "body_rates", "quaternion", "rotor_thrusts",
+                                "reference"}
+    hover = np.full(6, 4.7947)
+    steps = 0
+    terminated = truncated = False
+    while not (terminated or truncated):
+        observation, reward, terminated, truncated, _ = environment.step(hover)
+        steps += 1
+    assert steps == 50 and truncated and not terminated
+    assert 0.0 < reward <= 1.0
+    assert environment.action_space.shape == (6,)
