@@ -21,7 +21,7 @@ from .kinematics import (
     euler_rate_entries,
     wrap_angle,
 )
-from .position_loop import INERTIA, K3, K4, position_loop
+from .position_loop import K3, K4, position_loop, rigid_body_terms
 
 
 def _as_gain(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
@@ -111,14 +111,7 @@ def backstepping_kernel(
     e_eta = (reference[9] - state[6], reference[10] - state[7], wrap_angle(reference[11] - state[8]))
     u = _virtual_control(sphi, cphi, stheta, ctheta, eta_dot, (reference[12], reference[13], reference[14]),
                          (reference[15], reference[16], reference[17]), e_eta, (p[K3], p[K3 + 1], p[K3 + 2]))
-    j = (p[INERTIA], p[INERTIA + 1], p[INERTIA + 2], p[INERTIA + 3], p[INERTIA + 4], p[INERTIA + 5],
-         p[INERTIA + 6], p[INERTIA + 7], p[INERTIA + 8])
-    j_omega = (j[0] * omega[0] + j[1] * omega[1] + j[2] * omega[2],
-               j[3] * omega[0] + j[4] * omega[1] + j[5] * omega[2],
-               j[6] * omega[0] + j[7] * omega[1] + j[8] * omega[2])
-    gyroscopic = (omega[1] * j_omega[2] - omega[2] * j_omega[1],
-                  omega[2] * j_omega[0] - omega[0] * j_omega[2],
-                  omega[0] * j_omega[1] - omega[1] * j_omega[0])
+    j, gyroscopic = rigid_body_terms(p, omega)
     transpose = p[TRANSPOSE_CROSS_TERM] > 0.5
     for i in range(3):
         e_2 = u[i] - omega[i]

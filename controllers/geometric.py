@@ -19,7 +19,7 @@ from numba import njit
 
 from .backstepping import BacksteppingGains, _as_gain
 from .kernel import KernelSpec
-from .position_loop import INERTIA, K3, K4, position_loop
+from .position_loop import K3, K4, position_loop, rigid_body_terms
 
 PARAMETERS = 23  # m, J (9), K₁…K₄ (3 each), g: the position loop's offsets
 
@@ -69,14 +69,7 @@ def geometric_kernel(
         -cross[1] + e[3] * od_dot[0] + e[4] * od_dot[1] + e[5] * od_dot[2] - p[K3 + 1] * e_r_dot[1],
         -cross[2] + e[6] * od_dot[0] + e[7] * od_dot[1] + e[8] * od_dot[2] - p[K3 + 2] * e_r_dot[2],
     )
-    j = (p[INERTIA], p[INERTIA + 1], p[INERTIA + 2], p[INERTIA + 3], p[INERTIA + 4], p[INERTIA + 5],
-         p[INERTIA + 6], p[INERTIA + 7], p[INERTIA + 8])
-    j_omega = (j[0] * omega[0] + j[1] * omega[1] + j[2] * omega[2],
-               j[3] * omega[0] + j[4] * omega[1] + j[5] * omega[2],
-               j[6] * omega[0] + j[7] * omega[1] + j[8] * omega[2])
-    gyroscopic = (omega[1] * j_omega[2] - omega[2] * j_omega[1],
-                  omega[2] * j_omega[0] - omega[0] * j_omega[2],
-                  omega[0] * j_omega[1] - omega[1] * j_omega[0])
+    j, gyroscopic = rigid_body_terms(p, omega)
     for i in range(3):
         e_2 = u2[i] - omega[i]
         errors_out[6 + i] = e_r[i]

@@ -1,9 +1,10 @@
-"""The position loop both controllers share (backstepping in the world frame; it has no attitude singularity):
+"""What the controllers share: the position loop (backstepping in the world frame; it has no attitude singularity),
 
     e_x = X_d − X,  u₁ = Ẋ_d + K₁e_x,  e₁ = u₁ − v,
     F_des = Rᵀ(m Ẍ_d + m K₁(Ẋ_d − v) + m g e₃ + e_x + K₂e₁)        (body frame, N),   ξ_F = Rᵀe₁,
 
-with V_x = ½|e_x|² + (m/2)|e₁|² and V̇_x = −e_xᵀK₁e_x − e₁ᵀK₂e₁ − ξ_Fᵀ(F − F_des) for a delivered force F.
+with V_x = ½|e_x|² + (m/2)|e₁|² and V̇_x = −e_xᵀK₁e_x − e₁ᵀK₂e₁ − ξ_Fᵀ(F − F_des) for a delivered force F; and
+the rigid body's J and gyroscopic term ω × Jω.
 """
 
 import numpy as np
@@ -36,3 +37,17 @@ def position_loop(state: np.ndarray, rotation: np.ndarray, reference: np.ndarray
         )
         v_x += 0.5 * errors_out[i] ** 2 + 0.5 * mass * errors_out[3 + i] ** 2
     return v_x
+
+
+@njit(cache=True, inline="always")
+def rigid_body_terms(p: np.ndarray, omega: tuple) -> tuple:
+    """(J as 9 row-major entries from p[INERTIA:], ω × Jω) for body rates ω (rad/s): kept in registers."""
+    j = (p[INERTIA], p[INERTIA + 1], p[INERTIA + 2], p[INERTIA + 3], p[INERTIA + 4], p[INERTIA + 5],
+         p[INERTIA + 6], p[INERTIA + 7], p[INERTIA + 8])
+    j_omega = (j[0] * omega[0] + j[1] * omega[1] + j[2] * omega[2],
+               j[3] * omega[0] + j[4] * omega[1] + j[5] * omega[2],
+               j[6] * omega[0] + j[7] * omega[1] + j[8] * omega[2])
+    gyroscopic = (omega[1] * j_omega[2] - omega[2] * j_omega[1],
+                  omega[2] * j_omega[0] - omega[0] * j_omega[2],
+                  omega[0] * j_omega[1] - omega[1] * j_omega[0])
+    return j, gyroscopic
