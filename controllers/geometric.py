@@ -9,7 +9,7 @@ Attitude, with E = RᵀR_d, the attitude error e_R = ½(R_dᵀR − RᵀR_d)^∨
 
 V₀ = ½|e_x|² + (m/2)|e₁|² + Ψ + ½e₂ᵀJe₂ with Ψ = ½ tr(I − R_dᵀR) ∈ [0, 2]; V̇₀ = −e_xᵀK₁e_x − e₁ᵀK₂e₁ − e_RᵀK₃e_R
 − e₂ᵀK₄e₂ − ξᵀ(W − W_des) with ξ = [Rᵀe₁; e₂], the same signal as backstepping's, so every allocator works with it.
-Level and near R = R_d, e_R ≈ −e_η and the law is backstepping's to first order.
+Near hover (level, at rest, a slow reference), e_R ≈ −e_η and the law is backstepping's to first order.
 """
 
 from dataclasses import dataclass, field
