@@ -47,10 +47,11 @@ class EulerAttitude:
 def rotation_from_quaternion(quaternion: tuple[float, float, float, float]) -> np.ndarray:
     """R (3×3, body to world) of a quaternion (w, x, y, z), normalised here; ValueError for a zero one."""
     q = np.asarray(quaternion, dtype=np.float64)
-    norm = float(np.linalg.norm(q))
-    if not (math.isfinite(norm) and norm > 1e-9):
+    scale = float(np.max(np.abs(q))) if q.size else 0.0
+    if not (math.isfinite(scale) and scale > 0.0) or float(np.linalg.norm(q / scale)) * scale <= 1e-9:
         raise ValueError(f"a quaternion must be finite and non-zero, got {tuple(quaternion)!r}")
-    w, x, y, z = q / norm
+    q = q / scale
+    w, x, y, z = q / float(np.linalg.norm(q))
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],

@@ -309,17 +309,25 @@ def _quaternion(v: Mapping[str, Any], context: BuildContext) -> AxisRotation:
     try:
         return AxisRotation(rotation_from_quaternion(v["quaternion"]))
     except ValueError as error:
-        raise OptionError("quaternion", "must be non-zero (it is normalised)") from error
+        raise OptionError("quaternion", "must be finite and non-zero (it is normalised)") from error
 
 
 def _rotation(v: Mapping[str, Any], context: BuildContext) -> AxisRotation:
-    if not any(v["axis"]):
-        raise OptionError("axis", "must be a non-zero vector")
-    if v["rate_deg"] == 0.0 and v["angle_deg"] != 0.0:
-        raise OptionError("rate_deg", "must be > 0 deg/s to turn by a non-zero angle_deg")
-    duration = abs(v["angle_deg"]) / v["rate_deg"] if v["angle_deg"] else 1.0
-    return AxisRotation(rotation_from_euler_angles(_radians(v["initial_deg"])), v["axis"],
-                        math.radians(v["angle_deg"]), v["start"], duration)
+    axis = [float(a) for a in v["axis"]]
+    scale = max(abs(a) for a in axis)
+    if not (math.isfinite(scale) and scale > 0.0) or math.hypot(*(a / scale for a in axis)) * scale < 1e-9:
+        raise OptionError("axis", "must be a finite vector of length at least 1e-9 (it is normalised)")
+    angle, rate = v["angle_deg"], v["rate_deg"]
+    if angle == 0.0:
+        duration = 1.0
+    else:
+        duration = abs(angle) / rate if rate > 0.0 else math.inf
+        if not (1e-9 <= duration <= MAX_DURATION):
+            raise OptionError("rate_deg", f"must turn the {abs(angle):g}° of angle_deg in 1e-9 to {MAX_DURATION:g} s "
+                                          f"(a rate > 0 deg/s), got {rate!r}")
+    scaled = tuple(a / scale for a in axis)
+    return AxisRotation(rotation_from_euler_angles(_radians(v["initial_deg"])), scaled, math.radians(angle),
+                        v["start"], duration)
 
 
 register(Plugin(

@@ -111,8 +111,8 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
             flown = scenario(campaign, spec, allocation)
             flights.append((spec, allocation, flown, build_simulation(flown, model=_model(flown))))
     groups: dict[tuple, list[int]] = {}
-    for i, (_, _, flown, _) in enumerate(flights):
-        groups.setdefault(_physics_key(flown), []).append(i)
+    for i, (_, _, flown, simulation) in enumerate(flights):  # one batch per model and per log layout
+        groups.setdefault((_physics_key(flown), simulation.layout.error_fields), []).append(i)
     results: list[Any] = [None] * len(flights)
     for members in groups.values():
         batch = BatchFlight([flights[i][3] for i in members], threads=1)

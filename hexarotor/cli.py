@@ -227,8 +227,8 @@ def _listed(option: str, text: str, allowed: tuple[str, ...]) -> list[str]:
 def cmd_compare(args: argparse.Namespace) -> int:
     allocations = _listed("--allocations", args.allocations, ALLOCATORS)
     scenario = _prepare(args)
-    controllers = _listed("--controllers", args.controllers, CONTROLLERS) if args.controllers else [
-        scenario.controller]
+    controllers = ([scenario.controller] if args.controllers is None
+                   else _listed("--controllers", args.controllers, CONTROLLERS))
     variants = [scenario.with_controller(c).with_allocation(a) for c in controllers for a in allocations]
     names = _names(variants)
     outputs, startup = _flight_plan(args, variants, scenario.name + "-compare")

@@ -608,6 +608,17 @@ class BatchFlight:
     def run(self, sinks: Sequence[Sequence] = (), progress: Callable[[float], None] | None = None) -> list:
         """Fly every vehicle to its end (or divergence, or a stop signal), streaming each one's log to its sinks.
         Returns one RunResult per vehicle, in order."""
+        model = self.simulations[0].model
+        gains, biases = model.actuator_gainprm.copy(), model.actuator_biasprm.copy()
+        try:
+            return self._fly(sinks, progress)
+        finally:
+            # A batch of one flies its faults through the model's own gains and biases. Other flights may share the
+            # model, and B is read from its gains: give it back as it was.
+            model.actuator_gainprm[:] = gains
+            model.actuator_biasprm[:] = biases
+
+    def _fly(self, sinks: Sequence[Sequence], progress: Callable[[float], None] | None) -> list:
         from hexarotor.simulation import RunResult  # the result type lives beside the vehicle's description
 
         simulations = self.simulations

@@ -13,7 +13,7 @@ schedule, the thrust range and the motor lag, stepped by `mj_step` exactly as `h
 import math
 import os
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import mujoco
@@ -197,7 +197,12 @@ class HexarotorTask(base.Task):
         """Fault, disturbance and thrusts for the control step now; the environment then runs the physics."""
         model, data = physics.model.ptr, physics.data.ptr
         t = self.step_count * self.dt
-        action = np.asarray(action, dtype=np.float64)
+        try:
+            action = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"action: must be 6 finite numbers (N), got {action!r}") from error
+        if action.shape != (6,) or not np.all(np.isfinite(action)):
+            raise ValueError(f"action: must be 6 finite numbers (N), got {action!r}")
         self._fault.function(t, self._fault_row, self.effectiveness, self.offset)
         model.actuator_gainprm[self.ids, 0] = self.effectiveness
         if self.faults.has_offsets:
@@ -307,16 +312,29 @@ def load(scenario: str | Scenario, action: str = "thrust", seed: int | None = No
     Scenario fields (e.g. duration=2.0, allocation="robust"). Episode length: the scenario's duration; one
     environment step: one control period."""
     if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
+        if not isinstance(scenario, (str, os.PathLike)):
+            raise ScenarioError(f"scenario: a shipped scenario's name, a file or a Scenario, got {scenario!r}")
+        scenario = load_scenario(str(scenario))
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                             or not 0 <= seed < 2**32):
+        raise ScenarioError(f"seed: must be None or an integer in [0, 2³²), got {seed!r}")
+    for name, value in (("position_spread", position_spread), ("attitude_spread_deg", attitude_spread_deg)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            raise ScenarioError(f"{name}: must be a number, got {value!r}")
+    known = {f.name for f in fields(Scenario)} - {"path", "text"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ScenarioError(f"{', '.join(unknown)}: not a scenario setting (allowed: {', '.join(sorted(known))})")
     if "allocation" in overrides:
         scenario = scenario.with_allocation(overrides.pop("allocation"))
     if "controller" in overrides:
         scenario = scenario.with_controller(overrides.pop("controller"))
     if "duration" in overrides:
-        scenario = scenario.with_duration(overrides.pop("duration"))
-    if overrides:
-        from dataclasses import replace
-
+        duration = overrides.pop("duration")
+        if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating, np.integer)):
+            raise ScenarioError(f"duration: must be a number of seconds, got {duration!r}")
+        scenario = scenario.with_duration(float(duration))
+    if overrides:  # other fields are taken as given: a Scenario's own types (see hexarotor.scenario.Scenario)
         scenario = replace(scenario, **overrides)
     if action not in ACTIONS:
         raise ScenarioError(f"action: must be one of {', '.join(ACTIONS)}, got {action!r}")

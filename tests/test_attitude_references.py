@@ -102,7 +102,24 @@ def test_a_quaternion_is_normalised_and_matches_the_euler_rotation() -> None:
     ('type = "rotation"\nrate_deg = 0.0', "rate_deg"),
     ('type = "rotation"\nrate_deg = -10.0', "rate_deg"),
     ('type = "rotation"\nangle_deg = nan', "angle_deg"),
+    ('type = "rotation"\naxis = [1e-300, 0.0, 0.0]', "axis"),
+    ('type = "rotation"\naxis = [5e-324, 0.0, 0.0]', "axis"),
+    ('type = "rotation"\nangle_deg = 1e12\nrate_deg = 1e-300', "rate_deg"),
+    ('type = "rotation"\nangle_deg = 1e-300\nrate_deg = 1e308', "rate_deg"),
+    ('type = "quaternion"\nquaternion = [1e308, 1e308, 0.0, 0.0]', None),
 ])
-def test_bad_rotation_keys_name_the_key(table: str, key: str) -> None:
+def test_bad_rotation_keys_name_the_key(table: str, key: str | None) -> None:
+    text = f'duration = 1.0\n[reference]\ntype = "hover"\n[attitude]\n{table}\n'
+    if key is None:  # huge but valid: normalised without overflow
+        out = both_forms(scenario_from(text).attitude_reference, 0.0)
+        np.testing.assert_allclose(out[9:18].reshape(3, 3), rotation_from_quaternion((1.0, 1.0, 0.0, 0.0)),
+                                   atol=1e-15)
+        return
     with pytest.raises(ScenarioError, match=key):
-        scenario_from(f'duration = 1.0\n[reference]\ntype = "hover"\n[attitude]\n{table}\n')
+        scenario_from(text)
+
+
+def test_a_huge_axis_is_normalised() -> None:
+    text = 'duration = 1.0\n[reference]\ntype = "hover"\n[attitude]\ntype = "rotation"\naxis = [1e308, 1e308, 0.0]\n'
+    assert scenario_from(text).attitude_reference.kernel().parameters[9:12] == pytest.approx(
+        [math.sqrt(0.5), math.sqrt(0.5), 0.0], abs=1e-15)

@@ -113,6 +113,37 @@ def test_replay_of_a_sampled_run_equals_its_campaign_row(tmp_path: Path) -> None
             assert metrics[name] == rows[name][row], name  # bit for bit
 
 
+def test_a_campaign_sweeping_the_controller_replays_run_for_run(tmp_path: Path) -> None:
+    """Backstepping and the geometric controller log different error columns, so they fly in separate batches; one
+    allocation means batches of one, which fly their faults through the shared model's gains. Every row must still
+    be its run's own flight (a model left with the last fault's gains once gave the next flights a wrong B)."""
+    text = CAMPAIGN.replace('allocations = ["nominal", "adaptive"]', 'allocations = ["adaptive"]').replace(
+        "runs = 6", "runs = 2") + '[[sweep]]\nkey = "controller.type"\nvalues = ["backstepping", "geometric"]\n'
+    rows = fly(write(tmp_path, text), tmp_path / "out")
+    campaign = load_campaign(str(tmp_path / "small.toml"))
+    assert rows["sweep.controller.type"] == ["backstepping", "geometric"] * 2
+    for index in range(4):
+        printed = tmp_path / f"run{index}.toml"
+        printed.write_text(scenario_text(campaign, index))
+        summary = tmp_path / f"run{index}.json"
+        assert main(["run", str(printed), "--summary", str(summary), "--no-record"]) in (0, 3)
+        flown = json.loads(summary.read_text())
+        assert flown["controller"] == rows["sweep.controller.type"][index]
+        assert flown["metrics"]["post_fault_position_rms_m"] == rows["post_fault_position_rms_m"][index]
+
+
+def test_a_flight_gives_the_model_back_as_it_was() -> None:
+    from hexarotor.scenario import load_scenario
+    from hexarotor.setup import build_model_for, build_simulation
+
+    scenario = load_scenario("stuck_rotor").with_duration(13.0)  # a stuck rotor: gains and biases both change
+    model = build_model_for(scenario)
+    gains, biases = model.actuator_gainprm.copy(), model.actuator_biasprm.copy()
+    build_simulation(scenario, model).run()
+    np.testing.assert_array_equal(model.actuator_gainprm, gains)
+    np.testing.assert_array_equal(model.actuator_biasprm, biases)
+
+
 def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> None:
     path = write(tmp_path)
     reference = fly(path, tmp_path / "one")

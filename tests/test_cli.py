@@ -107,6 +107,7 @@ def test_compare_flies_every_controller_with_every_allocator(tmp_path: Path, cap
     assert singular[0] and singular[1]  # backstepping's vehicle passes pitch ±90° as it tumbles
     assert runs[2]["controller_settings"] == {"k1": [2.0] * 3, "k2": [8.0] * 3, "k3": [6.0] * 3, "k4": [0.6] * 3}
     assert main(["compare", "hover", "--controllers", "geometric,magic"]) == 2
+    assert main(["compare", "hover", "--controllers", ""]) == 2
     assert main(["run", "hover", "--controller", "magic"]) == 2
 
 

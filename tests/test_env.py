@@ -139,10 +139,29 @@ def test_episodes_sample_faults_reproducibly_from_the_seed() -> None:
     ({"attitude_spread_deg": float("nan")}, "attitude_spread_deg"),
     ({"faults": 3}, "faults"),
     ({"allocation": "magic"}, "allocation"),
+    ({"seed": -1}, "seed"),
+    ({"seed": 1.5}, "seed"),
+    ({"position_spread": "a"}, "position_spread"),
+    ({"duration": "5"}, "duration"),
+    ({"foo": 1}, "foo"),
 ])
 def test_bad_arguments_are_one_line_errors(arguments: dict, key: str) -> None:
     with pytest.raises(ScenarioError, match=key):
         hexarotor_env.load("hover", **arguments)
+
+
+def test_a_scenario_that_is_not_a_name_is_a_clear_error() -> None:
+    with pytest.raises(ScenarioError, match="scenario"):
+        hexarotor_env.load(3)
+
+
+@pytest.mark.parametrize("action", [np.full(5, 4.0), np.full(7, 4.0), np.full((6, 1), 4.0), [4.0] * 5 + [np.nan],
+                                    [4.0] * 5 + [np.inf], "thrust", None])
+def test_an_action_must_be_six_finite_numbers(action) -> None:
+    environment = hexarotor_env.load("hover", seed=0, duration=0.05)
+    environment.reset()
+    with pytest.raises(ValueError, match="action: must be 6 finite numbers"):
+        environment.step(action)
 
 
 def test_gymnasium_through_shimmy() -> None:
