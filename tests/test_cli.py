@@ -112,24 +112,24 @@ def test_compare_flies_every_controller_with_every_allocator(tmp_path: Path, cap
 
 
 def test_every_shipped_scenario_flies_with_the_other_controllers() -> None:
-    """Each shipped scenario for 0.3 s with each controller: batched by vehicle (one kernel to compile each)."""
+    """Each shipped scenario for 0.3 s with the geometric and the impedance controller (backstepping flies them
+    elsewhere), batched by vehicle: they log the same error columns, so one kernel to compile per vehicle."""
     from hexarotor.engine import BatchFlight
     from hexarotor.scenario import load_scenario, shipped_scenarios
     from hexarotor.setup import build_model_for, build_simulation
 
     groups: dict[tuple, list] = {}
     for name in shipped_scenarios():
-        for controller in ("backstepping", "geometric", "impedance"):
+        for controller in ("geometric", "impedance"):
             scenario = load_scenario(name).with_controller(controller).with_duration(0.3)
-            groups.setdefault((scenario.vehicle, scenario.timestep, scenario.integrator, controller), []).append(
-                scenario)
+            groups.setdefault((scenario.vehicle, scenario.timestep, scenario.integrator), []).append(scenario)
     flown = 0
     for scenarios in groups.values():
         model = build_model_for(scenarios[0])
         results = BatchFlight([build_simulation(s, model) for s in scenarios]).run()
         assert [r.status for r in results] == ["completed"] * len(scenarios), [s.name for s in scenarios]
         flown += len(scenarios)
-    assert flown == 3 * len(shipped_scenarios())
+    assert flown == 2 * len(shipped_scenarios())
 
 
 def test_model_json(capsys: pytest.CaptureFixture) -> None:
