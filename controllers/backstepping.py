@@ -21,7 +21,7 @@ from .kinematics import (
     euler_rate_entries,
     wrap_angle,
 )
-from .position_loop import K3, K4, position_loop, rigid_body_terms
+from .position_loop import K3, K4, check_vehicle, position_loop, rigid_body_terms
 
 
 def _as_gain(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
@@ -154,11 +154,8 @@ class BacksteppingController:
         thesis_cross_term: bool = False,
         gravity: float = 9.81,
     ) -> None:
-        if not (np.isfinite(mass) and mass > 0.0):
-            raise ValueError(f"mass must be positive, got {mass!r}")
+        check_vehicle(mass, gravity)
         self.mass = float(mass)
-        if not (np.isfinite(gravity) and gravity >= 0.0):
-            raise ValueError(f"gravity must be a non-negative number (m/s²), got {gravity!r}")
         self.gravity = float(gravity)
         self.inertia = np.ascontiguousarray(inertia, dtype=np.float64).reshape(3, 3)
         self.gains = gains

@@ -19,7 +19,7 @@ from numba import njit
 
 from .backstepping import BacksteppingGains, _as_gain
 from .kernel import KernelSpec
-from .position_loop import K3, K4, position_loop, rigid_body_terms
+from .position_loop import K3, K4, check_vehicle, position_loop, rigid_body_terms
 
 PARAMETERS = 23  # m, J (9), K₁…K₄ (3 each), g: the position loop's offsets
 
@@ -100,19 +100,17 @@ class GeometricController:
                     ("angular_velocity_error", 3))
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.mass) and self.mass > 0.0):
-            raise ValueError(f"mass must be positive, got {self.mass!r}")
-        if not (np.isfinite(self.gravity) and self.gravity >= 0.0):
-            raise ValueError(f"gravity must be a non-negative number (m/s²), got {self.gravity!r}")
-
-    def parameters(self) -> np.ndarray:
-        """The parameter row `geometric_kernel` reads."""
+        check_vehicle(self.mass, self.gravity)
         g = self.gains
         row = np.concatenate([[self.mass], np.asarray(self.inertia, dtype=np.float64).ravel(),
                               _as_gain("k1", g.k1), _as_gain("k2", g.k2), _as_gain("k3", g.k3),
                               _as_gain("k4", g.k4), [self.gravity]])
         assert row.size == PARAMETERS
-        return row
+        object.__setattr__(self, "_parameters", row)
+
+    def parameters(self) -> np.ndarray:
+        """The parameter row `geometric_kernel` reads (a copy)."""
+        return self._parameters.copy()
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernel and this controller's parameter row."""
@@ -121,5 +119,5 @@ class GeometricController:
     def compute(self, state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, wrench_out: np.ndarray,
                 adaptation_signal_out: np.ndarray, errors_out: np.ndarray) -> float:
         """state (12), R body→world (3×3), reference (33) → W_des (6), ξ (6), errors (12); returns V₀."""
-        return geometric_kernel(state, rotation, reference, self.parameters(), wrench_out, adaptation_signal_out,
+        return geometric_kernel(state, rotation, reference, self._parameters, wrench_out, adaptation_signal_out,
                                 errors_out)

@@ -21,6 +21,7 @@ from numba import njit
 from .backstepping import _as_gain
 from .geometric import rotation_error
 from .kernel import KernelSpec
+from .position_loop import check_vehicle, force_and_signal_in_body
 
 # Parameter row: m, J (9), K_p (3), K_d (3), K_R, K_W (3), g, γ.
 MASS, INERTIA, STIFFNESS, DAMPING, ROTATION_STIFFNESS, RATE_DAMPING = 0, 1, 10, 13, 16, 17
@@ -42,12 +43,9 @@ def impedance_kernel(
     f_world = (p[STIFFNESS] * errors_out[0] + p[DAMPING] * errors_out[3],
                p[STIFFNESS + 1] * errors_out[1] + p[DAMPING + 1] * errors_out[4],
                p[STIFFNESS + 2] * errors_out[2] + p[DAMPING + 2] * errors_out[5] + p[COMPENSATION] * mass * p[GRAVITY])
+    force_and_signal_in_body(rotation, f_world, errors_out, wrench_out, adaptation_signal_out)
     v0 = -(1.0 - p[COMPENSATION]) * mass * p[GRAVITY] * errors_out[2]  # m g (z − z_d) without compensation
     for i in range(3):
-        wrench_out[i] = rotation[0, i] * f_world[0] + rotation[1, i] * f_world[1] + rotation[2, i] * f_world[2]
-        adaptation_signal_out[i] = (
-            rotation[0, i] * errors_out[3] + rotation[1, i] * errors_out[4] + rotation[2, i] * errors_out[5]
-        )
         v0 += 0.5 * p[STIFFNESS + i] * errors_out[i] ** 2 + 0.5 * mass * errors_out[3 + i] ** 2
     e, e_r, psi = rotation_error(rotation, reference[18:27])
     od = (reference[27], reference[28], reference[29])
@@ -94,19 +92,19 @@ class ImpedanceController:
                     ("angular_velocity_error", 3))
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.mass) and self.mass > 0.0):
-            raise ValueError(f"mass must be positive, got {self.mass!r}")
+        check_vehicle(self.mass, self.gravity)
         if not (np.isfinite(self.gains.kr) and self.gains.kr > 0.0):
             raise ValueError(f"kr must be positive and finite, got {self.gains.kr!r}")
-
-    def parameters(self) -> np.ndarray:
-        """The parameter row `impedance_kernel` reads."""
         g = self.gains
         row = np.concatenate([[self.mass], np.asarray(self.inertia, dtype=np.float64).ravel(), _as_gain("kp", g.kp),
                               _as_gain("kd", g.kd), [g.kr], _as_gain("kw", g.kw),
                               [self.gravity, 1.0 if self.gravity_compensation else 0.0]])
         assert row.size == PARAMETERS
-        return row
+        object.__setattr__(self, "_parameters", row)
+
+    def parameters(self) -> np.ndarray:
+        """The parameter row `impedance_kernel` reads (a copy)."""
+        return self._parameters.copy()
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernel and this controller's parameter row."""
@@ -115,5 +113,5 @@ class ImpedanceController:
     def compute(self, state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, wrench_out: np.ndarray,
                 adaptation_signal_out: np.ndarray, errors_out: np.ndarray) -> float:
         """state (12), R body→world (3×3), reference (33) → W_des (6), ξ (6), errors (12); returns V₀."""
-        return impedance_kernel(state, rotation, reference, self.parameters(), wrench_out, adaptation_signal_out,
+        return impedance_kernel(state, rotation, reference, self._parameters, wrench_out, adaptation_signal_out,
                                 errors_out)

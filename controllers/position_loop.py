@@ -29,14 +29,30 @@ def position_loop(state: np.ndarray, rotation: np.ndarray, reference: np.ndarray
         mass * reference[8] + mass * p[K1 + 2] * (reference[5] - state[5]) + errors_out[2] + p[K2 + 2] * errors_out[5]
         + mass * p[GRAVITY],
     )
+    force_and_signal_in_body(rotation, f_world, errors_out, wrench_out, adaptation_signal_out)
     v_x = 0.0
+    for i in range(3):
+        v_x += 0.5 * errors_out[i] ** 2 + 0.5 * mass * errors_out[3 + i] ** 2
+    return v_x
+
+
+@njit(cache=True, inline="always")
+def force_and_signal_in_body(rotation: np.ndarray, f_world: tuple, errors_out: np.ndarray, wrench_out: np.ndarray,
+                             adaptation_signal_out: np.ndarray) -> None:
+    """F_des = Rᵀ f_world (wrench_out[0:3]) and ξ_F = Rᵀ times the velocity error errors_out[3:6] (world)."""
     for i in range(3):
         wrench_out[i] = rotation[0, i] * f_world[0] + rotation[1, i] * f_world[1] + rotation[2, i] * f_world[2]
         adaptation_signal_out[i] = (
             rotation[0, i] * errors_out[3] + rotation[1, i] * errors_out[4] + rotation[2, i] * errors_out[5]
         )
-        v_x += 0.5 * errors_out[i] ** 2 + 0.5 * mass * errors_out[3 + i] ** 2
-    return v_x
+
+
+def check_vehicle(mass: float, gravity: float) -> None:
+    """ValueError unless m > 0 (kg) and g ≥ 0 (m/s²), both finite: what every controller is built from."""
+    if not (np.isfinite(mass) and mass > 0.0):
+        raise ValueError(f"mass must be positive, got {mass!r}")
+    if not (np.isfinite(gravity) and gravity >= 0.0):
+        raise ValueError(f"gravity must be a non-negative number (m/s²), got {gravity!r}")
 
 
 @njit(cache=True, inline="always")

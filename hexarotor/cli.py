@@ -145,7 +145,7 @@ def _batches(simulations: list) -> list[list[int]]:
     """The flights' indices, one batch per log layout: controllers with other error columns cannot share one."""
     groups: dict[tuple, list[int]] = {}
     for i, simulation in enumerate(simulations):
-        groups.setdefault(tuple(simulation.controller.error_fields), []).append(i)
+        groups.setdefault(simulation.layout.error_fields, []).append(i)
     return list(groups.values())
 
 

@@ -128,6 +128,7 @@ class HexarotorTask(base.Task):
         self.body = -1
         self.reference = np.zeros(REFERENCE_SIZE)
         self.measured = np.zeros(STATE_SIZE)
+        self.true_state = np.zeros(STATE_SIZE)  # sensed after each step (and at the start), read before the next
         self.thrust_command = np.zeros(6)
         self.step_count = 0
 
@@ -178,9 +179,10 @@ class HexarotorTask(base.Task):
     def _sense(self, physics: HexarotorPhysics) -> None:
         """The measured state and the references at the current control step."""
         t = self.step_count * self.dt
-        true_state = physics.state()
+        self.true_state = physics.state()
         sensors = self.simulation.sensors
-        self._kernels["sensors"].function(true_state, self._draws(sensors.draws), self._rows["sensors"], self.measured)
+        self._kernels["sensors"].function(self.true_state, self._draws(sensors.draws), self._rows["sensors"],
+                                          self.measured)
         self._kernels["position"].function(t, self._rows["position"], self.reference[0:9])
         self._kernels["attitude"].function(t, self._rows["attitude"], self.reference[9:REFERENCE_SIZE])
 
@@ -210,7 +212,7 @@ class HexarotorTask(base.Task):
         disturbance = self.simulation.disturbance
         if not isinstance(disturbance, NoDisturbance):
             wrench = np.zeros(6)
-            self._kernels["disturbance"].function(t, self.dt, physics.state(), self._draws(disturbance.draws),
+            self._kernels["disturbance"].function(t, self.dt, self.true_state, self._draws(disturbance.draws),
                                                   self._rows["disturbance"], wrench)
             data.xfrc_applied[self.body] = wrench
         if self.action == "correction":
