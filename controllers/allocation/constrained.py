@@ -6,7 +6,7 @@ with Λ̂ = 1 (`constrained`), the true Λ (`constrained_oracle`) or an estimato
 deliverable the answer is the exact inverse λ = Λ̂⁻¹B⁻¹W_des, whatever S; where it is not, the weights
 S = diag(1, 1, 1, s_rp, s_rp, s_yaw) set the priority: force first, then roll and pitch moment, and yaw given up
 first. s_rp = 4 /m weighs a moment error like the thrust error of one rotor at the 0.25 m arm; s_yaw = 0.4 /m makes a
-yaw error 100 times cheaper than that (docs/equations.md). A rotor with Λ̂ below EFFECTIVENESS_FLOOR is treated as
+yaw error 100 times cheaper than that (docs/equations.md). A rotor with Λ̂ below LOST_EFFECTIVENESS is treated as
 lost: its command is held at the limit nearest zero and the other five fly.
 """
 
@@ -17,7 +17,7 @@ from .base import KernelAllocator, ObservesEffectiveness, StatelessAllocator
 from .bounded_least_squares import FIXED, SCRATCH, bounded_least_squares
 
 #: Effectiveness below which a rotor counts as lost.
-EFFECTIVENESS_FLOOR = 1e-3
+LOST_EFFECTIVENESS = 1e-3
 # The allocation part of an allocator's parameter row (`allocation_parameters`), then its scratch.
 INVERSE, WEIGHTS, THRUST_MIN, THRUST_MAX = 36, 72, 78, 84
 MATRIX, TARGET, STATUS, SOLVER = 90, 126, 132, 138
@@ -43,7 +43,7 @@ def constrained_thrust(p: np.ndarray, estimate: np.ndarray, wrench_desired: np.n
     overwrites). Returns the solver's iterations (0: the exact inverse was within the limits)."""
     lost = False
     for i in range(6):
-        if estimate[i] < EFFECTIVENESS_FLOOR:
+        if estimate[i] < LOST_EFFECTIVENESS:
             lost = True
     if not lost:
         inside = True
@@ -65,7 +65,7 @@ def constrained_thrust(p: np.ndarray, estimate: np.ndarray, wrench_desired: np.n
             a[6 * r + c] = p[WEIGHTS + r] * p[6 * r + c] * estimate[c]
     for i in range(6):
         status[i] = 0.0
-        if estimate[i] < EFFECTIVENESS_FLOOR:
+        if estimate[i] < LOST_EFFECTIVENESS:
             status[i] = FIXED
             thrust_out[i] = min(max(0.0, p[THRUST_MIN + i]), p[THRUST_MAX + i])
     return bounded_least_squares(a, b, p[THRUST_MIN:THRUST_MIN + 6], p[THRUST_MAX:THRUST_MAX + 6], thrust_out,

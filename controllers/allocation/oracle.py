@@ -6,8 +6,8 @@ from numba import njit
 from ..kernel import KernelSpec
 from .base import ObservesEffectiveness, StatelessAllocator, no_energy
 
-#: Effectiveness below which a rotor is treated as this small (a lost rotor cannot be inverted).
-EFFECTIVENESS_FLOOR = 1e-6
+#: The smallest effectiveness the oracle divides by (a lost rotor cannot be inverted; its command becomes large).
+SMALLEST_DIVISOR = 1e-6
 
 
 @njit(cache=True)
@@ -19,7 +19,7 @@ def oracle_thrust(
         acc = 0.0
         for j in range(6):
             acc += allocation_inverse[i, j] * wrench_desired[j]
-        thrust_out[i] = acc / max(effectiveness[i], EFFECTIVENESS_FLOOR)
+        thrust_out[i] = acc / max(effectiveness[i], SMALLEST_DIVISOR)
 
 
 @njit(cache=True)
