@@ -477,8 +477,9 @@ def _stuck(v: Mapping[str, Any], context: BuildContext) -> Fault:
 register(Plugin(
     "fault", "stuck", "the rotors' thrust is frozen at `thrust` from `start` until `end`, whatever the command",
     _stuck,
-    {"rotors": ROTORS, "thrust": Field("number", low=0.0, unit="N", doc="the frozen thrust"), "start": START,
-     "end": END},
+    {"rotors": ROTORS,
+     "thrust": Field("number", low=0.0, unit="N", doc="the frozen thrust, within the rotor's range"),
+     "start": START, "end": END},
 ))
 
 
@@ -490,7 +491,9 @@ def _bias(v: Mapping[str, Any], context: BuildContext) -> Fault:
 register(Plugin(
     "fault", "bias", "an additive thrust error `offset` on the rotors from `start` until `end`",
     _bias,
-    {"rotors": ROTORS, "offset": Field("number", unit="N", doc="added to the delivered thrust (may be negative)"),
+    {"rotors": ROTORS,
+     "offset": Field("number", unit="N",
+                     doc="added to the delivered thrust (may be negative); the sum stays within the rotor's range"),
      "start": START, "end": END},
 ))
 
@@ -509,7 +512,7 @@ register(Plugin(
         "rotors": ROTORS,
         "effectiveness": EFFECTIVENESS,
         "amplitude": Field("number", low=0.0, high=1.0, doc="of Λ"),
-        "frequency": Field("number", low=0.0, low_open=True, unit="Hz"),
+        "frequency": Field("number", low=0.0, low_open=True, unit="Hz", doc="at most half the control rate"),
         "start": START,
         "end": END,
     },

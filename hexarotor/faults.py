@@ -7,6 +7,9 @@ forever, in one of four modes:
 - `stuck`: the thrust is frozen at `value` (N) whatever the command (Λᵢ = 0 and an offset of `value`);
 - `bias`: an additive thrust error of `value` (N) on top of the scaled thrust.
 
+MuJoCo's actuator `forcerange` keeps the delivered thrust, offsets included, within the rotor's range; a stuck
+value outside it is refused when the flight is built (`hexarotor.setup`).
+
 Overlapping faults multiply their Λ and add their offsets. Delivered thrust = Λᵢ · (the motor's thrust) + offsetᵢ,
 injected into MuJoCo through the actuator's gain and bias (`actuator_gainprm[i, 0]`, `actuator_biasprm[i, 0]`, per
 vehicle in a batch), which scale the thrust and drag torque together; the engine's kernel evaluates the table

@@ -162,9 +162,9 @@ def build_spec(overrides: VehicleOverrides = VehicleOverrides(), scene: Path = S
             gear[5] = -rotor_spin(i) * overrides.drag_coefficient
             actuator.gear = gear
         if overrides.max_thrust is not None:
-            actuator.ctrlrange = [0.0, overrides.max_thrust]
+            actuator.ctrlrange = actuator.forcerange = [0.0, overrides.max_thrust]
         if overrides.thrust_limits is not None:
-            actuator.ctrllimited = (
+            actuator.ctrllimited = actuator.forcelimited = (
                 mujoco.mjtLimited.mjLIMITED_TRUE if overrides.thrust_limits else mujoco.mjtLimited.mjLIMITED_FALSE
             )
         if overrides.motor_time_constant is not None:

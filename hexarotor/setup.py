@@ -51,6 +51,26 @@ def _believed(model: mujoco.MjModel, scenario: Scenario) -> VehicleProperties:
     return vehicle
 
 
+def _check_faults(model: mujoco.MjModel, scenario: Scenario) -> None:
+    """What a `[[faults]]` entry cannot ask of this vehicle and control rate: a rotor stuck at a thrust it cannot
+    deliver, or an oscillation faster than half the control rate (the fault is sampled once per control step and
+    would alias). ScenarioError naming the entry and the key."""
+    nyquist = 0.5 * scenario.control_rate
+    vehicle = None
+    for n, fault in enumerate(scenario.faults.faults, start=1):
+        if fault.mode == "oscillate" and fault.frequency > nyquist:
+            raise ScenarioError(f"{scenario.source}: faults[{n}].frequency: {fault.frequency:g} Hz is above half the "
+                                f"control rate ({nyquist:g} Hz; simulation.control_rate)")
+        if fault.mode != "stuck":
+            continue
+        vehicle = read_vehicle(model) if vehicle is None else vehicle
+        for rotor in fault.rotors:
+            low, high = vehicle.thrust_min[rotor - 1], vehicle.thrust_max[rotor - 1]
+            if not low <= fault.value <= high:
+                raise ScenarioError(f"{scenario.source}: faults[{n}].thrust: {fault.value:g} N is outside rotor "
+                                    f"{rotor}'s range {low:g} to {high:g} N (vehicle.max_thrust)")
+
+
 def build_model_for(scenario: Scenario) -> mujoco.MjModel:
     """The scenario's vehicle, compiled, with its timestep and integrator. Raises ScenarioError (naming the
     scenario and the vehicle key) for a vehicle MuJoCo refuses or that is not fully actuated."""
@@ -69,6 +89,7 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
     """A fresh Simulation for one run of `scenario`, with its own model or `model` (one compiled by
     `build_model_for` for the same vehicle, timestep and integrator: flights may share it)."""
     model = build_model_for(scenario) if model is None else model
+    _check_faults(model, scenario)
     context = BuildContext(_believed(model, scenario), 1.0 / scenario.control_rate)
     try:
         stage = "controller"

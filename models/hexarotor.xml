@@ -14,9 +14,10 @@
       <!-- Free flight: no collisions; visual geoms carry no mass (the inertial below is explicit). -->
       <geom contype="0" conaffinity="0" group="2" density="0"/>
       <site group="5"/>
-      <!-- Thrust actuator: first-order motor lag (exact discretisation), thrust in newtons, 0 to 10 N. -->
+      <!-- Thrust actuator: first-order motor lag (exact discretisation), thrust in newtons, 0 to 10 N (the command
+           by ctrlrange; the delivered thrust, a stuck or biased rotor's included, by forcerange). -->
       <general dyntype="filterexact" dynprm="0.02" actearly="true" gaintype="fixed" gainprm="1"
-               biastype="affine" biasprm="0 0 0" ctrlrange="0 10"/>
+               biastype="affine" biasprm="0 0 0" ctrlrange="0 10" forcerange="0 10"/>
       <default class="hub">
         <geom type="cylinder" size="0.08 0.025" rgba="0.25 0.25 0.28 1"/>
       </default>

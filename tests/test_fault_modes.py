@@ -61,6 +61,43 @@ def test_mujoco_applies_the_stuck_thrust_and_the_bias() -> None:
     assert "rotors 2: thrust stuck at 3 N" in messages and "rotors 5: thrust error of +1.5 N" in messages
 
 
+@pytest.mark.parametrize("max_thrust", [10.0, 7.0])
+def test_a_biased_rotor_delivers_no_more_than_its_range(max_thrust: float) -> None:
+    """A +8 N bias on a rotor at hover thrust (4.79 N) would be 12.8 N and a −6 N bias would pull: MuJoCo's
+    forcerange holds the delivered thrust at the maximum and at 0 N, and every rotor stays within its range."""
+    vehicle = "" if max_thrust == 10.0 else f"[vehicle]\nmax_thrust = {max_thrust}\n"
+    _, log = fly(f'{vehicle}[[faults]]\ntype = "bias"\nrotors = [1]\noffset = 8.0\nstart = 1.0\n'
+                 '[[faults]]\ntype = "bias"\nrotors = [4]\noffset = -6.0\nstart = 1.0\n', duration=1.2)
+    onset = (log.time >= 1.0) & (log.time < 1.02)  # before the motors have turned round
+    np.testing.assert_array_equal(log.thrust_delivered[onset, 0], max_thrust)
+    np.testing.assert_array_equal(log.thrust_delivered[onset, 3], 0.0)
+    assert log.thrust_delivered.min() >= 0.0 and log.thrust_delivered.max() <= max_thrust
+
+
+@pytest.mark.parametrize("thrust, limits, message", [
+    (10.5, "", "faults[1].thrust: 10.5 N is outside rotor 2's range 0 to 10 N"),
+    (7.0, "[vehicle]\nmax_thrust = 6.0\n", "faults[1].thrust: 7 N is outside rotor 2's range 0 to 6 N"),
+])
+def test_a_rotor_cannot_be_stuck_beyond_its_range(thrust: float, limits: str, message: str) -> None:
+    text = (f'duration = 1\n[reference]\ntype = "hover"\n{limits}[[faults]]\ntype = "stuck"\nrotors = [2]\n'
+            f"thrust = {thrust}\nstart = 0.5\n")
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        build_simulation(scenario_from(text))
+    ideal = text.replace(limits, "") + "[vehicle]\nthrust_limits = false\n"  # ideal actuators have no range
+    build_simulation(scenario_from(ideal))
+
+
+def test_an_oscillation_faster_than_half_the_control_rate_is_refused() -> None:
+    """The fault is sampled once per control step: at 200 Hz control, 100 Hz is the fastest it can represent."""
+    text = ('duration = 1\n[simulation]\ncontrol_rate = 200\ntimestep = 0.001\n[reference]\ntype = "hover"\n'
+            '[[faults]]\ntype = "oscillating"\nrotors = [1]\neffectiveness = 0.5\namplitude = 0.1\nstart = 0\n'
+            "frequency = {}\n")
+    with pytest.raises(ScenarioError, match=r"faults\[1\]\.frequency: 100\.5 Hz is above half the control rate "
+                                            r"\(100 Hz; simulation\.control_rate\)"):
+        build_simulation(scenario_from(text.format(100.5)))
+    build_simulation(scenario_from(text.format(100.0)))
+
+
 def test_mujoco_applies_the_oscillating_effectiveness() -> None:
     _, log = fly('[[faults]]\ntype = "oscillating"\nrotors = [1]\neffectiveness = 0.7\namplitude = 0.2\n'
                  'frequency = 2.0\nstart = 1.0\n')
