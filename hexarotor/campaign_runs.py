@@ -11,6 +11,7 @@ import numpy as np
 from hexarotor.campaign_file import ROTORS, Campaign, FaultDistribution
 from hexarotor.scenario import Scenario, parse_scenario
 from hexarotor.schema import MAX_INTEGER, ScenarioError, read_toml
+from hexarotor.setup import build_model_for, build_simulation
 from hexarotor.toml_text import dumps
 
 
@@ -137,14 +138,21 @@ def scenario(campaign: Campaign, spec: Run, allocation: str) -> Scenario:
 
 
 def check_runs(campaign: Campaign, where: str) -> None:
-    """Parse the first sample of every sweep cell with every allocation, and the extremes of the fault
-    distribution, so that a bad sweep value or fault range is a one-line error before any flight."""
+    """Parse and build the first sample of every sweep cell with every allocation, and the extremes of the fault
+    distribution, so that a bad sweep value (one the schema allows but the vehicle does not, such as a
+    [model_error] that leaves the believed vehicle unable to allocate) or fault range is a one-line error before
+    any flight."""
     cells = len(campaign.cells)
+    models: dict[tuple, Any] = {}
     for cell in range(cells):
         spec = run(campaign, cell)
         for allocation in campaign.allocations:
             try:
-                scenario(campaign, spec, allocation)
+                flown = scenario(campaign, spec, allocation)
+                key = (flown.vehicle, flown.timestep, flown.integrator)
+                if key not in models:
+                    models[key] = build_model_for(flown)
+                build_simulation(flown, models[key])
             except ScenarioError as error:
                 message = str(error).split(": ", 1)[-1]
                 axes = ", ".join(f"{k} = {v!r}" for k, v in spec.sweep)

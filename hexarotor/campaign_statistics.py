@@ -169,4 +169,5 @@ def statistics(table, allocations: list[str]) -> dict[str, Any]:
 
 
 def _plain(value: Any) -> Any:
-    return value.item() if hasattr(value, "item") else value
+    """A JSON-ready value: a numpy scalar as a Python number, a vector sweep value as a list."""
+    return value.tolist() if hasattr(value, "tolist") else value

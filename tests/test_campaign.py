@@ -270,6 +270,8 @@ def test_statistics_recompute_from_the_parquet_rows(tmp_path: Path) -> None:
     ("", "small.toml: sweep[1].key: list the allocations in `allocations` instead"),
     ("", "small.toml: run 1 (allocation.gain = -1.0, nominal): allocation.gain: -1.0 is out of range"),
     ("", "small.toml: allocations[1]: unknown allocation 'magic'"),
+    ("", "small.toml: run 1 (model_error.tilt_error_deg = 43.0, nominal): model_error.tilt_error_deg: the believed "
+         "vehicle: must be a number in [0, 90) deg, got 90.0"),
 ])
 def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, message: str | None,
                                                 capsys: pytest.CaptureFixture) -> None:
@@ -286,6 +288,8 @@ def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, mes
         text += '[[sweep]]\nkey = "allocation.type"\nvalues = ["oracle"]\n'
     elif message and "gain = -1.0" in message:
         text += '[[sweep]]\nkey = "allocation.gain"\nvalues = [0.1, -1.0]\n'
+    elif message and "tilt_error_deg" in message:  # in the schema's range, but no vehicle: found by building it
+        text += '[[sweep]]\nkey = "model_error.tilt_error_deg"\nvalues = [0.0, 43.0]\n'
     elif message and "magic" in message:
         text = text.replace('["nominal", "adaptive"]', '["nominal", "magic"]')
     else:
@@ -298,6 +302,17 @@ def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, mes
     assert main(["campaign", str(path), "--workers", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_a_campaign_sweeping_a_vector_key_reports_each_value(tmp_path: Path) -> None:
+    text = (CAMPAIGN + '[[sweep]]\nkey = "model_error.center_of_mass_offset"\n'
+            "values = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.01]]\n")
+    assert main(["campaign", str(write(tmp_path, text)), "--workers", "1", "--runs", "2",
+                 "--out", str(tmp_path / "out")]) == 0
+    cells = json.loads((tmp_path / "out" / "statistics.json").read_text())["cells"]
+    assert [c["sweep"] for c in cells] == [{"model_error.center_of_mass_offset": [0.0, 0.0, 0.0]},
+                                           {"model_error.center_of_mass_offset": [0.0, 0.0, 0.01]}]
+    assert "**model_error.center_of_mass_offset = [0.0, 0.0, 0.01]**" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_an_existing_folder_is_never_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
