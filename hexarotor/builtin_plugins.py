@@ -135,12 +135,12 @@ register(Plugin(
                                   doc="a rotor's row stops integrating while its command is held at a limit"),
         "fallback_fraction": Field("number", default=0.5, low=0.0, high=1.0, high_open=True,
                                    doc="once one rotor has been at a limit this fraction of the recent time, Θ̂ = 0 "
-                                       "and adaptation stops for good (the nominal allocation flies on); 0 = never"),
+                                       "and adaptation stops (the nominal allocation flies on); 0 = never"),
         "fallback_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
                                doc="the time constant of that recent fraction"),
-        "resume_fraction": Field("number", default=-1.0, low=-1.0, high=1.0,
-                                 doc="adapt again (from Θ̂ = 0) once every rotor's recent fraction is below this; "
-                                     "−1 = never"),
+        "resume_fraction": Field("number", default=0.02, low=-1.0, high=1.0,
+                                 doc="adapt again (from Θ̂ = 0) once every rotor's recent fraction is below this "
+                                     "(0.02: within its limits for the last 0.8 s); −1 = never"),
     },
 ))
 

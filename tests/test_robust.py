@@ -189,6 +189,21 @@ def test_the_recommended_configuration_keeps_the_thesis_benefit_on_circle_fault(
     assert rms["robust"] <= 0.1 * rms["nominal"]
 
 
+def test_a_start_up_saturation_does_not_cost_the_benefit(circle_fault_results) -> None:
+    """Started 5 cm further from the circle, four rotors are held at their limits for 0.15 s while the vehicle
+    catches up: the fallback trips in the start-up (t < 0.2 s). The recommended configuration adapts again once the
+    rotors are back within their limits (well before the fault at 12 s) and keeps the benefit (measured 9.5 mm
+    against 417 mm). With `resume_fraction = -1` it flew the whole run on the nominal allocation (417 mm)."""
+    text = load_scenario("circle_fault").text.replace('type = "adaptive"\ngain = 0.1', 'type = "robust"')
+    keep = KeepLog()
+    result = build_simulation(scenario_from(text + "\n[initial]\nposition = [-0.05, 0.0, 0.0]\n")).run([keep])
+    norm, time = keep.log.adaptation_norm, keep.log.time
+    assert norm[(time > 0.05) & (time < 0.2)].min() == 0.0  # fallen back in the start-up …
+    assert norm[(time > 11.0) & (time < 12.0)].min() > 0.0  # … adapting again before the fault
+    nominal = circle_fault_results["nominal"].metrics.to_json()["post_fault_position_rms_m"]
+    assert result.metrics.to_json()["post_fault_position_rms_m"] <= 0.1 * nominal
+
+
 def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nominal_allocation() -> None:
     allocator = robust(0.5, fallback_fraction=0.5, fallback_time=0.2)
     normal = B @ np.array([5.0, 4.5, 5.5, 5.2, 4.8, 5.1])  # thrusts well within 0-10 N

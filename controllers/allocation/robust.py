@@ -14,9 +14,10 @@ bounded when the proof's assumptions fail (noise, saturation, motor lag), each s
   command is at a thrust limit and the update would push it further out — the wrench it cannot deliver is not
   blamed on Θ̂.
 - Fallback: once one rotor has been at a limit for `fallback_fraction` of the recent time (an exponential average
-  with time constant `fallback_time`), the fault asks for more than that rotor has; Θ̂ is set to 0 and adaptation
-  stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable), for good or,
-  with `resume_fraction` ≥ 0, until every rotor's recent fraction has fallen below it (then from Θ̂ = 0).
+  with time constant `fallback_time`), the demand is more than that rotor has; Θ̂ is set to 0 and adaptation
+  stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable), until every
+  rotor's recent fraction has fallen below `resume_fraction` (then it adapts again from Θ̂ = 0), or for good when
+  `resume_fraction` < 0. Resuming matters because a start-up transient can hold rotors at their limits too.
 
 The gradient is never normalised: that would break the cancellation in V̇ (docs/equations.md).
 """
