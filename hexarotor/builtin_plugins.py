@@ -109,6 +109,9 @@ register(Plugin(
 ))
 
 def _robust(v: Mapping[str, Any], context: BuildContext) -> RobustAdaptiveAllocator:
+    if v["fallback_fraction"] > 0.0 and v["resume_fraction"] >= v["fallback_fraction"]:
+        raise OptionError("resume_fraction", f"{v['resume_fraction']!r} must be below fallback_fraction "
+                                             f"({v['fallback_fraction']!r}), or it resumes as soon as it falls back")
     modifications = RobustModifications(v["leakage"], v["e_modification"], v["projection_min_effectiveness"],
                                         v["dead_zone"], v["saturation_aware"], v["fallback_fraction"],
                                         v["fallback_time"], v["resume_fraction"])
@@ -512,7 +515,7 @@ register(Plugin(
         "rotors": ROTORS,
         "effectiveness": EFFECTIVENESS,
         "amplitude": Field("number", low=0.0, high=1.0, doc="of Λ"),
-        "frequency": Field("number", low=0.0, low_open=True, unit="Hz", doc="at most half the control rate"),
+        "frequency": Field("number", low=0.0, low_open=True, unit="Hz", doc="below half the control rate"),
         "start": START,
         "end": END,
     },

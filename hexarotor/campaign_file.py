@@ -222,6 +222,8 @@ def _sweep(check: Validator, entries: Any) -> tuple[SweepAxis, ...]:
             check.fail(f"{key}.key", "the campaign samples the faults and names the runs; sweep another key")
         if swept == "allocation.type" or swept == "allocation":
             check.fail(f"{key}.key", "list the allocations in `allocations` instead")
+        if swept == "simulation.seed":
+            check.fail(f"{key}.key", "the campaign seeds every sample from its own `seed`; change that instead")
         if swept in (axis.key for axis in axes):
             check.fail(f"{key}.key", f"{swept!r} is swept twice")
         values = entry["values"]
@@ -231,6 +233,9 @@ def _sweep(check: Validator, entries: Any) -> tuple[SweepAxis, ...]:
             problem = _scenario_value_problem(value)
             if problem:
                 check.fail(f"{key}.values[{i}]", problem)
+        if len({isinstance(value, list) for value in values}) > 1:  # one column per axis in the campaign's rows
+            check.fail(f"{key}.values", "mixes single values and lists; write every value the same way "
+                                        "(e.g. [2.0, 2.0, 2.0] for 2.0)")
         axes.append(SweepAxis(swept, tuple(values)))
     return tuple(axes)
 

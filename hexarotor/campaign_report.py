@@ -118,7 +118,8 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
                 axes[0, col].step(values, np.arange(1, values.size + 1) / max(total, 1), where="post", label=name)
         axes[0, col].set(xscale=log, xlabel="post-fault RMS [mm]", ylabel="fraction of flights (diverged: never)",
                          title=f"CDF, cell {cell}", ylim=(0, 1.02))
-        axes[0, col].legend()
+        if axes[0, col].get_legend_handles_labels()[0]:  # a cell in which no flight completed has no curve
+            axes[0, col].legend()
     figure.tight_layout()
     paths.append(folder / "post_fault_rms_cdf.png")
     figure.savefig(paths[-1], dpi=110)

@@ -154,6 +154,8 @@ def check_runs(campaign: Campaign, where: str) -> None:
                     models[key] = build_model_for(flown)
                 build_simulation(flown, models[key])
             except ScenarioError as error:
-                message = str(error).split(": ", 1)[-1]
+                message = str(error)  # named by where it was parsed, or by the run's name once built
+                for prefix in (f"{campaign.source} run {spec.index}: ", f"{campaign.name}-{spec.index:06d}: "):
+                    message = message.removeprefix(prefix)
                 axes = ", ".join(f"{k} = {v!r}" for k, v in spec.sweep)
                 raise ScenarioError(f"{where}: run {cell} ({axes or 'no sweep'}, {allocation}): {message}") from None

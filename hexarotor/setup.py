@@ -53,22 +53,22 @@ def _believed(model: mujoco.MjModel, scenario: Scenario) -> VehicleProperties:
 
 def _check_faults(model: mujoco.MjModel, scenario: Scenario) -> None:
     """What a `[[faults]]` entry cannot ask of this vehicle and control rate: a rotor stuck at a thrust it cannot
-    deliver, or an oscillation faster than half the control rate (the fault is sampled once per control step and
-    would alias). ScenarioError naming the entry and the key."""
+    deliver, or an oscillation not slower than half the control rate (the fault is sampled once per control step
+    and would alias). ScenarioError naming the entry and the key."""
     nyquist = 0.5 * scenario.control_rate
     vehicle = None
     for n, fault in enumerate(scenario.faults.faults, start=1):
-        if fault.mode == "oscillate" and fault.frequency > nyquist:
-            raise ScenarioError(f"{scenario.source}: faults[{n}].frequency: {fault.frequency:g} Hz is above half the "
-                                f"control rate ({nyquist:g} Hz; simulation.control_rate)")
+        if fault.mode == "oscillate" and fault.frequency >= nyquist:  # at half the rate, sin(πk) = 0 at every step
+            raise ScenarioError(f"{scenario.source}: faults[{n}].frequency: {fault.frequency!r} Hz is not below half "
+                                f"the control rate ({nyquist!r} Hz; simulation.control_rate)")
         if fault.mode != "stuck":
             continue
         vehicle = read_vehicle(model) if vehicle is None else vehicle
         for rotor in fault.rotors:
             low, high = vehicle.thrust_min[rotor - 1], vehicle.thrust_max[rotor - 1]
             if not low <= fault.value <= high:
-                raise ScenarioError(f"{scenario.source}: faults[{n}].thrust: {fault.value:g} N is outside rotor "
-                                    f"{rotor}'s range {low:g} to {high:g} N (vehicle.max_thrust)")
+                raise ScenarioError(f"{scenario.source}: faults[{n}].thrust: {fault.value!r} N is outside rotor "
+                                    f"{rotor}'s range {float(low)!r} to {float(high)!r} N (vehicle.max_thrust)")
 
 
 def build_model_for(scenario: Scenario) -> mujoco.MjModel:

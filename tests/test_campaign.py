@@ -272,6 +272,8 @@ def test_statistics_recompute_from_the_parquet_rows(tmp_path: Path) -> None:
     ("", "small.toml: allocations[1]: unknown allocation 'magic'"),
     ("", "small.toml: run 1 (model_error.tilt_error_deg = 43.0, nominal): model_error.tilt_error_deg: the believed "
          "vehicle: must be a number in [0, 90) deg, got 90.0"),
+    ("", "small.toml: sweep[1].values: mixes single values and lists; write every value the same way"),
+    ("", "small.toml: sweep[1].key: the campaign seeds every sample from its own `seed`; change that instead"),
 ])
 def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, message: str | None,
                                                 capsys: pytest.CaptureFixture) -> None:
@@ -284,12 +286,16 @@ def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, mes
         text += "colour = 1\n"
     elif message and message.endswith("base: "):
         text = text.replace('base = "base.toml"', 'base = "nowhere.toml"')
+    elif message and "seeds every sample" in message:
+        text += '[[sweep]]\nkey = "simulation.seed"\nvalues = [1, 2]\n'
     elif message and "sweep[1].key" in message:
         text += '[[sweep]]\nkey = "allocation.type"\nvalues = ["oracle"]\n'
     elif message and "gain = -1.0" in message:
         text += '[[sweep]]\nkey = "allocation.gain"\nvalues = [0.1, -1.0]\n'
     elif message and "tilt_error_deg" in message:  # in the schema's range, but no vehicle: found by building it
         text += '[[sweep]]\nkey = "model_error.tilt_error_deg"\nvalues = [0.0, 43.0]\n'
+    elif message and "mixes single values" in message:  # the schema takes both, the rows' columns cannot
+        text += '[[sweep]]\nkey = "controller.k1"\nvalues = [2.0, [2.0, 2.0, 3.0]]\n'
     elif message and "magic" in message:
         text = text.replace('["nominal", "adaptive"]', '["nominal", "magic"]')
     else:
@@ -441,6 +447,13 @@ def test_hostile_cases_found_by_a_second_reading(tmp_path: Path, capsys: pytest.
         assert main(["campaign", str(bad), "--workers", "1"]) == 2
         err = capsys.readouterr().err
         assert expected in err and err.count("\n") == 1, err
+    # A file name holding ": " is named whole, and the run's own name does not leak into the message.
+    colon = tmp_path / "x: y.toml"
+    colon.write_text(CAMPAIGN + '[[sweep]]\nkey = "model_error.tilt_error_deg"\nvalues = [43.0]\n')
+    assert main(["campaign", str(colon), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"{colon}: run 0 (model_error.tilt_error_deg = 43.0, nominal): model_error.tilt_error_deg: " in err
+    assert "y-000000" not in err, err
     (tmp_path / "late" / "manifest.json").write_text("[]")
     assert main(["campaign", str(path), "--resume", str(tmp_path / "late")]) == 2
     assert "not a campaign manifest" in capsys.readouterr().err

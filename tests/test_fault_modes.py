@@ -75,8 +75,8 @@ def test_a_biased_rotor_delivers_no_more_than_its_range(max_thrust: float) -> No
 
 
 @pytest.mark.parametrize("thrust, limits, message", [
-    (10.5, "", "faults[1].thrust: 10.5 N is outside rotor 2's range 0 to 10 N"),
-    (7.0, "[vehicle]\nmax_thrust = 6.0\n", "faults[1].thrust: 7 N is outside rotor 2's range 0 to 6 N"),
+    (10.000001, "", "faults[1].thrust: 10.000001 N is outside rotor 2's range 0.0 to 10.0 N"),
+    (7.0, "[vehicle]\nmax_thrust = 6.0\n", "faults[1].thrust: 7.0 N is outside rotor 2's range 0.0 to 6.0 N"),
 ])
 def test_a_rotor_cannot_be_stuck_beyond_its_range(thrust: float, limits: str, message: str) -> None:
     text = (f'duration = 1\n[reference]\ntype = "hover"\n{limits}[[faults]]\ntype = "stuck"\nrotors = [2]\n'
@@ -87,15 +87,17 @@ def test_a_rotor_cannot_be_stuck_beyond_its_range(thrust: float, limits: str, me
     build_simulation(scenario_from(ideal))
 
 
-def test_an_oscillation_faster_than_half_the_control_rate_is_refused() -> None:
-    """The fault is sampled once per control step: at 200 Hz control, 100 Hz is the fastest it can represent."""
+def test_an_oscillation_not_slower_than_half_the_control_rate_is_refused() -> None:
+    """The fault is sampled once per control step: at 200 Hz control, 100 Hz would be sin(πk) = 0 at every step
+    (the oscillation vanishes) and anything faster aliases."""
     text = ('duration = 1\n[simulation]\ncontrol_rate = 200\ntimestep = 0.001\n[reference]\ntype = "hover"\n'
             '[[faults]]\ntype = "oscillating"\nrotors = [1]\neffectiveness = 0.5\namplitude = 0.1\nstart = 0\n'
             "frequency = {}\n")
-    with pytest.raises(ScenarioError, match=r"faults\[1\]\.frequency: 100\.5 Hz is above half the control rate "
-                                            r"\(100 Hz; simulation\.control_rate\)"):
-        build_simulation(scenario_from(text.format(100.5)))
-    build_simulation(scenario_from(text.format(100.0)))
+    for frequency in (100.5, 100.0):
+        with pytest.raises(ScenarioError, match=rf"faults\[1\]\.frequency: {frequency} Hz is not below half the "
+                                                r"control rate \(100\.0 Hz; simulation\.control_rate\)"):
+            build_simulation(scenario_from(text.format(frequency)))
+    build_simulation(scenario_from(text.format(99.9)))
 
 
 def test_mujoco_applies_the_oscillating_effectiveness() -> None:

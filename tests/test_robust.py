@@ -15,6 +15,7 @@ from hexarotor.controllers.allocation.robust import (
 )
 from hexarotor.model import build_model
 from hexarotor.scenario import load_scenario
+from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
 from hexarotor.vehicle import read_vehicle
 
@@ -236,6 +237,15 @@ def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nomi
         step(resuming, normal, np.zeros(6))
     step(resuming, normal, xi)
     assert resuming.theta.any()  # every rotor has long been within its limits: it adapts again
+
+
+@pytest.mark.parametrize("resume", ["0.5", "0.6", "1.0"])
+def test_a_resume_fraction_not_below_the_fallback_fraction_is_refused(resume: str) -> None:
+    text = f'duration = 1\n[reference]\ntype = "hover"\n[allocation]\ntype = "robust"\nresume_fraction = {resume}\n'
+    with pytest.raises(ScenarioError, match=rf"allocation\.resume_fraction: {resume} must be below "
+                                            r"fallback_fraction \(0\.5\)"):
+        build_simulation(scenario_from(text))
+    build_simulation(scenario_from(text + "fallback_fraction = 0.0\n"))  # no fallback: nothing to resume
 
 
 def test_on_a_total_loss_the_fallback_keeps_what_the_nominal_allocation_survives() -> None:
