@@ -1,7 +1,10 @@
 """Tracking and actuation metrics, accumulated chunk by chunk (bounded memory for any run length).
 
 Position and attitude errors are computed from the true state and the reference (not the controller's view):
-e_x = X_d − X (m) and e_η = η_d − η (each angle wrapped to (−π, π], reported in degrees). RMS values are over
+e_x = X_d − X (m), e_η = η_d − η (each Euler angle wrapped to (−π, π], reported in degrees), and the attitude
+angle: the rotation angle between R and R_d, ∠(R_dᵀR) = atan2(|½(M − Mᵀ)^∨|, (tr M − 1)/2) with M = R_dᵀR, in
+[0°, 180°]. The attitude angle does not depend on how the attitude is written: over a flip, or near θ = ±90°, the
+Euler errors can be large for one rotation (two Euler triples name it); the angle is not. RMS values are over
 control steps.
 """
 
@@ -11,7 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from hexarotor.controllers.kinematics import wrap_angle
+from hexarotor.controllers.kinematics import rotation_entries, wrap_angle
 from hexarotor.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
@@ -40,6 +43,9 @@ class Metrics:
     #: From the first fault's start (t = 0 without faults) until the position error stays below RECOVERY_THRESHOLD
     #: to the end of the run (0 if it never rose above it); None if it is above at the end.
     recovery_time_s: float | None = None
+    #: RMS and largest rotation angle between the attitude and the reference attitude (deg; see the module).
+    attitude_angle_rms_deg: float | None = None
+    attitude_angle_max_deg: float | None = None
 
     def to_json(self) -> dict:
         """Plain JSON-ready dict."""
@@ -51,10 +57,31 @@ STEPS, POSITION_SQ, POSITION_MAX_SQ, ATTITUDE_SQ, ATTITUDE_MAX_SQ, POST_STEPS, P
     POST_MAX_SQ, MAX_THRUST, SATURATED_STEPS, FINAL_COUNT = range(13)
 LAST_TRUE, LAST_ESTIMATE = 13, 19
 LAST_ABOVE, LAST_SQ = 25, 26  # time (s) of the last row at or above the threshold from the fault on; last row's |e|²
-SUMS = 27
+ANGLE_SQ, ANGLE_MAX_SQ = 27, 28  # the attitude angle's running sum of squares and largest square
+SUMS = 29
 #: Columns `_accumulate` reads, in the order of its `at` argument.
 READ = ("time", "position", "reference_position", "attitude", "reference_attitude", "thrust_command", "saturated",
-        "effectiveness", "effectiveness_estimate")
+        "effectiveness", "effectiveness_estimate", "reference_rotation")
+
+
+@njit(cache=True, inline="always")
+def _relative(row: np.ndarray, at: int, r: tuple, i: int, j: int) -> float:
+    """(R_dᵀR)_ij, with R_d the 9 row-major entries of `row` at `at`."""
+    return row[at + i] * r[j] + row[at + 3 + i] * r[3 + j] + row[at + 6 + i] * r[6 + j]
+
+
+@njit(cache=True)
+def attitude_angle(row: np.ndarray, attitude_at: int, rotation_reference_at: int) -> float:
+    """The rotation angle (rad, in [0, π]) between the attitude (ZYX Euler at `attitude_at`) and the reference
+    rotation (9 row-major entries at `rotation_reference_at`) of one log row."""
+    r = rotation_entries(row[attitude_at], row[attitude_at + 1], row[attitude_at + 2])
+    at = rotation_reference_at
+    trace = _relative(row, at, r, 0, 0) + _relative(row, at, r, 1, 1) + _relative(row, at, r, 2, 2)
+    # ½(M − Mᵀ)^∨ = (M₃₂ − M₂₃, M₁₃ − M₃₁, M₂₁ − M₁₂)/2, M = R_dᵀR: its norm is sin of the angle.
+    sx = _relative(row, at, r, 2, 1) - _relative(row, at, r, 1, 2)
+    sy = _relative(row, at, r, 0, 2) - _relative(row, at, r, 2, 0)
+    sz = _relative(row, at, r, 1, 0) - _relative(row, at, r, 0, 1)
+    return math.atan2(0.5 * math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
 
 
 @njit(cache=True)
@@ -67,6 +94,7 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
     threshold_sq = RECOVERY_THRESHOLD * RECOVERY_THRESHOLD
     time_at, position_at, reference_at, attitude_at, attitude_reference_at, command_at, saturated_at = (
         at[0], at[1], at[2], at[3], at[4], at[5], at[6])
+    rotation_reference_at = at[9]
     if rows == 0:
         return
     size = final.shape[0]
@@ -85,6 +113,9 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
         sums[POSITION_MAX_SQ] = max(sums[POSITION_MAX_SQ], position_sq)
         sums[ATTITUDE_SQ] += attitude_sq
         sums[ATTITUDE_MAX_SQ] = max(sums[ATTITUDE_MAX_SQ], attitude_sq)
+        angle = attitude_angle(row, attitude_at, rotation_reference_at)
+        sums[ANGLE_SQ] += angle * angle
+        sums[ANGLE_MAX_SQ] = max(sums[ANGLE_MAX_SQ], angle * angle)
         if position_sq >= threshold_sq and row[time_at] >= watch_from:
             sums[LAST_ABOVE] = row[time_at]
         if row[time_at] >= fault_start:
@@ -186,4 +217,6 @@ class MetricsAccumulator:
             effectiveness_estimate=[None if not math.isfinite(v) else float(v)
                                     for v in sums[LAST_ESTIMATE:LAST_ESTIMATE + 6]],
             recovery_time_s=recovery,
+            attitude_angle_rms_deg=math.degrees(math.sqrt(sums[ANGLE_SQ] / steps)) if steps else None,
+            attitude_angle_max_deg=math.degrees(math.sqrt(sums[ANGLE_MAX_SQ])) if steps else None,
         )
