@@ -360,6 +360,8 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
             out = Path("campaigns") / f"{name}-{stamp}-{n}"
     try:
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            if not out.is_dir():
+                raise CampaignError(f"--out {out}: is a file; give a new folder (nothing is overwritten)")
             raise CampaignError(f"--out {out}: exists and is not an empty folder; give a new folder (nothing is "
                                 "overwritten) or --resume it")
         (out / SHARDS).mkdir(parents=True, exist_ok=True)

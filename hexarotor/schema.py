@@ -105,10 +105,11 @@ class Validator:
         defaults filled in."""
         for name in table:
             if name not in fields:
-                allowed = ", ".join(fields) or "none"
+                allowed = ", ".join(fields)
                 if tables:
-                    allowed += "; tables: " + ", ".join(f"[{t}]" for t in tables)
-                self.fail(f"{prefix}{_shown(name)[1:-1]}", f"unknown key (allowed here: {allowed})")
+                    allowed += ("; tables: " if allowed else "tables: ") + ", ".join(f"[{t}]" for t in tables)
+                reason = f"unknown key (allowed here: {allowed})" if allowed else "unknown key (this table takes none)"
+                self.fail(f"{prefix}{_shown(name)[1:-1]}", reason)
         values = {}
         for name, spec in fields.items():
             key = f"{prefix}{name}"

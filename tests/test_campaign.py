@@ -328,6 +328,9 @@ def test_an_existing_folder_is_never_overwritten(tmp_path: Path, capsys: pytest.
     assert main(["campaign", str(path), "--out", str(tmp_path / "taken")]) == 2
     assert "nothing is overwritten" in capsys.readouterr().err
     assert (tmp_path / "taken" / "mine.txt").read_text() == "keep me"
+    assert main(["campaign", str(path), "--out", str(tmp_path / "taken" / "mine.txt")]) == 2
+    assert "mine.txt: is a file; give a new folder" in capsys.readouterr().err
+    assert (tmp_path / "taken" / "mine.txt").read_text() == "keep me"
 
 
 def test_the_shipped_campaigns_load() -> None:

@@ -43,6 +43,11 @@ def test_unknown_key_in_a_section() -> None:
     assert "vehicle.tilt: unknown key" in message and "tilt_deg" in message
 
 
+def test_a_key_in_a_table_that_takes_none() -> None:
+    message = error_for(GOOD + '[disturbance]\ntype = "none"\nforce = [1.0, 0.0, 0.0]\n')
+    assert message.endswith("disturbance.force: unknown key (this table takes none)"), message
+
+
 def test_key_of_another_reference_type() -> None:
     message = error_for(GOOD.replace("position = [0.0, 0.0, 1.0]", "radius = 2.0"))
     assert "reference.radius: unknown key" in message and "position" in message
