@@ -97,7 +97,7 @@ MUTANTS = (
            "            if not low <= fault.value <= high:", "            if False:",
            ("test_fault_modes.py",), "a rotor stuck at a thrust it cannot deliver is flown"),
     Mutant("aliasing_oscillation_accepted", "hexarotor/setup.py",
-           'if fault.mode == "oscillate" and fault.frequency > nyquist:', "if False:",
+           'if fault.mode == "oscillate" and fault.frequency >= nyquist:', "if False:",
            ("test_fault_modes.py",), "an oscillating fault faster than the control rate can sample is flown"),
     Mutant("fallback_never_resumes", "hexarotor/builtin_plugins.py",
            '"resume_fraction": Field("number", default=0.02,', '"resume_fraction": Field("number", default=-1.0,',
