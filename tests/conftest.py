@@ -9,6 +9,7 @@ import pytest
 from hexarotor.log import LogChunk, concatenate
 from hexarotor.model import VehicleOverrides
 from hexarotor.scenario import Scenario, parse_scenario
+from hexarotor.setup import build_simulation
 
 os.environ.setdefault("MUJOCO_GL", "disable")  # headless: no GLFW warning from dm_control
 
@@ -38,6 +39,23 @@ class KeepLog:
 def scenario_from(text: str, **changes) -> Scenario:
     """A scenario from TOML text, optionally with fields replaced."""
     return replace(parse_scenario(text, "test.toml"), **changes)
+
+
+def fly(scenario: Scenario, controller_class=None, allocator_class=None, gain: float = 1.0,
+        must_complete: bool = True):
+    """(simulation, log) of one flight of `scenario`, with its controller rebuilt as `controller_class` (same mass,
+    inertia, gains and gravity) and its allocator as `allocator_class(B, gain)` when given (deliberately wrong
+    laws, for the Lyapunov tests)."""
+    simulation = build_simulation(scenario)
+    if controller_class is not None:
+        c = simulation.controller
+        simulation = replace(simulation, controller=controller_class(c.mass, c.inertia, c.gains, c.gravity))
+    if allocator_class is not None:
+        simulation = replace(simulation, allocator=allocator_class(simulation.vehicle.allocation_matrix, gain))
+    keep = KeepLog()
+    result = simulation.run([keep])
+    assert result.status == "completed" or not must_complete
+    return simulation, keep.log
 
 
 @pytest.fixture

@@ -6,11 +6,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import KeepLog, scenario_from
+from conftest import fly, scenario_from
 from test_lyapunov import GAIN, SCENARIO, TOLERANCE
 
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
-from hexarotor.setup import build_simulation
 
 DIAGONAL = SCENARIO.replace('type = "adaptive"', 'type = "diagonal"')
 FAULT = (0.7, 0.8, 0.65, 0.75, 0.85, 0.7)
@@ -26,16 +25,6 @@ class FlippedDiagonal(DiagonalAdaptiveAllocator):
         return replace(spec, parameters=parameters)
 
 
-def fly(text: str, allocator_class=None, must_complete: bool = True):
-    simulation = build_simulation(scenario_from(text))
-    if allocator_class is not None:
-        simulation = replace(simulation, allocator=allocator_class(simulation.vehicle.allocation_matrix, GAIN))
-    keep = KeepLog()
-    result = simulation.run([keep])
-    assert result.status == "completed" or not must_complete
-    return simulation, keep.log
-
-
 def lyapunov(simulation, log) -> np.ndarray:
     mass, inertia = simulation.vehicle.mass, simulation.vehicle.inertia
     e2 = log.angular_velocity_error
@@ -47,12 +36,13 @@ def lyapunov(simulation, log) -> np.ndarray:
 
 
 def test_the_diagonal_lyapunov_function_never_increases_after_the_fault() -> None:
-    simulation, log = fly(DIAGONAL)
+    simulation, log = fly(scenario_from(DIAGONAL))
     v = lyapunov(simulation, log)
     np.testing.assert_allclose(log.lyapunov, v, rtol=1e-9)  # the engine's V (its energy kernel) agrees
     assert np.diff(v).max() <= TOLERANCE * v[0]
     assert v[-1] < 0.7 * v[0]
-    flipped_simulation, flipped = fly(DIAGONAL, FlippedDiagonal, must_complete=False)
+    flipped_simulation, flipped = fly(scenario_from(DIAGONAL), allocator_class=FlippedDiagonal, gain=GAIN,
+                                      must_complete=False)
     assert np.diff(lyapunov(flipped_simulation, flipped)).max() > 2 * TOLERANCE * v[0]
 
 
@@ -86,7 +76,7 @@ start = 1.0
 ])
 def test_the_estimate_converges_to_the_true_effectiveness_under_excitation(gain, ideal, amplitude,
                                                                            frequency) -> None:
-    _, log = fly(exciting(gain, ideal, amplitude, frequency))
+    _, log = fly(scenario_from(exciting(gain, ideal, amplitude, frequency)))
     estimate = log.effectiveness_estimate[-1]
     np.testing.assert_allclose(estimate, FAULT, rtol=0.02)
     # Before the fault it identifies the healthy vehicle (it adapts whenever ξ ≠ 0, but towards Λ = 1).
@@ -95,6 +85,6 @@ def test_the_estimate_converges_to_the_true_effectiveness_under_excitation(gain,
 
 def test_without_a_fault_the_correction_stays_at_zero() -> None:
     text = exciting(0.5, False, "[0.0, 0.0, 0.0]", "[0.0, 0.0, 0.0]").split("[[faults]]")[0]
-    _, log = fly(text)
+    _, log = fly(scenario_from(text))
     assert np.abs(log.allocator_state).max() < 1e-12
     np.testing.assert_allclose(log.effectiveness_estimate, 1.0, atol=1e-12)

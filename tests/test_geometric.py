@@ -6,12 +6,11 @@ included), and its Lyapunov function along an adaptive flight, which a wrong ada
     m ė₁ = −e_x − K₂ e₁,  J ė₂ = e_R − K₄ e₂                     (ė₂ = u̇₂ − Ω̇, u₂ = E Ω_d − K₃ e_R)
 """
 
-from dataclasses import replace
 
 import mujoco
 import numpy as np
 import pytest
-from conftest import KeepLog, scenario_from
+from conftest import fly, scenario_from
 from numba import njit
 from test_lyapunov import FlippedAdaptive
 
@@ -20,7 +19,6 @@ from hexarotor.controllers.backstepping import BacksteppingGains
 from hexarotor.controllers.geometric import GeometricController, geometric_kernel
 from hexarotor.controllers.kernel import KernelSpec
 from hexarotor.model import VehicleOverrides, build_model
-from hexarotor.setup import build_simulation
 from hexarotor.vehicle import read_vehicle
 
 GAINS = BacksteppingGains(k1=(1.5, 2.0, 2.5), k2=(7.0, 8.0, 9.0), k3=(5.0, 6.0, 7.0), k4=(0.5, 0.6, 0.7))
@@ -231,26 +229,13 @@ class WorldFrameSignal(GeometricController):
         return KernelSpec(world_frame_signal_kernel, self.parameters())
 
 
-def fly(text: str, controller_class=None, allocator_class=None, must_complete: bool = True):
-    simulation = build_simulation(scenario_from(text))
-    if controller_class is not None:
-        c = simulation.controller
-        simulation = replace(simulation, controller=controller_class(c.mass, c.inertia, c.gains, c.gravity))
-    if allocator_class is not None:
-        simulation = replace(simulation, allocator=allocator_class(simulation.vehicle.allocation_matrix, GAIN))
-    keep = KeepLog()
-    result = simulation.run([keep])
-    assert result.status == "completed" or not must_complete
-    return simulation, keep.log
-
-
 def worst_increase(simulation, log) -> float:
     v = lyapunov_from_log(simulation, log)
     return float(np.diff(v).max() / v[0])
 
 
 def test_geometric_lyapunov_function_never_increases_after_the_fault() -> None:
-    simulation, log = fly(SCENARIO)
+    simulation, log = fly(scenario_from(SCENARIO))
     v = lyapunov_from_log(simulation, log)
     np.testing.assert_allclose(log.lyapunov, v, rtol=1e-9)  # the run's own V agrees with this computation
     assert np.diff(v).max() <= TOLERANCE * v[0]
@@ -260,10 +245,10 @@ def test_geometric_lyapunov_function_never_increases_after_the_fault() -> None:
 
 
 def test_a_wrong_adaptation_signal_is_caught() -> None:
-    simulation, log = fly(SCENARIO, WorldFrameSignal, must_complete=False)
+    simulation, log = fly(scenario_from(SCENARIO), WorldFrameSignal, must_complete=False)
     assert worst_increase(simulation, log) > 2 * TOLERANCE
 
 
 def test_a_flipped_update_law_is_caught_with_the_geometric_controller() -> None:
-    simulation, log = fly(SCENARIO, allocator_class=FlippedAdaptive, must_complete=False)
+    simulation, log = fly(scenario_from(SCENARIO), allocator_class=FlippedAdaptive, gain=GAIN, must_complete=False)
     assert worst_increase(simulation, log) > 2 * TOLERANCE

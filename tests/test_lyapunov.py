@@ -4,10 +4,9 @@ the true Λ, must not increase after a constant fault; the thesis's T e_η term 
 from dataclasses import replace
 
 import numpy as np
-from conftest import KeepLog, scenario_from
+from conftest import fly, scenario_from
 
 from hexarotor.controllers.allocation import AdaptiveAllocator
-from hexarotor.setup import build_simulation
 
 GAIN = 1.0
 # Ideal actuators (the proof's assumptions), a large initial attitude error and weak attitude gains: the
@@ -66,17 +65,6 @@ def lyapunov_from_log(simulation, log) -> np.ndarray:
     return v0 + np.einsum("ti,tij,tij->t", effectiveness, error, error) / (2 * GAIN)
 
 
-def fly(scenario, allocator_class=AdaptiveAllocator, must_complete=True):
-    simulation = build_simulation(scenario)
-    if allocator_class is not AdaptiveAllocator:
-        allocator = allocator_class(simulation.vehicle.allocation_matrix, GAIN)
-        simulation = replace(simulation, allocator=allocator)
-    keep = KeepLog()
-    result = simulation.run([keep])
-    assert result.status == "completed" or not must_complete
-    return simulation, keep.log
-
-
 def worst_increase(simulation, log) -> float:
     v = lyapunov_from_log(simulation, log)
     return float(np.diff(v).max() / v[0])
@@ -100,7 +88,7 @@ def test_the_thesis_cross_term_is_caught() -> None:
 
 def test_a_flipped_update_law_is_caught() -> None:
     # So wrong that the run diverges within a fraction of a second; V over what was logged must show it.
-    simulation, log = fly(scenario_from(SCENARIO), FlippedAdaptive, must_complete=False)
+    simulation, log = fly(scenario_from(SCENARIO), allocator_class=FlippedAdaptive, gain=GAIN, must_complete=False)
     assert worst_increase(simulation, log) > 2 * TOLERANCE
 
 
