@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hexarotor.campaign_file import ROTORS, Campaign
-from hexarotor.campaign_runs import Run, run, scenario
+from hexarotor.campaign_runs import Run, physics_key, run, scenario, shared_model
 from hexarotor.feasibility import thrust_margin
 from hexarotor.schema import ScenarioError
 
@@ -51,24 +51,7 @@ def shard_ranges(campaign: Campaign) -> list[range]:
 
 # Flying one shard ------------------------------------------------------------------------------------------------
 
-_MODELS: dict[Any, Any] = {}
 _PEAKS: dict[Any, Any] = {}
-
-
-def _physics_key(s) -> tuple:
-    return (s.vehicle, s.timestep, s.integrator)
-
-
-def _model(s):
-    """One compiled model per vehicle, timestep and integrator (a build costs ≈40 ms; the flights share it)."""
-    from hexarotor.setup import build_model_for
-
-    key = _physics_key(s)
-    if key not in _MODELS:
-        if len(_MODELS) > 64:
-            _MODELS.clear()
-        _MODELS[key] = build_model_for(s)
-    return _MODELS[key]
 
 
 def _peak_wrench(simulation, duration: float) -> np.ndarray:
@@ -109,10 +92,10 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
     for spec in specs:
         for allocation in campaign.allocations:
             flown = scenario(campaign, spec, allocation)
-            flights.append((spec, allocation, flown, build_simulation(flown, model=_model(flown))))
+            flights.append((spec, allocation, flown, build_simulation(flown, model=shared_model(flown))))
     groups: dict[tuple, list[int]] = {}
     for i, (_, _, flown, simulation) in enumerate(flights):  # one batch per model and per log layout
-        groups.setdefault((_physics_key(flown), simulation.layout.error_fields), []).append(i)
+        groups.setdefault((physics_key(flown), simulation.layout.error_fields), []).append(i)
     results: list[Any] = [None] * len(flights)
     for members in groups.values():
         batch = BatchFlight([flights[i][3] for i in members], threads=1)
@@ -132,7 +115,7 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
 def _feasibility(spec: Run, flown, simulation) -> dict[str, Any]:
     vehicle = simulation.vehicle
     effectiveness = spec.fault.final_effectiveness() if spec.fault is not None else np.ones(ROTORS)
-    peak_key = (_physics_key(flown), flown.position_reference, flown.attitude_reference, flown.controller,
+    peak_key = (physics_key(flown), flown.position_reference, flown.attitude_reference, flown.controller,
                 json.dumps(flown.controller_options, sort_keys=True, default=str), flown.duration)
     if peak_key not in _PEAKS:
         _PEAKS[peak_key] = _peak_wrench(simulation, flown.duration)

@@ -137,22 +137,36 @@ def scenario(campaign: Campaign, spec: Run, allocation: str) -> Scenario:
     return parse_scenario(text, f"{campaign.source} run {spec.index}", f"{campaign.name}-{spec.index:06d}")
 
 
+_MODELS: dict[tuple, Any] = {}
+
+
+def physics_key(s: Scenario) -> tuple:
+    """What a compiled model depends on: flights with equal keys can share one."""
+    return (s.vehicle, s.timestep, s.integrator)
+
+
+def shared_model(s: Scenario) -> Any:
+    """One compiled model per vehicle, timestep and integrator (a build costs ≈40 ms; the flights share it)."""
+    key = physics_key(s)
+    if key not in _MODELS:
+        if len(_MODELS) > 64:
+            _MODELS.clear()
+        _MODELS[key] = build_model_for(s)
+    return _MODELS[key]
+
+
 def check_runs(campaign: Campaign, where: str) -> None:
     """Parse and build the first sample of every sweep cell with every allocation, and the extremes of the fault
     distribution, so that a bad sweep value (one the schema allows but the vehicle does not, such as a
     [model_error] that leaves the believed vehicle unable to allocate) or fault range is a one-line error before
     any flight."""
     cells = len(campaign.cells)
-    models: dict[tuple, Any] = {}
     for cell in range(cells):
         spec = run(campaign, cell)
         for allocation in campaign.allocations:
             try:
                 flown = scenario(campaign, spec, allocation)
-                key = (flown.vehicle, flown.timestep, flown.integrator)
-                if key not in models:
-                    models[key] = build_model_for(flown)
-                build_simulation(flown, models[key])
+                build_simulation(flown, shared_model(flown))
             except ScenarioError as error:
                 message = str(error)  # named by where it was parsed, or by the run's name once built
                 for prefix in (f"{campaign.source} run {spec.index}: ", f"{campaign.name}-{spec.index:06d}: "):
