@@ -14,7 +14,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from hexarotor.controllers.kinematics import rotation_entries, wrap_angle
+from hexarotor.controllers.geometric import rotation_error
+from hexarotor.controllers.kinematics import rotation_from_euler, wrap_angle
 from hexarotor.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
@@ -64,24 +65,14 @@ READ = ("time", "position", "reference_position", "attitude", "reference_attitud
         "effectiveness", "effectiveness_estimate", "reference_rotation")
 
 
-@njit(cache=True, inline="always")
-def _relative(row: np.ndarray, at: int, r: tuple, i: int, j: int) -> float:
-    """(R_dᵀR)_ij, with R_d the 9 row-major entries of `row` at `at`."""
-    return row[at + i] * r[j] + row[at + 3 + i] * r[3 + j] + row[at + 6 + i] * r[6 + j]
-
-
 @njit(cache=True)
-def attitude_angle(row: np.ndarray, attitude_at: int, rotation_reference_at: int) -> float:
+def attitude_angle(row: np.ndarray, attitude_at: int, rotation_reference_at: int, rotation: np.ndarray) -> float:
     """The rotation angle (rad, in [0, π]) between the attitude (ZYX Euler at `attitude_at`) and the reference
-    rotation (9 row-major entries at `rotation_reference_at`) of one log row."""
-    r = rotation_entries(row[attitude_at], row[attitude_at + 1], row[attitude_at + 2])
-    at = rotation_reference_at
-    trace = _relative(row, at, r, 0, 0) + _relative(row, at, r, 1, 1) + _relative(row, at, r, 2, 2)
-    # ½(M − Mᵀ)^∨ = (M₃₂ − M₂₃, M₁₃ − M₃₁, M₂₁ − M₁₂)/2, M = R_dᵀR: its norm is sin of the angle.
-    sx = _relative(row, at, r, 2, 1) - _relative(row, at, r, 1, 2)
-    sy = _relative(row, at, r, 0, 2) - _relative(row, at, r, 2, 0)
-    sz = _relative(row, at, r, 1, 0) - _relative(row, at, r, 0, 1)
-    return math.atan2(0.5 * math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
+    rotation (9 row-major entries at `rotation_reference_at`) of one log row; `rotation` is 3×3 scratch.
+    With the geometric controller's e_R and Ψ: sin = |e_R|, cos = 1 − Ψ."""
+    rotation_from_euler(row[attitude_at:attitude_at + 3], rotation)
+    _, e_r, psi = rotation_error(rotation, row[rotation_reference_at:rotation_reference_at + 9])
+    return math.atan2(math.sqrt(e_r[0] * e_r[0] + e_r[1] * e_r[1] + e_r[2] * e_r[2]), 1.0 - psi)
 
 
 @njit(cache=True)
@@ -97,6 +88,7 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
     rotation_reference_at = at[9]
     if rows == 0:
         return
+    rotation = np.empty((3, 3))
     size = final.shape[0]
     count = int(sums[FINAL_COUNT])
     for i in range(rows):
@@ -113,7 +105,7 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
         sums[POSITION_MAX_SQ] = max(sums[POSITION_MAX_SQ], position_sq)
         sums[ATTITUDE_SQ] += attitude_sq
         sums[ATTITUDE_MAX_SQ] = max(sums[ATTITUDE_MAX_SQ], attitude_sq)
-        angle = attitude_angle(row, attitude_at, rotation_reference_at)
+        angle = attitude_angle(row, attitude_at, rotation_reference_at, rotation)
         sums[ANGLE_SQ] += angle * angle
         sums[ANGLE_MAX_SQ] = max(sums[ANGLE_MAX_SQ], angle * angle)
         if position_sq >= threshold_sq and row[time_at] >= watch_from:
