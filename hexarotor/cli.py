@@ -113,7 +113,7 @@ TABLE_ROWS = (
         else "/".join(f"{v * 1e3:.2f}" for v in s["metrics"]["post_fault_axis_rms_m"])),
     ("last 5 s RMS [mm]", lambda s: _mm(s["metrics"]["final_position_rms_m"])),
     ("attitude RMS [deg]", lambda s: _number(s["metrics"]["attitude_rms_deg"], "{:.4f}")),
-    ("attitude angle RMS [deg]", lambda s: _number(s["metrics"].get("attitude_angle_rms_deg"), "{:.4f}")),
+    ("attitude angle RMS [deg]", lambda s: _number(s["metrics"]["attitude_angle_rms_deg"], "{:.4f}")),
     ("max thrust command [N]", lambda s: _number(s["metrics"]["max_thrust_n"], "{:.2f}")),
     ("saturated steps [%]", lambda s: _number(s["metrics"]["saturated_fraction"], "{:.2f}", 100.0)),
     ("effectiveness estimate", lambda s: " ".join("—" if v is None else f"{v:.2f}"
