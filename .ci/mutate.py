@@ -293,6 +293,22 @@ MUTANTS = (
     Mutant("batch_row_of_another_vehicle", "hexarotor/engine.py",
            "chunk[v, previous, i] = r[i]", "chunk[0, previous, i] = r[i]",
            ("test_engine.py",), "every vehicle's row written into the first vehicle's log"),
+    Mutant("initial_motors_idle", "hexarotor/state.py",
+           "act[model.actuator_actadr[vehicle.actuator_ids]] = np.clip(",
+           "act[model.actuator_actadr[vehicle.actuator_ids]] = 0.0 * np.clip(",
+           ("test_reference_metrics.py", "test_env.py"), "the motors start at rest instead of at hover thrust"),
+    Mutant("initial_attitude_ignored", "hexarotor/state.py",
+           "qpos[3:7] = quaternion_from_euler(np.asarray(attitude))", "qpos[3:7] = (1.0, 0.0, 0.0, 0.0)",
+           ("test_reference_metrics.py", "test_env.py"), "every flight starts level"),
+    Mutant("fault_after_the_flight_accepted", "hexarotor/scenario.py",
+           "faults[-1].start >= flight_end", "faults[-1].start > flight_end",
+           ("test_scenario_validation.py",), "a fault starting as the flight ends is accepted and never flown"),
+    Mutant("campaign_fault_start_unchecked", "hexarotor/campaign_runs.py",
+           "faults.start.high >= duration", "faults.start.low >= duration",
+           ("test_campaign.py",), "a campaign whose faults may start after its flights end is accepted"),
+    Mutant("json_writes_infinity", "hexarotor/json_text.py",
+           "return value if math.isfinite(value) else None", "return value",
+           ("test_outputs.py", "test_campaign.py"), "non-finite numbers reach the JSON writer"),
 )
 
 # The style check is left out: a mutant that only breaks the line length is not caught by a test of the law.

@@ -429,7 +429,8 @@ register(Plugin(
 
 
 ROTORS = Field("rotors", doc="numbering: `models/README.md`")
-START = Field("number", low=0.0, high=MAX_DURATION, unit="s", doc="when the fault begins")
+START = Field("number", low=0.0, high=MAX_DURATION, unit="s",
+              doc="when the fault begins; before the flight ends (unless --duration shortens it)")
 EFFECTIVENESS = Field("number_or_numbers", low=0.0, high=1.0, doc="Λ: one value, or one per rotor")
 END = Field("number", default=math.inf, low=0.0, unit="s", allow_inf=True,
             doc="when the rotor recovers at once (after start + ramp); inf = never; several entries make "
@@ -495,7 +496,7 @@ register(Plugin(
     "fault", "bias", "an additive thrust error `offset` on the rotors from `start` until `end`",
     _bias,
     {"rotors": ROTORS,
-     "offset": Field("number", unit="N",
+     "offset": Field("number", low=-1e4, high=1e4, unit="N",
                      doc="added to the delivered thrust (may be negative); the sum stays within the rotor's range"),
      "start": START, "end": END},
 ))

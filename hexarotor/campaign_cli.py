@@ -1,7 +1,6 @@
 """`hexarotor campaign FILE`: fly a fault campaign, or print one of its runs as a scenario (`--scenario I`)."""
 
 import argparse
-import json
 import os
 import shutil
 import sys
@@ -21,6 +20,7 @@ from hexarotor.campaign import (
 from hexarotor.campaign_file import load_campaign
 from hexarotor.campaign_runs import run, scenario, scenario_text
 from hexarotor.errors import UsageError
+from hexarotor.json_text import json_text
 from hexarotor.stopping import STOP
 
 MAX_WORKERS = 1024
@@ -122,7 +122,7 @@ def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
     _check_stop()
     statistics_path = folder / "statistics.json"
     if not statistics_path.exists():
-        _write_new(statistics_path, json.dumps(stats, indent=2) + "\n")
+        _write_new(statistics_path, json_text(stats) + "\n")
     columns = rows.to_pydict()
     report = folder / "report.md"
     if not report.exists():

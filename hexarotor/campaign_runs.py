@@ -161,8 +161,14 @@ def check_runs(campaign: Campaign, where: str) -> None:
     [model_error] that leaves the believed vehicle unable to allocate) or fault range is a one-line error before
     any flight."""
     cells = len(campaign.cells)
+    faults = campaign.faults
+    may_fail = faults.rotor_sets is not None or max(faults.count) > 0
     for cell in range(cells):
         spec = run(campaign, cell)
+        duration = scenario_document(campaign, spec, campaign.allocations[0]).get("duration")
+        if may_fail and isinstance(duration, int | float) and faults.start.high >= duration:
+            raise ScenarioError(f"{where}: faults.start: {faults.start.high!r} s is not before the end of the flight "
+                                f"({duration!r} s; duration): such a run would fly no fault")
         for allocation in campaign.allocations:
             try:
                 flown = scenario(campaign, spec, allocation)

@@ -6,7 +6,6 @@ instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP
 """
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -20,6 +19,7 @@ import numpy as np
 from hexarotor.engine import BatchFlight
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.events import MAX_PER_KIND
+from hexarotor.json_text import json_text
 from hexarotor.model import VehicleError, VehicleOverrides, build_model
 from hexarotor.outputs import Outputs, plan_outputs, write_json
 from hexarotor.plugins import plugins
@@ -188,7 +188,7 @@ def _report(outputs: Outputs, document: dict, scenario: Scenario, table: str, st
     print(f"start-up (numba kernels compiled or loaded): {startup:.2f} s, not included in the wall times")
     if failure is not None:
         print(_one_line(f"hexarotor: {failure}; the summary follows on standard output"), file=sys.stderr)
-        print(json.dumps(document, indent=2))
+        print(json_text(document))
     else:
         print(f"summary: {outputs.summary}")
     if outputs.recording is not None:
@@ -279,11 +279,11 @@ def cmd_model(args: argparse.Namespace) -> int:
         "effectiveness_floor": vehicle.effectiveness_floor().tolist(),
         "mass_kg": vehicle.mass,
         "max_thrust_n": vehicle.thrust_max.tolist(),
-        "single_rotor_loss": [_finite_fields(asdict(r)) for r in rotor_loss_hover(
+        "single_rotor_loss": [asdict(r) for r in rotor_loss_hover(
             matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)],
     }
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json_text(report))
         return EXIT_OK
     with np.printoptions(precision=5, suppress=True, linewidth=120):
         print("allocation matrix B (rows Fx Fy Fz Mx My Mz, body frame; columns rotors 1-6; N and N·m per N):")
@@ -307,11 +307,6 @@ def cmd_model(args: argparse.Namespace) -> int:
               f"{r['working_margin_n']:>24.2f}   {r['level_margin_n']:>30.2f}, {r['level_yaw_moment_nm']:+.2f}")
     print("  (\"at 0 N\": possible only with the idle rotor off, on the boundary of its range: no margin to steer)")
     return EXIT_OK
-
-
-def _finite_fields(fields: dict) -> dict:
-    """JSON has no inf: infinite margins (unlimited rotors) become None."""
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in fields.items()}
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -340,7 +335,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record,
                        batch_size=args.batch_size, batch_threads=args.batch_threads)
     if args.json:
-        print(json.dumps(result.to_json(), indent=2))
+        print(json_text(result.to_json()))
     else:
         print(f"scenario {result.scenario} ({result.allocation}), {result.physics_steps} physics steps, "
               f"best of {result.repeats}")

@@ -28,7 +28,7 @@ from hexarotor.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import SUMS, MetricsAccumulator, accumulate_batch, final_window, metric_columns
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.sensors import STATE_SIZE
-from hexarotor.state import SINGULARITY_COS_THETA, quaternion_from_euler
+from hexarotor.state import SINGULARITY_COS_THETA, write_initial_state
 from hexarotor.stopping import STOP
 
 # Per-vehicle integer row (ints[v]).
@@ -576,16 +576,10 @@ class BatchFlight:
         act, xfrc = self.act, self.xfrc
         body = self.simulations[0].model.body(VEHICLE_BODY).id
         for v, s in enumerate(self.simulations):
-            initial, vehicle = s.initial, s.vehicle
-            self.qpos[v, 0:3] = initial.position
-            self.qpos[v, 3:7] = quaternion_from_euler(np.asarray(initial.attitude))
-            self.qvel[v, 0:3] = initial.velocity
-            self.qvel[v, 3:6] = initial.angular_velocity
-            self.gain[v, vehicle.actuator_ids, 0] = 1.0
-            self.bias[v, vehicle.actuator_ids, 0] = 0.0
-            if act is not None:  # motors start spinning at hover thrust
-                hover = np.clip(vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)
-                act[v, s.model.actuator_actadr[vehicle.actuator_ids]] = hover
+            initial = s.initial
+            write_initial_state(s.model, s.vehicle, self.qpos[v], self.qvel[v], None if act is None else act[v],
+                                self.gain[v], self.bias[v], initial.position, initial.attitude, initial.velocity,
+                                initial.angular_velocity)
             xfrc[v, body] = 0.0  # the kernel writes the disturbance at every step
             s.allocator.reset()
         if self.batch is not None:

@@ -36,7 +36,7 @@ from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario, load_scenario, parse_scenario
 from hexarotor.schema import ScenarioError, read_toml
 from hexarotor.setup import build_simulation
-from hexarotor.state import euler_from_quaternion, quaternion_from_euler, sense
+from hexarotor.state import euler_from_quaternion, sense, write_initial_state
 from hexarotor.toml_text import dumps
 from hexarotor.vehicle import read_vehicle
 
@@ -155,16 +155,9 @@ class HexarotorTask(base.Task):
         position = np.asarray(self.scenario.initial_position) + self.random.uniform(-spread, spread, 3)
         angles = math.radians(self.episodes.attitude_spread_deg)
         attitude = np.asarray(self.scenario.initial_attitude) + self.random.uniform(-angles, angles, 3)
-        data.qpos[0:3] = position
-        data.qpos[3:7] = quaternion_from_euler(attitude)
-        data.qvel[0:3] = self.scenario.initial_velocity
-        data.qvel[3:6] = self.scenario.initial_angular_velocity
-        model.actuator_gainprm[self.ids, 0] = 1.0
-        model.actuator_biasprm[self.ids, 0] = 0.0
-        if model.na:
-            vehicle = self.simulation.vehicle
-            data.act[model.actuator_actadr[self.ids]] = np.clip(vehicle.hover_thrust(), self.thrust_min,
-                                                                self.thrust_max)
+        write_initial_state(model, self.simulation.vehicle, data.qpos, data.qvel, data.act if model.na else None,
+                            model.actuator_gainprm, model.actuator_biasprm, position, attitude,
+                            self.scenario.initial_velocity, self.scenario.initial_angular_velocity)
         data.xfrc_applied[self.body] = 0.0
         self.faults = self._sampled_faults()
         self._fault = self.faults.kernel()

@@ -8,7 +8,6 @@
   full disk) never leaves a half-written file or destroys the file it was to replace.
 """
 
-import json
 import os
 import re
 import socket
@@ -19,6 +18,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from hexarotor.errors import OutputWriteError, UsageError
+from hexarotor.json_text import json_text
 
 #: The folder (relative to the working directory) that receives one new sub-folder per command.
 RUNS_DIR = Path("runs")
@@ -226,7 +226,7 @@ def _umask() -> int:
 
 def write_json(path: Path, document: object) -> None:
     """Write `document` as indented JSON to `path`, atomically; OutputWriteError (one line) if that fails."""
-    data = (json.dumps(document, indent=2) + "\n").encode("utf-8")
+    data = (json_text(document) + "\n").encode("utf-8")
     try:
         _write_bytes(path, data)
     except OSError as error:

@@ -172,8 +172,9 @@ def _built(check: Validator, stage: str, kind: str, values: dict) -> object:
         check.fail(f"{STAGES[stage]}.{error.key}", error.reason)
 
 
-def _faults(check: Validator, entries: object) -> FaultSchedule:
-    """The [[faults]] entries, each built by the fault model its `type` selects."""
+def _faults(check: Validator, entries: object, flight_end: float | None) -> FaultSchedule:
+    """The [[faults]] entries, each built by the fault model its `type` selects; each must start before the file's
+    own `flight_end` (s; None when --duration replaces it: a shortened look at a scenario may end before its fault)."""
     if entries is None:
         return FaultSchedule()
     if not isinstance(entries, list):
@@ -192,6 +193,9 @@ def _faults(check: Validator, entries: object) -> FaultSchedule:
             faults.append(registered[kind].build(values, None))
         except OptionError as error:
             check.fail(f"{key}.{error.key}", error.reason)
+        if flight_end is not None and faults[-1].start >= flight_end:
+            check.fail(f"{key}.start", f"{faults[-1].start!r} s is not before the end of the flight "
+                                       f"({flight_end!r} s; duration)")
     try:
         return FaultSchedule.of(faults)
     except ValueError as error:
@@ -264,7 +268,7 @@ def parse_scenario(
         allocation=allocation,
         allocation_options=allocation_options,
         sensors=sensors,
-        faults=_faults(check, document.get("faults")),
+        faults=_faults(check, document.get("faults"), v["duration"] if duration is None else None),
         disturbance=disturbance,
         model_error=model_error,
         text=text,

@@ -1,12 +1,18 @@
-"""Reading the vehicle state from MuJoCo: world position and velocity, ZYX Euler angles, body rates.
+"""Reading the vehicle state from MuJoCo (world position and velocity, ZYX Euler angles, body rates), and writing
+its initial state.
 
 MuJoCo free joint: qpos = [x, y, z, qw, qx, qy, qz], qvel = [world linear velocity, body angular velocity].
 """
 
 import math
+from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 from numba import njit
+
+if TYPE_CHECKING:
+    from hexarotor.vehicle import Vehicle
 
 #: |cos θ| below this is reported as passing the Euler singularity (θ within 1.15° of ±90°, where T(η) amplifies
 #: by 1/|cos θ| > 50): wide enough that a flip at 720°/s shows it at 1 kHz.
@@ -40,6 +46,23 @@ def quaternion_from_euler(eta: np.ndarray) -> np.ndarray:
         cpsi * stheta * cphi + spsi * ctheta * sphi,
         spsi * ctheta * cphi - cpsi * stheta * sphi,
     ], axis=-1)
+
+
+def write_initial_state(model: mujoco.MjModel, vehicle: "Vehicle", qpos: np.ndarray, qvel: np.ndarray,
+                        act: np.ndarray | None, gain: np.ndarray, bias: np.ndarray, position: np.ndarray,
+                        attitude: np.ndarray, velocity: np.ndarray, angular_velocity: np.ndarray) -> None:
+    """One vehicle at its start: pose (world, m; ZYX Euler, rad), velocities (world m/s, body rad/s), healthy
+    actuators (gain 1, bias 0: the fault stage rewrites them) and, with motor lag (`act`), motors at hover thrust.
+    qpos, qvel, act: that vehicle's MuJoCo arrays; gain, bias: its actuator_gainprm and actuator_biasprm."""
+    qpos[0:3] = position
+    qpos[3:7] = quaternion_from_euler(np.asarray(attitude))
+    qvel[0:3] = velocity
+    qvel[3:6] = angular_velocity
+    gain[vehicle.actuator_ids, 0] = 1.0
+    bias[vehicle.actuator_ids, 0] = 0.0
+    if act is not None:
+        act[model.actuator_actadr[vehicle.actuator_ids]] = np.clip(vehicle.hover_thrust(), vehicle.thrust_min,
+                                                                   vehicle.thrust_max)
 
 
 @njit(cache=True)

@@ -1,8 +1,8 @@
 """The JSON summary of a run: what was flown, how it ended, its events and metrics."""
 
-import math
 from dataclasses import asdict
 
+from hexarotor.json_text import finite_or_none
 from hexarotor.plugins import options_for
 from hexarotor.scenario import Scenario
 from hexarotor.simulation import RunResult
@@ -12,18 +12,10 @@ from hexarotor.simulation import RunResult
 SCHEMA_VERSION = 3
 
 
-def _finite_or_none(value: object) -> object:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, list):
-        return [_finite_or_none(v) for v in value]
-    return value
-
-
 def run_summary(scenario: Scenario, result: RunResult) -> dict:
     """JSON-ready summary (non-finite numbers become null)."""
-    metrics = {k: _finite_or_none(v) for k, v in result.metrics.to_json().items()}
-    return {
+    metrics = finite_or_none(result.metrics.to_json())
+    return finite_or_none({
         "schema_version": SCHEMA_VERSION,
         "scenario": scenario.name,
         "scenario_file": str(scenario.path) if scenario.path else None,
@@ -41,4 +33,4 @@ def run_summary(scenario: Scenario, result: RunResult) -> dict:
         "events": [asdict(e) for e in result.events],
         "events_omitted": dict(sorted(result.events_omitted.items())),
         "metrics": metrics,
-    }
+    })

@@ -274,6 +274,8 @@ def test_statistics_recompute_from_the_parquet_rows(tmp_path: Path) -> None:
          "vehicle: must be a number in [0, 90) deg, got 90.0"),
     ("", "small.toml: sweep[1].values: mixes single values and lists; write every value the same way"),
     ("", "small.toml: sweep[1].key: the campaign seeds every sample from its own `seed`; change that instead"),
+    ("", "small.toml: faults.start: 1.0 s is not before the end of the flight (1.0 s; duration): such a run "
+         "would fly no fault"),
 ])
 def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, message: str | None,
                                                 capsys: pytest.CaptureFixture) -> None:
@@ -296,6 +298,8 @@ def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, mes
         text += '[[sweep]]\nkey = "model_error.tilt_error_deg"\nvalues = [0.0, 43.0]\n'
     elif message and "mixes single values" in message:  # the schema takes both, the rows' columns cannot
         text += '[[sweep]]\nkey = "controller.k1"\nvalues = [2.0, [2.0, 2.0, 3.0]]\n'
+    elif message and "faults.start" in message:
+        text = text.replace("start = [0.2, 0.4]", "start = [0.2, 1.0]")
     elif message and "magic" in message:
         text = text.replace('["nominal", "adaptive"]', '["nominal", "magic"]')
     else:
@@ -321,6 +325,20 @@ def test_a_campaign_sweeping_a_vector_key_reports_each_value(tmp_path: Path) -> 
     assert "**model_error.center_of_mass_offset = [0.0, 0.0, 0.01]**" in (tmp_path / "out" / "report.md").read_text()
 
 
+def test_statistics_are_strict_json_when_a_sweep_value_is_inf(tmp_path: Path) -> None:
+    base = BASE + '[disturbance]\ntype = "wind"\nvelocity = [1.0, 0.0, 0.0]\ngust_velocity = [0.0, 1.0, 0.0]\n'
+    text = CAMPAIGN + '[[sweep]]\nkey = "disturbance.gust_start"\nvalues = [0.5, inf]\n'
+    assert main(["campaign", str(write(tmp_path, text, base)), "--workers", "1", "--runs", "2",
+                 "--out", str(tmp_path / "out")]) == 0
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"{constant} is not JSON")
+
+    statistics = json.loads((tmp_path / "out" / "statistics.json").read_text(), parse_constant=refuse)
+    assert [c["sweep"] for c in statistics["cells"]] == [{"disturbance.gust_start": 0.5},
+                                                        {"disturbance.gust_start": None}]
+
+
 def test_an_existing_folder_is_never_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     path = write(tmp_path)
     (tmp_path / "taken").mkdir()
@@ -344,8 +362,8 @@ if os.environ.get("HEXAROTOR_SKIP_SLOW"):  # pragma: no cover
     pytest.skip("slow", allow_module_level=True)
 
 
-def test_every_fault_key_has_a_working_default(tmp_path: Path) -> None:
-    campaign = load_campaign(str(write(tmp_path, CAMPAIGN.split("[faults]")[0])))
+def test_every_fault_key_has_a_working_default(tmp_path: Path) -> None:  # the default start (5 s) needs 6 s flights
+    campaign = load_campaign(str(write(tmp_path, CAMPAIGN.split("[faults]")[0], BASE.replace("1.0\n", "6.0\n", 1))))
     fault = run(campaign, 0).fault
     assert len(fault.rotors) == 1 and 0.0 <= fault.effectiveness[0] <= 1.0 and fault.start == 5.0
 
@@ -422,8 +440,9 @@ def test_statistics_on_rows_with_a_known_answer() -> None:
 
 
 def test_hostile_cases_found_by_a_second_reading(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    # No fault falls inside the flights: the report is still written (no log axis over nothing).
-    path = write(tmp_path, CAMPAIGN.replace("start = [0.2, 0.4]", "start = 5.0").replace("runs = 6", "runs = 2"))
+    # No run has a fault (a fault-free baseline): the report is still written (no log axis over nothing). A fault
+    # that would start after the flight is refused instead (test_bad_campaign_files_are_one_line_errors).
+    path = write(tmp_path, CAMPAIGN.replace("count = [1, 2]", "count = [0]").replace("runs = 6", "runs = 2"))
     assert main(["campaign", str(path), "--workers", "1", "--out", str(tmp_path / "late")]) == 0
     assert (tmp_path / "late" / "report.md").exists()
     # A resume of a finished campaign keeps the user's files; a second --record-worst gets a new name.

@@ -3,12 +3,15 @@ written), two outputs never share a file, the run folder's name is safe, a faile
 
 import errno
 import json
+import math
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hexarotor import cli, outputs
+from hexarotor.json_text import json_text
 from hexarotor.outputs import safe_folder_name, write_json
 
 
@@ -125,3 +128,8 @@ def test_summary_is_replaced_atomically(tmp_path: Path, monkeypatch: pytest.Monk
     monkeypatch.setattr(outputs.os, "replace", real_replace)
     write_json(target, {"new": 1})
     assert json.loads(target.read_text()) == {"new": 1}
+
+
+def test_json_text_writes_non_finite_numbers_as_null_at_any_depth() -> None:
+    document = {"a": [math.inf, (math.nan, 1.5)], "b": {"c": -math.inf, "d": np.float64(math.inf)}, "e": "inf"}
+    assert json.loads(json_text(document)) == {"a": [None, [None, 1.5]], "b": {"c": None, "d": None}, "e": "inf"}

@@ -109,6 +109,23 @@ def test_fault_end_before_start_plus_ramp() -> None:
     assert "faults[1].end: must be after start + ramp (3 s)" in message
 
 
+def test_a_fault_must_start_before_the_flight_ends_unless_duration_is_overridden() -> None:
+    fault = "[[faults]]\nrotors = [1]\neffectiveness = 0.5\nstart = 1.0\n[[faults]]\nrotors = [2]\n" \
+            "effectiveness = 0.5\nstart = {start}\n"
+    assert parse_scenario(GOOD + fault.format(start=4.999), "ok.toml").faults.faults[1].start == 4.999
+    message = error_for(GOOD + fault.format(start=5.0))
+    assert message == "bad.toml: faults[2].start: 5.0 s is not before the end of the flight (5.0 s; duration)"
+    shortened = parse_scenario(GOOD + fault.format(start=5.0), "ok.toml", duration=0.5)  # a quick look: allowed
+    assert shortened.duration == 0.5 and len(shortened.faults.faults) == 2
+
+
+@pytest.mark.parametrize(("offset", "shown"), [("1e308", "1e+308"), ("-1e308", "-1e+308"), ("10000.5", "10000.5")])
+def test_a_bias_beyond_any_rotor_is_refused(offset: str, shown: str) -> None:  # two 1e308 on one rotor: inf
+    fault = f'[[faults]]\ntype = "bias"\nrotors = [1]\noffset = {offset}\nstart = 1.0\n'
+    assert error_for(GOOD + fault) == (f"bad.toml: faults[1].offset: {shown} is out of range; must be a number in "
+                                       "[-10000, 10000]")
+
+
 def test_control_rate_must_divide_the_physics_rate() -> None:
     message = error_for(GOOD + "[simulation]\ntimestep = 0.001\ncontrol_rate = 300\n")
     assert "simulation.control_rate: 300 Hz must divide the physics rate 1/timestep = 1000 Hz" in message
