@@ -82,7 +82,7 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
     shown_cells = sorted(set(cells.tolist()))[:4]
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    # Log axes need a positive value (a campaign whose faults all fall after the flights has no post-fault error).
+    # Log axes need a positive value (a campaign without faults, or whose flights all diverged, has no error).
     log = "log" if np.any(np.isfinite(rms) & (rms > 0)) else "linear"
 
     figure, axes = plt.subplots(len(shown_cells), 2, figsize=(11, 3.6 * len(shown_cells)), squeeze=False)
@@ -134,7 +134,8 @@ def plots(rows: dict[str, np.ndarray], allocations: list[str], folder: Path) -> 
             axes[0, col].scatter(weakest[ok], rms[ok] * 1e3, marker=marker, s=12, label=label, alpha=0.7)
             lost = mine & mask & (status == "diverged")
             if lost.any():  # drawn above every finite error
-                top = np.nanmax(rms * 1e3) * 2 if np.isfinite(np.nanmax(rms)) else 1.0
+                finite = rms[np.isfinite(rms)]
+                top = finite.max() * 1e3 * 2 if finite.size else 1.0  # none finite: every flight diverged
                 axes[0, col].scatter(weakest[lost], np.full(lost.sum(), top), marker="v", s=16,
                                      color="red" if label == "infeasible" else "purple", label=f"diverged ({label})")
         axes[0, col].set(xlabel="weakest rotor's effectiveness Λ", yscale=log, title=name)

@@ -12,6 +12,7 @@ from hexarotor.campaign_file import ROTORS, Campaign, FaultDistribution
 from hexarotor.scenario import Scenario, parse_scenario
 from hexarotor.schema import MAX_INTEGER, ScenarioError, read_toml
 from hexarotor.setup import build_model_for, build_simulation
+from hexarotor.simulation import last_control_time
 from hexarotor.toml_text import dumps
 
 
@@ -155,6 +156,20 @@ def shared_model(s: Scenario) -> Any:
     return _MODELS[key]
 
 
+def _check_fault_start(campaign: Campaign, spec: Run, where: str, axes: str) -> None:
+    """The latest fault start the campaign can draw must come by the last control step of the cell's flights."""
+    document = scenario_document(campaign, spec, campaign.allocations[0])
+    document.pop("faults", None)
+    try:
+        cell = parse_scenario(dumps(document), f"{campaign.source} run {spec.index}")
+    except ScenarioError:
+        return  # the cell itself is wrong: its own parse names the key
+    last = last_control_time(cell.duration, cell.control_rate)
+    if campaign.faults.start.high > last + 1e-9:
+        raise ScenarioError(f"{where}: faults.start: {campaign.faults.start.high!r} s is after the flights' last "
+                            f"control step ({last:.9g} s{'; ' + axes if axes else ''}): such a run would fly no fault")
+
+
 def check_runs(campaign: Campaign, where: str) -> None:
     """Parse and build the first sample of every sweep cell with every allocation, and the extremes of the fault
     distribution, so that a bad sweep value (one the schema allows but the vehicle does not, such as a
@@ -165,10 +180,9 @@ def check_runs(campaign: Campaign, where: str) -> None:
     may_fail = faults.rotor_sets is not None or max(faults.count) > 0
     for cell in range(cells):
         spec = run(campaign, cell)
-        duration = scenario_document(campaign, spec, campaign.allocations[0]).get("duration")
-        if may_fail and isinstance(duration, int | float) and faults.start.high >= duration:
-            raise ScenarioError(f"{where}: faults.start: {faults.start.high!r} s is not before the end of the flight "
-                                f"({duration!r} s; duration): such a run would fly no fault")
+        axes = ", ".join(f"{k} = {v!r}" for k, v in spec.sweep)
+        if may_fail:
+            _check_fault_start(campaign, spec, where, axes)
         for allocation in campaign.allocations:
             try:
                 flown = scenario(campaign, spec, allocation)
@@ -177,5 +191,4 @@ def check_runs(campaign: Campaign, where: str) -> None:
                 message = str(error)  # named by where it was parsed, or by the run's name once built
                 for prefix in (f"{campaign.source} run {spec.index}: ", f"{campaign.name}-{spec.index:06d}: "):
                     message = message.removeprefix(prefix)
-                axes = ", ".join(f"{k} = {v!r}" for k, v in spec.sweep)
                 raise ScenarioError(f"{where}: run {cell} ({axes or 'no sweep'}, {allocation}): {message}") from None

@@ -13,6 +13,8 @@ from scipy.optimize import linprog
 
 #: Margins above −TOLERANCE (N) count as attainable (round-off of the LP and of B⁻¹W).
 TOLERANCE = 1e-9
+#: The cap (N) on the margin that keeps the program bounded; reached only when no thrust bound applies.
+UNBOUNDED = 1e6
 
 
 @dataclass(frozen=True)
@@ -25,35 +27,40 @@ class Feasibility:
 
 def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectiveness: np.ndarray,
                   thrust_min: np.ndarray, thrust_max: np.ndarray) -> Feasibility:
-    """The LP above for B (6 × n), W (6), Λ (n) and the commanded-thrust range [T_min, T_max] (n, N; T_max may be
-    inf for unlimited rotors)."""
+    """The LP above for B (6 × n), W (6), Λ (n) and the commanded-thrust range [T_min, T_max] (n, N; ∓inf for
+    unlimited rotors). A lost rotor (Λ = 0) delivers exactly 0, limited or not; the margin is inf when no bound
+    applies (every rotor unlimited and working)."""
     b = np.asarray(allocation_matrix, dtype=np.float64)
     n = b.shape[1]
-    lower = np.asarray(effectiveness) * np.asarray(thrust_min)
-    upper = np.asarray(effectiveness) * np.asarray(thrust_max)
+    effectiveness = np.asarray(effectiveness, dtype=np.float64)
+    with np.errstate(invalid="ignore"):  # 0 · inf: a lost unlimited rotor, handled by the where
+        lower = np.where(effectiveness == 0.0, 0.0, effectiveness * np.asarray(thrust_min))
+        upper = np.where(effectiveness == 0.0, 0.0, effectiveness * np.asarray(thrust_max))
     cost = np.zeros(n + 1)
     cost[-1] = -1.0  # maximise s
     a_eq = np.hstack([b, np.zeros((b.shape[0], 1))])
     rows, bounds = [], []
     for i in range(n):
-        lower_row = np.zeros(n + 1)
-        lower_row[i], lower_row[-1] = -1.0, 1.0  # s − uᵢ ≤ −lowerᵢ
-        rows.append(lower_row)
-        bounds.append(-lower[i])
+        if np.isfinite(lower[i]):
+            lower_row = np.zeros(n + 1)
+            lower_row[i], lower_row[-1] = -1.0, 1.0  # s − uᵢ ≤ −lowerᵢ
+            rows.append(lower_row)
+            bounds.append(-lower[i])
         if np.isfinite(upper[i]):
             upper_row = np.zeros(n + 1)
             upper_row[i], upper_row[-1] = 1.0, 1.0  # uᵢ + s ≤ upperᵢ
             rows.append(upper_row)
             bounds.append(upper[i])
     # s is bounded above by the thrust range, so the program is bounded unless every rotor is unlimited.
-    result = linprog(cost, A_ub=np.array(rows), b_ub=np.array(bounds), A_eq=a_eq, b_eq=np.asarray(wrench),
-                     bounds=[(None, None)] * n + [(None, 1e6)], method="highs")
+    result = linprog(cost, A_ub=np.array(rows) if rows else None, b_ub=np.array(bounds) if rows else None,
+                     A_eq=a_eq, b_eq=np.asarray(wrench), bounds=[(None, None)] * n + [(None, UNBOUNDED)],
+                     method="highs")
     if result.status == 2:  # infeasible even with any margin: B u = W has no solution (rank-deficient B)
         return Feasibility(False, -np.inf)
     if not result.success:
         raise RuntimeError(f"feasibility LP failed: {result.message}")
     margin = float(-result.fun)
-    return Feasibility(margin >= -TOLERANCE, margin)
+    return Feasibility(margin >= -TOLERANCE, math.inf if margin >= UNBOUNDED else margin)
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
 from hexarotor.references import Reference
 from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
 from hexarotor.sensors import SensorModel
+from hexarotor.simulation import control_steps, last_control_time
 
 #: The shipped scenarios (the repository's scenarios/, installed as the package data `hexarotor.scenarios`).
 SCENARIOS_DIR = Path(str(files("hexarotor.scenarios")))
@@ -138,7 +139,7 @@ class Scenario:
 
 def _too_short(duration: float, control_rate: float) -> str | None:
     """Why a flight of `duration` s at `control_rate` Hz would have no control step, or None."""
-    if duration * control_rate + 1e-9 >= 1.0:
+    if control_steps(duration, control_rate) >= 1:
         return None
     return (f"{duration:g} s is shorter than one control period ({1.0 / control_rate:g} s at {control_rate:g} Hz): "
             "the flight would have no control step")
@@ -172,9 +173,10 @@ def _built(check: Validator, stage: str, kind: str, values: dict) -> object:
         check.fail(f"{STAGES[stage]}.{error.key}", error.reason)
 
 
-def _faults(check: Validator, entries: object, flight_end: float | None) -> FaultSchedule:
-    """The [[faults]] entries, each built by the fault model its `type` selects; each must start before the file's
-    own `flight_end` (s; None when --duration replaces it: a shortened look at a scenario may end before its fault)."""
+def _faults(check: Validator, entries: object, last_step: float | None) -> FaultSchedule:
+    """The [[faults]] entries, each built by the fault model its `type` selects; each must start by the flight's
+    `last_step` (s, the last control step of the file's own duration; None when --duration replaces it: a
+    shortened look at a scenario may end before its fault)."""
     if entries is None:
         return FaultSchedule()
     if not isinstance(entries, list):
@@ -193,9 +195,9 @@ def _faults(check: Validator, entries: object, flight_end: float | None) -> Faul
             faults.append(registered[kind].build(values, None))
         except OptionError as error:
             check.fail(f"{key}.{error.key}", error.reason)
-        if flight_end is not None and faults[-1].start >= flight_end:
-            check.fail(f"{key}.start", f"{faults[-1].start!r} s is not before the end of the flight "
-                                       f"({flight_end!r} s; duration)")
+        if last_step is not None and faults[-1].start > last_step + 1e-9:
+            check.fail(f"{key}.start", f"{faults[-1].start!r} s is after the flight's last control step "
+                                       f"({last_step:.9g} s; duration, simulation.control_rate)")
     try:
         return FaultSchedule.of(faults)
     except ValueError as error:
@@ -268,7 +270,8 @@ def parse_scenario(
         allocation=allocation,
         allocation_options=allocation_options,
         sensors=sensors,
-        faults=_faults(check, document.get("faults"), v["duration"] if duration is None else None),
+        faults=_faults(check, document.get("faults"),
+                       last_control_time(v["duration"], sim["control_rate"]) if duration is None else None),
         disturbance=disturbance,
         model_error=model_error,
         text=text,

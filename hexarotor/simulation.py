@@ -28,6 +28,17 @@ MAX_WARNINGS_PER_STEP = 3
 CHUNK_ROWS = 5000  # 5 s at 1 kHz, ≈5 MB: large enough to make streaming to Rerun cheap per row
 
 
+
+def control_steps(duration: float, control_rate: float) -> int:
+    """How many control steps a flight of `duration` s at `control_rate` Hz has (at t = 0, 1/rate, …; the round-off
+    of duration · rate forgiven)."""
+    return math.floor(duration * control_rate + 1e-9)
+
+
+def last_control_time(duration: float, control_rate: float) -> float:
+    """The time (s) of the flight's last control step: a fault that starts later is never flown."""
+    return (control_steps(duration, control_rate) - 1) / control_rate
+
 @dataclass(frozen=True)
 class InitialState:
     """Initial position (world, m), velocity (world, m/s), attitude (ZYX Euler, rad), body rates (rad/s)."""
@@ -106,7 +117,7 @@ class Simulation:
             )
         self.substeps = round(substeps)
         self.control_period = 1.0 / self.settings.control_rate
-        self.steps = math.floor(self.settings.duration * self.settings.control_rate + 1e-9)
+        self.steps = control_steps(self.settings.duration, self.settings.control_rate)
         if self.steps < 1:
             raise ValueError(
                 f"duration {self.settings.duration:g} s is shorter than one control period "

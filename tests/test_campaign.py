@@ -274,8 +274,8 @@ def test_statistics_recompute_from_the_parquet_rows(tmp_path: Path) -> None:
          "vehicle: must be a number in [0, 90) deg, got 90.0"),
     ("", "small.toml: sweep[1].values: mixes single values and lists; write every value the same way"),
     ("", "small.toml: sweep[1].key: the campaign seeds every sample from its own `seed`; change that instead"),
-    ("", "small.toml: faults.start: 1.0 s is not before the end of the flight (1.0 s; duration): such a run "
-         "would fly no fault"),
+    ("", "small.toml: faults.start: 1.0 s is after the flights' last control step (0.999 s): such a run would fly "
+         "no fault"),
 ])
 def test_bad_campaign_files_are_one_line_errors(tmp_path: Path, change: str, message: str | None,
                                                 capsys: pytest.CaptureFixture) -> None:
@@ -337,6 +337,18 @@ def test_statistics_are_strict_json_when_a_sweep_value_is_inf(tmp_path: Path) ->
     statistics = json.loads((tmp_path / "out" / "statistics.json").read_text(), parse_constant=refuse)
     assert [c["sweep"] for c in statistics["cells"]] == [{"disturbance.gust_start": 0.5},
                                                         {"disturbance.gust_start": None}]
+
+
+def test_a_campaign_of_unlimited_rotors_flies_without_error_rows(tmp_path: Path) -> None:
+    text = CAMPAIGN + '[[sweep]]\nkey = "vehicle.thrust_limits"\nvalues = [true, false]\n'
+    assert main(["campaign", str(write(tmp_path, text)), "--workers", "1", "--runs", "2",
+                 "--out", str(tmp_path / "out")]) == 0
+    rows = rows_of(tmp_path / "out")
+    assert rows["error"] == [""] * 8 and "error" not in rows["status"]  # the feasibility LP took the infinite bounds
+    unlimited = [i for i, cell in enumerate(rows["cell"]) if cell == 1]
+    lost = [rows["weakest_effectiveness"][i] == 0.0 for i in unlimited]
+    assert [rows["hover_margin_n"][i] < 0.0 if gone else rows["hover_margin_n"][i] == math.inf
+            for i, gone in zip(unlimited, lost, strict=True)] == [True] * len(unlimited)
 
 
 def test_an_existing_folder_is_never_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -483,3 +495,17 @@ def test_hostile_cases_found_by_a_second_reading(tmp_path: Path, capsys: pytest.
     big = parse_campaign(CAMPAIGN.replace("seed = 11", "seed = 9007199254740993"), "x", folder=tmp_path)
     assert big.seed == 9007199254740993 and run(big, 0) != run(
         parse_campaign(CAMPAIGN.replace("seed = 11", "seed = 9007199254740992"), "x", folder=tmp_path), 0)
+
+
+def test_plots_of_a_campaign_whose_flights_all_diverged_warn_of_nothing(tmp_path: Path) -> None:
+    import warnings
+
+    from hexarotor.campaign_report import plots
+
+    rows = {"status": ["diverged"] * 4, "allocation": ["nominal", "adaptive"] * 2,
+            "weakest_effectiveness": [0.0, 0.0, 0.2, 0.2], "post_fault_position_rms_m": [None] * 4,
+            "hover_feasible": [False, False, True, True], "peak_feasible": [False, False, True, True], "cell": [0] * 4}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "All-NaN slice encountered" was printed to the user
+        figures = plots(rows, ["nominal", "adaptive"], tmp_path / "figures")
+    assert len(figures) == 3 and all(f.stat().st_size > 0 for f in figures)

@@ -83,3 +83,18 @@ def test_after_a_total_loss_hover_exists_only_with_the_opposite_rotor_off() -> N
         angles = range(-60, 61, 10)
         grid = [margin(effectiveness, body_weight(a, b)).margin_n for a in angles for b in angles]
         assert max(grid) < 1e-6
+
+
+def test_unlimited_rotors_have_an_infinite_margin_until_one_is_lost() -> None:
+    ideal = read_vehicle(build_model(VehicleOverrides(thrust_limits=False)))
+    assert np.all(np.isneginf(ideal.thrust_min)) and np.all(np.isposinf(ideal.thrust_max))
+
+    def unlimited(effectiveness) -> tuple[bool, float]:
+        result = thrust_margin(B, HOVER, np.asarray(effectiveness, dtype=float), ideal.thrust_min, ideal.thrust_max)
+        return result.feasible, result.margin_n
+
+    assert unlimited(np.ones(6)) == (True, np.inf) and unlimited([0.01, 1, 1, 1, 1, 1]) == (True, np.inf)
+    # Λ = 0 fixes that rotor's thrust at 0 even without limits; B u = W then misses by rotor 1's share of B⁻¹W.
+    assert unlimited([0.0, 1, 1, 1, 1, 1]) == (False, pytest.approx(-VEHICLE.hover_thrust()[0], abs=1e-7))
+    # Two lost rotors with limits still give what they gave before: a finite (negative) margin or none.
+    assert margin([0.0, 1, 1, 0.0, 1, 1]).feasible is False

@@ -112,9 +112,12 @@ def test_fault_end_before_start_plus_ramp() -> None:
 def test_a_fault_must_start_before_the_flight_ends_unless_duration_is_overridden() -> None:
     fault = "[[faults]]\nrotors = [1]\neffectiveness = 0.5\nstart = 1.0\n[[faults]]\nrotors = [2]\n" \
             "effectiveness = 0.5\nstart = {start}\n"
+    # The last control step of a 5 s flight at 1 kHz is at 4.999 s: a fault may start there, not later.
     assert parse_scenario(GOOD + fault.format(start=4.999), "ok.toml").faults.faults[1].start == 4.999
-    message = error_for(GOOD + fault.format(start=5.0))
-    assert message == "bad.toml: faults[2].start: 5.0 s is not before the end of the flight (5.0 s; duration)"
+    for late in (4.9995, 5.0):
+        assert error_for(GOOD + fault.format(start=late)) == (
+            f"bad.toml: faults[2].start: {late} s is after the flight's last control step (4.999 s; duration, "
+            "simulation.control_rate)")
     shortened = parse_scenario(GOOD + fault.format(start=5.0), "ok.toml", duration=0.5)  # a quick look: allowed
     assert shortened.duration == 0.5 and len(shortened.faults.faults) == 2
 
