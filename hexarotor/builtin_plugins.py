@@ -114,7 +114,8 @@ def _robust(v: Mapping[str, Any], context: BuildContext) -> RobustAdaptiveAlloca
                                              f"({v['fallback_fraction']!r}), or it resumes as soon as it falls back")
     modifications = RobustModifications(v["leakage"], v["e_modification"], v["projection_min_effectiveness"],
                                         v["dead_zone"], v["saturation_aware"], v["fallback_fraction"],
-                                        v["fallback_time"], v["resume_fraction"])
+                                        v["fallback_time"], v["resume_fraction"],
+                                        v["fallback_action"] == "freeze")
     vehicle = context.vehicle
     return RobustAdaptiveAllocator(vehicle.allocation_matrix, v["gain"], modifications, vehicle.thrust_min,
                                    vehicle.thrust_max)
@@ -137,13 +138,17 @@ register(Plugin(
         "saturation_aware": Field("bool", default=True,
                                   doc="a rotor's row stops integrating while its command is held at a limit"),
         "fallback_fraction": Field("number", default=0.5, low=0.0, high=1.0, high_open=True,
-                                   doc="once one rotor has been at a limit this fraction of the recent time, Θ̂ = 0 "
-                                       "and adaptation stops (the nominal allocation flies on); 0 = never"),
+                                   doc="once one rotor has been at a limit this fraction of the recent time, the "
+                                       "fallback acts (`fallback_action`) and adaptation stops; 0 = never"),
         "fallback_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
                                doc="the time constant of that recent fraction"),
+        "fallback_action": Field("string", default="zero", choices=("zero", "freeze"),
+                                 doc="zero: Θ̂ = 0, the nominal allocation flies on; freeze: Θ̂ is kept and only "
+                                     "adaptation stops (survives the wind fault zero loses, loses abrupt total "
+                                     "losses: docs/equations.md)"),
         "resume_fraction": Field("number", default=0.02, low=-1.0, high=1.0,
-                                 doc="adapt again (from Θ̂ = 0) once every rotor's recent fraction is below this "
-                                     "(0.02: within its limits for the last 0.8 s); −1 = never"),
+                                 doc="adapt again (from the Θ̂ it left) once every rotor's recent fraction is below "
+                                     "this (0.02: within its limits for the last 0.8 s); −1 = never"),
     },
 ))
 

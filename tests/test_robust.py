@@ -238,6 +238,15 @@ def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nomi
     step(resuming, normal, xi)
     assert resuming.theta.any()  # every rotor has long been within its limits: it adapts again
 
+    freezing = robust(0.5, fallback_fraction=0.5, fallback_time=0.2, fallback_freezes=True)
+    step(freezing, normal, xi)
+    learnt = freezing.theta.copy()
+    for _ in range(150):  # latched after 0.139 s, with ξ = 0 nothing is learnt before: Θ̂ is what it was
+        step(freezing, beyond, np.zeros(6))
+    thrust, _ = step(freezing, normal, xi)
+    np.testing.assert_array_equal(freezing.theta, learnt)  # kept, and no more adaptation
+    np.testing.assert_allclose(thrust, (np.linalg.inv(B) + learnt.reshape(6, 6)) @ normal, rtol=1e-12)
+
 
 @pytest.mark.parametrize("resume", ["0.5", "0.6", "1.0"])
 def test_a_resume_fraction_not_below_the_fallback_fraction_is_refused(resume: str) -> None:

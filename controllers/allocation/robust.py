@@ -15,7 +15,8 @@ bounded when the proof's assumptions fail (noise, saturation, motor lag), each s
   blamed on Θ̂.
 - Fallback: once one rotor has been at a limit for `fallback_fraction` of the recent time (an exponential average
   with time constant `fallback_time`), the demand is more than that rotor has; Θ̂ is set to 0 and adaptation
-  stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable), until every
+  stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable; with
+  `fallback_freezes` Θ̂ is kept instead, and only adaptation stops), until every
   rotor's recent fraction has fallen below `resume_fraction` (then it adapts again from Θ̂ = 0), or for good when
   `resume_fraction` < 0. Resuming matters because a start-up transient can hold rotors at their limits too.
 
@@ -38,8 +39,8 @@ LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN = 73, 74, 
 THRUST_MIN, THRUST_MAX, RADIUS = 78, 84, 90
 FALLBACK_FRACTION, FALLBACK_TIME = 96, 97
 # Kept in the row's tail (the engine rewrites it at every start): a recent saturated fraction per rotor, the latch.
-SATURATED, FALLEN_BACK, RESUME_FRACTION = 98, 104, 105
-PARAMETERS = 106
+SATURATED, FALLEN_BACK, RESUME_FRACTION, FALLBACK_FREEZES = 98, 104, 105, 106
+PARAMETERS = 107
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class RobustModifications:
     fallback_fraction: float = 0.0
     fallback_time: float = 0.2
     resume_fraction: float = -1.0
+    fallback_freezes: bool = False
 
     def __post_init__(self) -> None:
         for name in ("leakage", "e_modification", "dead_zone"):
@@ -96,12 +98,13 @@ def robust_kernel(
             p[SATURATED + i] += min(dt / p[FALLBACK_TIME], 1.0) * (at_limit - p[SATURATED + i])
             if p[SATURATED + i] > p[FALLBACK_FRACTION] and p[FALLEN_BACK] == 0.0:
                 p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
-                for k in range(36):
-                    state[k] = 0.0
+                if p[FALLBACK_FREEZES] == 0.0:
+                    for k in range(36):
+                        state[k] = 0.0
             if p[SATURATED + i] > p[RESUME_FRACTION]:
                 quiet = False
         if quiet and p[FALLEN_BACK] > 0.0:
-            p[FALLEN_BACK] = 0.0  # every rotor has long been within its limits: adapt again, from Θ̂ = 0
+            p[FALLEN_BACK] = 0.0  # every rotor has long been within its limits: adapt again
     if p[FALLEN_BACK] > 0.0 or xi_norm < p[DEAD_ZONE]:
         return
     leak = p[LEAKAGE] * dt + rate * p[E_MODIFICATION] * xi_norm
@@ -173,13 +176,14 @@ class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
 
     def kernel_parameters(self) -> np.ndarray:
         """[B (36), B⁻¹ (36), δ, σ, μ, ε_ξ, saturation_aware, c, T_min (6), T_max (6), radius (6), fallback fraction,
-        its time constant (s), then the fallback's state: six recent saturated fractions and the latch]."""
+        its time constant (s), then the fallback's state: six recent saturated fractions and the latch; then the
+        resume fraction and whether the fallback freezes Θ̂ (1) or zeroes it (0)]."""
         m = self.modifications
         row = np.concatenate([
             super().kernel_parameters(),
             [m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span()],
             self.thrust_min, self.thrust_max, self.projection_radius(),
-            [m.fallback_fraction, m.fallback_time], np.zeros(7), [m.resume_fraction],
+            [m.fallback_fraction, m.fallback_time], np.zeros(7), [m.resume_fraction, float(m.fallback_freezes)],
         ])
         assert row.size == PARAMETERS
         return row
