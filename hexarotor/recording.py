@@ -15,7 +15,6 @@ Entity layout (users query recordings by these paths; all time-varying data is o
     /runs/<allocation>/summary           TextDocument: the JSON summary (static, written when the run ends)
 """
 
-import json
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -30,6 +29,7 @@ import rerun.blueprint as rrb
 from hexarotor.controllers.kinematics import wrap_angle
 from hexarotor.errors import RecordingError
 from hexarotor.events import Event
+from hexarotor.json_text import json_text
 from hexarotor.log import LogChunk
 from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario
@@ -305,7 +305,7 @@ class RunRecorder:
 
     def finish(self, summary: dict) -> None:
         """Store the run's JSON summary."""
-        self.stream.log(f"{self.root}/summary", rr.TextDocument(json.dumps(summary, indent=2),
+        self.stream.log(f"{self.root}/summary", rr.TextDocument(json_text(summary),
                                                                  media_type="text/plain"), static=True)
 
 

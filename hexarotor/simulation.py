@@ -28,7 +28,6 @@ MAX_WARNINGS_PER_STEP = 3
 CHUNK_ROWS = 5000  # 5 s at 1 kHz, ≈5 MB: large enough to make streaming to Rerun cheap per row
 
 
-
 def control_steps(duration: float, control_rate: float) -> int:
     """How many control steps a flight of `duration` s at `control_rate` Hz has (at t = 0, 1/rate, …; the round-off
     of duration · rate forgiven)."""
@@ -38,6 +37,7 @@ def control_steps(duration: float, control_rate: float) -> int:
 def last_control_time(duration: float, control_rate: float) -> float:
     """The time (s) of the flight's last control step: a fault that starts later is never flown."""
     return (control_steps(duration, control_rate) - 1) / control_rate
+
 
 @dataclass(frozen=True)
 class InitialState:

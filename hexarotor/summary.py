@@ -14,7 +14,6 @@ SCHEMA_VERSION = 3
 
 def run_summary(scenario: Scenario, result: RunResult) -> dict:
     """JSON-ready summary (non-finite numbers become null)."""
-    metrics = finite_or_none(result.metrics.to_json())
     return finite_or_none({
         "schema_version": SCHEMA_VERSION,
         "scenario": scenario.name,
@@ -32,5 +31,5 @@ def run_summary(scenario: Scenario, result: RunResult) -> dict:
         "diverged": result.diverged,
         "events": [asdict(e) for e in result.events],
         "events_omitted": dict(sorted(result.events_omitted.items())),
-        "metrics": metrics,
+        "metrics": result.metrics.to_json(),
     })

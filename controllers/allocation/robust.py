@@ -16,8 +16,8 @@ bounded when the proof's assumptions fail (noise, saturation, motor lag), each s
 - Fallback: once one rotor has been at a limit for `fallback_fraction` of the recent time (an exponential average
   with time constant `fallback_time`), the demand is more than that rotor has; Θ̂ is set to 0 and adaptation
   stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable; with
-  `fallback_freezes` Θ̂ is kept instead, and only adaptation stops), until every
-  rotor's recent fraction has fallen below `resume_fraction` (then it adapts again from Θ̂ = 0), or for good when
+  `fallback_freezes` Θ̂ is kept instead, and only adaptation stops), until every rotor's recent fraction has
+  fallen below `resume_fraction` (then it adapts again from the Θ̂ it left), or for good when
   `resume_fraction` < 0. Resuming matters because a start-up transient can hold rotors at their limits too.
 
 The gradient is never normalised: that would break the cancellation in V̇ (docs/equations.md).
