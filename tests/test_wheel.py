@@ -13,9 +13,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
-pytestmark = pytest.mark.skipif(
-    os.environ.get("HEXAROTOR_SKIP_WHEEL_TEST") == "1", reason="HEXAROTOR_SKIP_WHEEL_TEST=1 (mutation runs)"
-)
+pytestmark = [
+    pytest.mark.skipif(os.environ.get("HEXAROTOR_SKIP_WHEEL_TEST") == "1",
+                       reason="HEXAROTOR_SKIP_WHEEL_TEST=1 (mutation runs)"),
+    # One worker builds and installs the wheel once for both tests; as the largest group it is handed out first.
+    pytest.mark.xdist_group("wheel"),
+]
 
 
 def _source_tree(destination: Path) -> Path:
