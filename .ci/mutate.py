@@ -10,7 +10,7 @@ Usage (from anywhere, with the project's virtual environment):
 Each mutant replaces one exact piece of source text (which must occur exactly once, so the list cannot silently
 go stale) in a copy of the tree, then runs the tests named as its likely killers first and, if they all pass, the
 whole suite (without the wheel test, which cannot see a copy). A mutant is *killed* when a test fails, *survives*
-when every test passes. It is not part of CI: it takes a few minutes.
+when every test passes. It is not part of CI: the full list takes about 50 minutes on 2 cores.
 """
 
 import os
