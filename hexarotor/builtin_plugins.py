@@ -19,7 +19,7 @@ from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, C
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
 from hexarotor.controllers.allocation.fdi import DetectorSettings, FdiAllocator
 from hexarotor.controllers.allocation.rls import EstimatorSettings, RlsAllocator
-from hexarotor.controllers.allocation.robust import RobustAdaptiveAllocator, RobustModifications
+from hexarotor.controllers.allocation.robust import FALLBACK_ACTIONS, RobustAdaptiveAllocator, RobustModifications
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.controllers.geometric import GeometricController
 from hexarotor.controllers.impedance import ImpedanceController, ImpedanceGains
@@ -114,8 +114,8 @@ def _robust(v: Mapping[str, Any], context: BuildContext) -> RobustAdaptiveAlloca
                                              f"({v['fallback_fraction']!r}), or it resumes as soon as it falls back")
     modifications = RobustModifications(v["leakage"], v["e_modification"], v["projection_min_effectiveness"],
                                         v["dead_zone"], v["saturation_aware"], v["fallback_fraction"],
-                                        v["fallback_time"], v["resume_fraction"],
-                                        v["fallback_action"] == "freeze")
+                                        v["fallback_time"], v["resume_fraction"], v["fallback_action"],
+                                        v["fallback_keep_below"])
     vehicle = context.vehicle
     return RobustAdaptiveAllocator(vehicle.allocation_matrix, v["gain"], modifications, vehicle.thrust_min,
                                    vehicle.thrust_max)
@@ -142,10 +142,12 @@ register(Plugin(
                                        "fallback acts (`fallback_action`) and adaptation stops; 0 = never"),
         "fallback_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
                                doc="the time constant of that recent fraction"),
-        "fallback_action": Field("string", default="zero", choices=("zero", "freeze"),
-                                 doc="zero: Θ̂ = 0, the nominal allocation flies on; freeze: Θ̂ is kept and only "
-                                     "adaptation stops (survives the wind fault zero loses, loses abrupt total "
-                                     "losses: docs/equations.md)"),
+        "fallback_action": Field("string", default="keep_weak", choices=tuple(FALLBACK_ACTIONS),
+                                 doc="zero: Θ̂ = 0, the nominal allocation flies on; freeze: Θ̂ is kept; keep_weak: "
+                                     "only the rows of rotors within their limits with Λ̂ below "
+                                     "`fallback_keep_below` are kept (docs/equations.md)"),
+        "fallback_keep_below": Field("number", default=0.93, low=0.0, high=1.0,
+                                     doc="keep_weak keeps a rotor's row when its Λ̂ read-out is below this"),
         "resume_fraction": Field("number", default=0.02, low=-1.0, high=1.0,
                                  doc="adapt again (from the Θ̂ it left) once every rotor's recent fraction is below "
                                      "this (0.02: within its limits for the last 0.8 s); −1 = never"),

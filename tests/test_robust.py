@@ -238,7 +238,7 @@ def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nomi
     step(resuming, normal, xi)
     assert resuming.theta.any()  # every rotor has long been within its limits: it adapts again
 
-    freezing = robust(0.5, fallback_fraction=0.5, fallback_time=0.2, fallback_freezes=True)
+    freezing = robust(0.5, fallback_fraction=0.5, fallback_time=0.2, fallback_action="freeze")
     step(freezing, normal, xi)
     learnt = freezing.theta.copy()
     for _ in range(150):  # latched after 0.139 s, with ξ = 0 nothing is learnt before: Θ̂ is what it was
@@ -246,6 +246,31 @@ def test_the_fallback_latches_on_a_rotor_held_at_its_limit_and_restores_the_nomi
     thrust, _ = step(freezing, normal, xi)
     np.testing.assert_array_equal(freezing.theta, learnt)  # kept, and no more adaptation
     np.testing.assert_allclose(thrust, (np.linalg.inv(B) + learnt.reshape(6, 6)) @ normal, rtol=1e-12)
+
+
+def test_keep_weak_keeps_only_the_rows_of_weak_rotors_within_their_limits() -> None:
+    """Rows set to c·rowᵢ(B⁻¹), the ideal Θ̂ of Λᵢ = 1/(1 + c), so that Λ̂ᵢ reads 1/(1 + c) exactly. Rotor 1 is
+    held at its limit; rotor 2 reads Λ̂ = 0.667 and is within its limits; rotor 3 reads 0.98 (above the bound
+    0.93). At the latch only rotor 2's row survives, and adaptation stops."""
+    allocator = robust(0.5, fallback_fraction=0.5, fallback_time=0.2, fallback_action="keep_weak")
+    inverse = np.linalg.inv(B)
+    theta = np.zeros((6, 6))
+    theta[0], theta[1], theta[2] = 0.5 * inverse[0], 0.5 * inverse[1], 0.02 / 0.98 * inverse[2]
+    allocator.theta[:] = theta.ravel()
+    beyond = B @ np.array([12.0, 5, 5, 5, 5, 5])  # rotor 1 asked for 18 N, rotors 2 and 3 for 7.5 and 5.1
+    _, estimate = step(allocator, beyond, np.zeros(6))
+    np.testing.assert_allclose(estimate[:3], [1 / 1.5, 1 / 1.5, 0.98], rtol=1e-12)
+    for _ in range(150):  # latched after 0.139 s; with ξ = 0 nothing is learnt before
+        step(allocator, beyond, np.zeros(6))
+    kept = np.zeros((6, 6))
+    kept[1] = theta[1]
+    np.testing.assert_array_equal(allocator.theta.reshape(6, 6), kept)
+    xi = np.array([0.1, -0.2, 0.3, 0.05, -0.1, 0.02])
+    thrust, _ = step(allocator, beyond, xi)
+    np.testing.assert_array_equal(allocator.theta.reshape(6, 6), kept)  # no more adaptation
+    np.testing.assert_allclose(thrust, (inverse + kept) @ beyond, rtol=1e-12)
+    with pytest.raises(ValueError, match="fallback_action must be one of zero, freeze, keep_weak"):
+        RobustModifications(fallback_action="halve")
 
 
 @pytest.mark.parametrize("resume", ["0.5", "0.6", "1.0"])
@@ -272,3 +297,18 @@ def test_on_a_total_loss_the_fallback_keeps_what_the_nominal_allocation_survives
         status[name] = build_simulation(scenario).run().status
     assert status == {"nominal": "completed", "adaptive": "diverged", "without fallback": "diverged",
                       "robust": "completed"}
+
+
+def test_in_wind_keep_weak_keeps_the_compensation_that_zeroing_loses() -> None:
+    """Run 189 of the wind campaign: rotors 2, 3, 6 ramped to Λ 0.41, 0.37, 0.29 (infeasible). Zeroing Θ̂ at the
+    fallback drops the compensation of rotors 2 and 3 at once and diverges; keep_weak (the default) keeps their
+    rows and flies on. On 20 noise seeds: zero diverges on 19, keep_weak on 0, the nominal allocation on 8."""
+    text = load_scenario("circle_wind").text.split("[[faults]]")[0] + (
+        "[simulation]\nseed = 6171414955916101786\n"
+        '[[faults]]\nrotors = [2, 3, 6]\neffectiveness = [0.4097598593783808, 0.3728675852468845, 0.2908597330089229]\n'
+        "start = 13.040343869411515\nramp = 1.0\n")
+    status = {action: build_simulation(scenario_from(text.replace('type = "robust"', f'type = "robust"\n'
+                                                                   f'fallback_action = "{action}"'))).run().status
+              for action in ("zero", "keep_weak")}
+    assert status == {"zero": "diverged", "keep_weak": "completed"}
+

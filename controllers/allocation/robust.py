@@ -14,11 +14,15 @@ bounded when the proof's assumptions fail (noise, saturation, motor lag), each s
   command is at a thrust limit and the update would push it further out — the wrench it cannot deliver is not
   blamed on Θ̂.
 - Fallback: once one rotor has been at a limit for `fallback_fraction` of the recent time (an exponential average
-  with time constant `fallback_time`), the demand is more than that rotor has; Θ̂ is set to 0 and adaptation
-  stops, so the nominal allocation flies on (it is what the fault campaign showed to be survivable; with
-  `fallback_freezes` Θ̂ is kept instead, and only adaptation stops), until every rotor's recent fraction has
-  fallen below `resume_fraction` (then it adapts again from the Θ̂ it left), or for good when
-  `resume_fraction` < 0. Resuming matters because a start-up transient can hold rotors at their limits too.
+  with time constant `fallback_time`), the demand is more than that rotor has, and adaptation stops. What it does
+  to Θ̂ is `fallback_action`: "zero" sets Θ̂ = 0, so the nominal allocation flies on (what the fault campaign
+  showed to be survivable); "freeze" keeps Θ̂; "keep_weak" keeps only the rows of the rotors that are within
+  their limits and that Θ̂ has found weak (Λ̂ below `fallback_keep_below`): the compensation a loss of
+  effectiveness calls for, θ*ᵢ = (1/Λᵢ − 1) rowᵢ(B⁻¹), which raises rotor i's own command. The rows of the
+  rotors held at a limit, and of those it sees as healthy, are set to 0: what they hold is the law's
+  redistribution around the rotor that cannot deliver. Adaptation resumes once every rotor's recent fraction has
+  fallen below `resume_fraction` (from the Θ̂ the fallback left), or never when `resume_fraction` < 0. Resuming
+  matters because a start-up transient can hold rotors at their limits too.
 
 The gradient is never normalised: that would break the cancellation in V̇ (docs/equations.md).
 """
@@ -39,8 +43,10 @@ LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN = 73, 74, 
 THRUST_MIN, THRUST_MAX, RADIUS = 78, 84, 90
 FALLBACK_FRACTION, FALLBACK_TIME = 96, 97
 # Kept in the row's tail (the engine rewrites it at every start): a recent saturated fraction per rotor, the latch.
-SATURATED, FALLEN_BACK, RESUME_FRACTION, FALLBACK_FREEZES = 98, 104, 105, 106
-PARAMETERS = 107
+SATURATED, FALLEN_BACK, RESUME_FRACTION, FALLBACK_ACTION, KEEP_BELOW = 98, 104, 105, 106, 107
+PARAMETERS = 108
+#: `fallback_action` names and their codes in the parameter row.
+FALLBACK_ACTIONS = {"zero": 0.0, "freeze": 1.0, "keep_weak": 2.0}
 
 
 @dataclass(frozen=True)
@@ -59,13 +65,19 @@ class RobustModifications:
     fallback_fraction: float = 0.0
     fallback_time: float = 0.2
     resume_fraction: float = -1.0
-    fallback_freezes: bool = False
+    fallback_action: str = "zero"
+    fallback_keep_below: float = 0.93
 
     def __post_init__(self) -> None:
         for name in ("leakage", "e_modification", "dead_zone"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
+        if not 0.0 <= self.fallback_keep_below <= 1.0:
+            raise ValueError(f"fallback_keep_below must be in [0, 1], got {self.fallback_keep_below!r}")
+        if self.fallback_action not in FALLBACK_ACTIONS:
+            raise ValueError(f"fallback_action must be one of {', '.join(FALLBACK_ACTIONS)}, got "
+                             f"{self.fallback_action!r}")
         if not 0.0 <= self.projection_min_effectiveness < 1.0:
             raise ValueError(f"projection_min_effectiveness must be in [0, 1), got "
                              f"{self.projection_min_effectiveness!r}")
@@ -93,16 +105,23 @@ def robust_kernel(
         estimate_out[i] = 1.0 / diagonal
     if p[FALLBACK_FRACTION] > 0.0:
         quiet = True
+        held = False
         for i in range(6):
             at_limit = 0.0 if p[THRUST_MIN + i] < thrust_out[i] < p[THRUST_MAX + i] else 1.0
             p[SATURATED + i] += min(dt / p[FALLBACK_TIME], 1.0) * (at_limit - p[SATURATED + i])
-            if p[SATURATED + i] > p[FALLBACK_FRACTION] and p[FALLEN_BACK] == 0.0:
-                p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
-                if p[FALLBACK_FREEZES] == 0.0:
-                    for k in range(36):
-                        state[k] = 0.0
+            if p[SATURATED + i] > p[FALLBACK_FRACTION]:
+                held = True
             if p[SATURATED + i] > p[RESUME_FRACTION]:
                 quiet = False
+        if held and p[FALLEN_BACK] == 0.0:
+            p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
+            if p[FALLBACK_ACTION] != 1.0:  # 1: freeze, Θ̂ kept as it is
+                for i in range(6):
+                    keep = (p[FALLBACK_ACTION] == 2.0 and p[SATURATED + i] <= p[FALLBACK_FRACTION]
+                            and estimate_out[i] < p[KEEP_BELOW])
+                    if not keep:
+                        for k in range(6):
+                            state[6 * i + k] = 0.0
         if quiet and p[FALLEN_BACK] > 0.0:
             p[FALLEN_BACK] = 0.0  # every rotor has long been within its limits: adapt again
     if p[FALLEN_BACK] > 0.0 or xi_norm < p[DEAD_ZONE]:
@@ -177,13 +196,14 @@ class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
     def kernel_parameters(self) -> np.ndarray:
         """[B (36), B⁻¹ (36), δ, σ, μ, ε_ξ, saturation_aware, c, T_min (6), T_max (6), radius (6), fallback fraction,
         its time constant (s), then the fallback's state: six recent saturated fractions and the latch; then the
-        resume fraction and whether the fallback freezes Θ̂ (1) or zeroes it (0)]."""
+        resume fraction, the fallback's action (`FALLBACK_ACTIONS`) and keep_weak's bound on Λ̂]."""
         m = self.modifications
         row = np.concatenate([
             super().kernel_parameters(),
             [m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span()],
             self.thrust_min, self.thrust_max, self.projection_radius(),
-            [m.fallback_fraction, m.fallback_time], np.zeros(7), [m.resume_fraction, float(m.fallback_freezes)],
+            [m.fallback_fraction, m.fallback_time], np.zeros(7),
+            [m.resume_fraction, FALLBACK_ACTIONS[m.fallback_action], m.fallback_keep_below],
         ])
         assert row.size == PARAMETERS
         return row
