@@ -311,4 +311,3 @@ def test_in_wind_keep_weak_keeps_the_compensation_that_zeroing_loses() -> None:
                                                                    f'fallback_action = "{action}"'))).run().status
               for action in ("zero", "keep_weak")}
     assert status == {"zero": "diverged", "keep_weak": "completed"}
-

@@ -45,8 +45,9 @@ FALLBACK_FRACTION, FALLBACK_TIME = 96, 97
 # Kept in the row's tail (the engine rewrites it at every start): a recent saturated fraction per rotor, the latch.
 SATURATED, FALLEN_BACK, RESUME_FRACTION, FALLBACK_ACTION, KEEP_BELOW = 98, 104, 105, 106, 107
 PARAMETERS = 108
-#: `fallback_action` names and their codes in the parameter row.
-FALLBACK_ACTIONS = {"zero": 0.0, "freeze": 1.0, "keep_weak": 2.0}
+# `fallback_action` codes in the parameter row, and the names that select them.
+ZERO, FREEZE, KEEP_WEAK = 0.0, 1.0, 2.0
+FALLBACK_ACTIONS = {"zero": ZERO, "freeze": FREEZE, "keep_weak": KEEP_WEAK}
 
 
 @dataclass(frozen=True)
@@ -115,9 +116,9 @@ def robust_kernel(
                 quiet = False
         if held and p[FALLEN_BACK] == 0.0:
             p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
-            if p[FALLBACK_ACTION] != 1.0:  # 1: freeze, Θ̂ kept as it is
+            if p[FALLBACK_ACTION] != FREEZE:
                 for i in range(6):
-                    keep = (p[FALLBACK_ACTION] == 2.0 and p[SATURATED + i] <= p[FALLBACK_FRACTION]
+                    keep = (p[FALLBACK_ACTION] == KEEP_WEAK and p[SATURATED + i] <= p[FALLBACK_FRACTION]
                             and estimate_out[i] < p[KEEP_BELOW])
                     if not keep:
                         for k in range(6):
