@@ -17,6 +17,14 @@ def _rate(entry: dict[str, Any]) -> str:
     return f"{100 * entry['value']:.1f} % [{100 * entry['low']:.1f}, {100 * entry['high']:.1f}]"
 
 
+def _runs(runs: list[int], shown: int = 6) -> str:
+    """A count and the first run indices (`--scenario I` prints one)."""
+    if not runs:
+        return "0"
+    listed = ", ".join(str(r) for r in runs[:shown]) + (", …" if len(runs) > shown else "")
+    return f"{len(runs)} (runs {listed})"
+
+
 def _mm(entry: dict[str, Any]) -> str:
     if entry["value"] is None:
         return "—"
@@ -54,13 +62,15 @@ def table(stats: dict[str, Any]) -> str:
                     f"{_seconds(g['recovery_time_s']['p50'])} | "
                     f"{'—' if saturated is None else f'{100 * saturated:.1f} %'} |")
         if cell["paired"]:
-            lines += ["", "| paired | A beats B | median RMS A/B |", "|---|---|---|"]
+            lines += ["", "| paired | A beats B | median RMS A/B | A diverged, B did not | B diverged, A did not |",
+                      "|---|---|---|---|---|"]
             for name, pair in cell["paired"].items():
                 ratio = pair["median_rms_ratio"]
                 shown = "—" if ratio["value"] is None else (
                     f"{ratio['value']:.3f}" + (f" [{ratio['low']:.3f}, {ratio['high']:.3f}]"
                                                if ratio["low"] is not None else ""))
-                lines.append(f"| {name} | {_rate(pair['a_beats_b'])} | {shown} |")
+                lines.append(f"| {name} | {_rate(pair['a_beats_b'])} | {shown} | "
+                             f"{_runs(pair['a_diverged_b_completed'])} | {_runs(pair['b_diverged_a_completed'])} |")
         lines.append("")
     return "\n".join(lines)
 

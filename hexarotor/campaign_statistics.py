@@ -113,6 +113,10 @@ def _paired(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, Any
     low, high = _bootstrap(ratios_array, lambda v: np.median(v, axis=1))
     return {
         "a_beats_b": wilson(wins, counted),
+        "a_diverged_b_completed": [int(a["run"][i]) for i, j in pairs
+                                   if a["status"][i] == "diverged" and b["status"][j] == "completed"],
+        "b_diverged_a_completed": [int(a["run"][i]) for i, j in pairs
+                                   if b["status"][j] == "diverged" and a["status"][i] == "completed"],
         "median_rms_ratio": {"value": float(np.median(ratios_array)) if ratios else None, "low": low, "high": high,
                              "n": len(ratios)},
     }
@@ -160,7 +164,8 @@ def statistics(table, allocations: list[str]) -> dict[str, Any]:
                          "the end (recovery_time_s: from the fault's start until then)",
             "feasible": "hover wrench and the base reference's peak feedforward wrench attainable with delivered "
                         "thrusts in [Λ T_min, Λ T_max] (linear program, scipy HiGHS)",
-            "paired": "A beats B: A's post-fault RMS lower, a diverged flight infinitely bad, both diverged half",
+            "paired": "A beats B: A's post-fault RMS lower, a diverged flight infinitely bad, both diverged half; "
+                      "a_diverged_b_completed: the runs where A diverged and B flew to the end (and the reverse)",
         },
         "recovery_threshold_m": RECOVERY_THRESHOLD,
         "flights": int(rows["status"].size),

@@ -25,6 +25,7 @@ from hexarotor.campaign import (
     read_rows,
 )
 from hexarotor.campaign_file import load_campaign, parse_campaign
+from hexarotor.campaign_report import table as report_table
 from hexarotor.campaign_runs import run, scenario_text
 from hexarotor.campaign_statistics import statistics
 from hexarotor.cli import main
@@ -449,6 +450,9 @@ def test_statistics_on_rows_with_a_known_answer() -> None:
     pair = stats["paired"]["a vs b"]
     assert pair["a_beats_b"]["value"] == 2.5 / 4
     assert pair["median_rms_ratio"]["value"] == 0.5
+    assert pair["a_diverged_b_completed"] == [3] and pair["b_diverged_a_completed"] == [2]
+    table = report_table({"cells": [stats]})
+    assert "| a vs b | 62.5 % [" in table and "| 1 (runs 3) | 1 (runs 2) |" in table
 
 
 def test_hostile_cases_found_by_a_second_reading(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
