@@ -1,4 +1,4 @@
-"""Command line: `hexarotor run|compare|model|list|bench|campaign`.
+"""Command line: `hexarotor run|compare|survival|model|list|bench|campaign`.
 
 Exit codes: 0 ok; 2 bad input, an unusable output path, or a result that could not be written (it is printed
 instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (summary and recording kept).
@@ -240,6 +240,44 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return _exit_code(results) or written
 
 
+def cmd_survival(args: argparse.Namespace) -> int:
+    from hexarotor import survival
+
+    allocations = _listed("--allocations", args.allocations, ALLOCATORS)
+    scenario = _prepare(args)
+    problem = survival.check_variation(scenario, args.flights, args.vary, args.start_step)
+    if problem:
+        raise UsageError(problem)
+    variants = [survival.variant(scenario.with_allocation(a), k, args.vary, args.start_step)
+                for a in allocations for k in range(args.flights)]
+    label = f"{scenario.name}: {len(variants)} flights"
+    progress = _progress(label)
+    simulations = [build_simulation(v) for v in variants]
+    statuses: list[str] = [""] * len(variants)
+    try:
+        for members in _batches(simulations):
+            flown = BatchFlight([simulations[i] for i in members]).run((), progress)
+            for i, result in zip(members, flown, strict=True):
+                statuses[i] = result.status
+    finally:
+        if progress is not None:
+            print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
+    if STOP.requested or any(s in STOPPED for s in statuses):
+        print(f"hexarotor: {STOP.reason}: the survival table needs every flight", file=sys.stderr)
+        return STOP.exit_code
+    results = survival.tally(allocations, statuses, args.flights)
+    if args.json:
+        print(json_text({"scenario": scenario.name, "vary": args.vary, "flights_per_allocation": args.flights,
+                         "start_step_s": args.start_step if args.vary == "starts" else None,
+                         "allocations": [r.to_json() for r in results]}))
+    else:
+        how = (f"fault starts shifted by 0-{(args.flights - 1) * args.start_step * 1e3:.1f} ms"
+               if args.vary == "starts" else f"{args.flights} seeds, variant 0 the scenario's own")
+        print(f"{scenario.name}: {args.flights} flights per allocation, {how}\n")
+        print(survival.table(results))
+    return EXIT_OK
+
+
 def _prepare(args: argparse.Namespace) -> Scenario:
     scenario = load_scenario(args.scenario, duration=args.duration)
     allocation = getattr(args, "allocation", None)
@@ -399,6 +437,23 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--summary", help="where to write the JSON summaries (default: a new folder under runs/)")
     _recording_options(compare)
     compare.set_defaults(handler=cmd_compare)
+
+    from hexarotor.survival import START_STEP, VARIATIONS
+
+    surviving = commands.add_parser("survival", help="how often each allocator survives one fault: the scenario "
+                                                     "flown many times, its fault starts shifted or its seed changed")
+    surviving.add_argument("scenario")
+    surviving.add_argument("--allocations", default="nominal,robust",
+                           help="comma-separated allocators (" + ", ".join(ALLOCATORS) + ")")
+    surviving.add_argument("--flights", type=int, default=24, help="flights per allocator (default 24)")
+    surviving.add_argument("--vary", choices=VARIATIONS, default="starts",
+                           help="starts: shift every fault by a multiple of --start-step (flights without noise); "
+                                "seeds: another noise and turbulence seed per flight")
+    surviving.add_argument("--start-step", type=float, default=START_STEP,
+                           help=f"shift between two fault starts (s, default {START_STEP})")
+    surviving.add_argument("--duration", type=float, help="override the duration (s)")
+    surviving.add_argument("--json", action="store_true", help="print JSON")
+    surviving.set_defaults(handler=cmd_survival)
 
     model = commands.add_parser("model", help="allocation matrix, hover thrust and fault floor of the vehicle")
     model.add_argument("--tilt-deg", type=float, help="rotor tilt α (deg)")
