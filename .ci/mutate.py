@@ -198,7 +198,7 @@ MUTANTS = (
            "shift = index * step", "shift = step",
            ("test_survival.py",), "every variant's fault starts at the same shifted time"),
     Mutant("survival_tally_ignores_allocation", "hexarotor/survival.py",
-           'statuses[a * flights + k] == "diverged"', 'statuses[k] == "diverged"',
+           "mine = statuses[a * flights:(a + 1) * flights]", "mine = statuses[:flights]",
            ("test_survival.py",), "every allocation is counted with the first one's flights"),
     Mutant("paired_divergence_lists_swapped", "hexarotor/campaign_statistics.py",
            'if a["status"][i] == "diverged" and b["status"][j] == "completed"]',

@@ -2,7 +2,8 @@
 
 Exit codes: 0 ok; 2 bad input, an unusable output path, or a result that could not be written (it is printed
 instead); 3 a run diverged; 130 stopped by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (summary and recording kept).
-`campaign` exits 0 when it is done (diverged flights are results), 1 when a worker or the cluster failed.
+`campaign` and `survival` exit 0 when they are done (diverged flights are results); `campaign` 1 when a worker or
+the cluster failed.
 """
 
 import argparse
@@ -248,33 +249,44 @@ def cmd_survival(args: argparse.Namespace) -> int:
     problem = survival.check_variation(scenario, args.flights, args.vary, args.start_step)
     if problem:
         raise UsageError(problem)
-    variants = [survival.variant(scenario.with_allocation(a), k, args.vary, args.start_step)
-                for a in allocations for k in range(args.flights)]
+    try:
+        variants = [survival.variant(scenario.with_allocation(a), k, args.vary, args.start_step)
+                    for a in allocations for k in range(args.flights)]
+    except ValueError as error:  # a shifted fault its own checks refuse (floating point at a contrived end)
+        raise UsageError(f"--start-step: a shifted fault is refused: {error}") from None
+    model = build_model_for(scenario)  # the variants differ in faults and seed only: one model for all
+    simulations = [build_simulation(v, model) for v in variants]
     label = f"{scenario.name}: {len(variants)} flights"
     progress = _progress(label)
-    simulations = [build_simulation(v) for v in variants]
-    statuses: list[str] = [""] * len(variants)
+    statuses = ["interrupted"] * len(variants)
     try:
         for members in _batches(simulations):
+            if STOP.requested:
+                break
             flown = BatchFlight([simulations[i] for i in members]).run((), progress)
             for i, result in zip(members, flown, strict=True):
                 statuses[i] = result.status
     finally:
         if progress is not None:
             print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
-    if STOP.requested or any(s in STOPPED for s in statuses):
-        print(f"hexarotor: {STOP.reason}: the survival table needs every flight", file=sys.stderr)
-        return STOP.exit_code
     results = survival.tally(allocations, statuses, args.flights)
+    stopped = STOP.requested or any(s in STOPPED for s in statuses)
     if args.json:
-        print(json_text({"scenario": scenario.name, "vary": args.vary, "flights_per_allocation": args.flights,
-                         "start_step_s": args.start_step if args.vary == "starts" else None,
-                         "allocations": [r.to_json() for r in results]}))
+        print(json_text({
+            "scenario": scenario.name, "vary": args.vary, "flights_per_allocation": args.flights,
+            "start_step_s": args.start_step if args.vary == "starts" else None, "stopped": stopped,
+            "variants": [survival.describe(v, args.vary) for v in variants[:args.flights]],
+            "allocations": [r.to_json() for r in results]}))
     else:
-        how = (f"fault starts shifted by 0-{(args.flights - 1) * args.start_step * 1e3:.1f} ms"
-               if args.vary == "starts" else f"{args.flights} seeds, variant 0 the scenario's own")
-        print(f"{scenario.name}: {args.flights} flights per allocation, {how}\n")
+        if args.vary == "starts":
+            how = f"fault starts shifted by 0-{(args.flights - 1) * args.start_step * 1e3:.1f} ms"
+        else:
+            how = "another seed each, variant 0 the scenario's own"
+        print(f"{scenario.name}: {args.flights} flight{'s' * (args.flights > 1)} per allocation, {how}\n")
         print(survival.table(results))
+    if stopped:
+        print(f"hexarotor: {STOP.reason}: the table counts only the flights that ended", file=sys.stderr)
+        return STOP.exit_code
     return EXIT_OK
 
 
@@ -447,8 +459,8 @@ def _parser() -> argparse.ArgumentParser:
                            help="comma-separated allocators (" + ", ".join(ALLOCATORS) + ")")
     surviving.add_argument("--flights", type=int, default=24, help="flights per allocator (default 24)")
     surviving.add_argument("--vary", choices=VARIATIONS, default="starts",
-                           help="starts: shift every fault by a multiple of --start-step (flights without noise); "
-                                "seeds: another noise and turbulence seed per flight")
+                           help="starts: shift every fault by a multiple of --start-step; seeds: another seed per "
+                                "flight (only for flights with sensor noise or turbulence, refused otherwise)")
     surviving.add_argument("--start-step", type=float, default=START_STEP,
                            help=f"shift between two fault starts (s, default {START_STEP})")
     surviving.add_argument("--duration", type=float, help="override the duration (s)")

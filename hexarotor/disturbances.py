@@ -149,6 +149,11 @@ class Wind:
                                            [gust_start, gust_duration, speed], np.zeros(5)]).astype(np.float64)
         assert self._parameters.size == WIND_PARAMETERS
 
+    @property
+    def turbulent(self) -> bool:
+        """True when some turbulence σ is non-zero: only then do its draws (and so the seed) change the flight."""
+        return bool(np.any(self._parameters[STD:STD + 3] > 0.0))
+
     def kernel(self) -> KernelSpec:
         """The drag kernel; its row ends with the turbulence filters' state."""
         return KernelSpec(wind_kernel, self._parameters.copy())

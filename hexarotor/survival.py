@@ -4,8 +4,8 @@ survives *this* fault is a rate with an interval instead of one draw.
 
 Why it is needed: on an infeasible fault the vehicle can wander a metre or more without reaching the divergence
 limit, and whether it does is decided by the exact state at the moment the fault bites. One flight, or one
-campaign row, then says little; 24 shifted starts say how often (README, "In wind"). A flight without sensor
-noise or turbulence is the same for every seed: vary its starts.
+campaign row, then says little (README, "In wind"). Shifted starts are neighbours, not independent draws: the rate
+describes that window of starts (N · step wide), and its Wilson interval treats them as independent.
 """
 
 from dataclasses import dataclass, replace
@@ -16,17 +16,21 @@ import numpy as np
 from hexarotor.campaign_statistics import wilson
 from hexarotor.faults import FaultSchedule
 from hexarotor.scenario import Scenario
+from hexarotor.simulation import last_control_time
 
 VARIATIONS = ("starts", "seeds")
 MAX_FLIGHTS = 1000
-#: The default shift between two fault starts (s): a few control periods, off the 1 kHz grid so that each start
-#: meets the control loop at another phase.
+#: The default shift between two fault starts (s): more than a 1 kHz control period, so each variant's fault
+#: begins at another control step, and off the grid, so they are not evenly spaced in steps.
 START_STEP = 0.0037
+#: The largest seed a scenario file accepts, so that a variant's seed can be written back into one.
+MAX_SEED = 2**63 - 1
 
 
 @dataclass(frozen=True)
 class Survival:
-    """How one allocation fared over the variants: `diverged` lists the variant indices that diverged."""
+    """How one allocation fared: `flights` flown to their end or divergence, `diverged` the variant indices that
+    diverged."""
 
     allocation: str
     flights: int
@@ -39,40 +43,67 @@ class Survival:
 
 
 def variant(scenario: Scenario, index: int, vary: str, step: float = START_STEP) -> Scenario:
-    """Variant `index` of `scenario`: 0 is the scenario itself; `starts` shifts every fault (start and end) by
-    index · step seconds, `seeds` replaces the seed by one derived from (seed, index)."""
+    """Variant `index` of `scenario`: 0 is the scenario itself. `starts` shifts every fault (start and end) and the
+    flight's end by index · step seconds, so every variant flies as long after its fault; `seeds` replaces the
+    seed by one derived from (seed, index). `text` and `path` stay the file's, which no longer describes it."""
     if index == 0:
         return scenario
     if vary == "starts":
         shift = index * step
         faults = tuple(replace(f, start=f.start + shift, end=f.end + shift) for f in scenario.faults.faults)
-        return replace(scenario, faults=FaultSchedule.of(faults))
+        return replace(scenario, faults=FaultSchedule.of(faults), duration=scenario.duration + shift)
     if vary == "seeds":
-        seed = int(np.random.SeedSequence([scenario.seed, index]).generate_state(1, np.uint64)[0])
+        seed = int(np.random.SeedSequence([scenario.seed, index]).generate_state(1, np.uint64)[0]) & MAX_SEED
         return replace(scenario, seed=seed)
     raise ValueError(f"vary must be one of {', '.join(VARIATIONS)}, got {vary!r}")
 
 
+def describe(scenario: Scenario, vary: str) -> dict[str, Any]:
+    """What makes a variant itself: its seed, or its fault starts (s)."""
+    if vary == "seeds":
+        return {"seed": scenario.seed}
+    return {"fault_starts_s": [f.start for f in scenario.faults.faults]}
+
+
+def is_seeded(scenario: Scenario) -> bool:
+    """True when the seed changes the flight: sensor noise, or a disturbance that draws (turbulent wind)."""
+    disturbance = scenario.disturbance
+    return scenario.sensors.draws > 0 or (disturbance.draws > 0 and getattr(disturbance, "turbulent", True))
+
+
 def check_variation(scenario: Scenario, flights: int, vary: str, step: float) -> str | None:
-    """Why these variants cannot be flown (a one-line message), or None."""
+    """Why these variants cannot be flown or would say nothing (a one-line message), or None."""
     if not 1 <= flights <= MAX_FLIGHTS:
         return f"--flights: must be 1 to {MAX_FLIGHTS}, got {flights}"
+    if not scenario.faults.faults:
+        return f"{scenario.name}: has no faults, so there is nothing to survive"
+    last = last_control_time(scenario.duration, scenario.control_rate)
+    latest = max(f.start for f in scenario.faults.faults)
+    if latest > last + 1e-9:
+        return (f"--duration: {scenario.duration:g} s ends before the fault at {latest:g} s "
+                f"(the last control step is at {last:.9g} s)")
+    if vary == "seeds" and not is_seeded(scenario):
+        return (f"{scenario.name}: has no sensor noise and no turbulence, so every seed flies the same flight "
+                "(use --vary starts)")
     if vary == "starts":
-        if not scenario.faults.faults:
-            return f"{scenario.name}: has no faults whose starts could be shifted (use --vary seeds)"
-        if not (np.isfinite(step) and step > 0.0):
-            return f"--start-step: must be a positive number of seconds, got {step!r}"
-        last = max(f.start for f in scenario.faults.faults) + (flights - 1) * step
-        if last >= scenario.duration:
-            return (f"--start-step: the last variant's fault would start at {last:g} s, not before the flight's end "
-                    f"({scenario.duration:g} s); use fewer flights or a smaller step")
+        if not (np.isfinite(step) and step >= 1.0 / scenario.control_rate):
+            return (f"--start-step: must be at least one control period ({1.0 / scenario.control_rate:g} s), "
+                    f"or two variants fly the same fault; got {step!r}")
+        if (flights - 1) * step > scenario.duration:
+            return (f"--start-step: {flights} starts {step:g} s apart span {(flights - 1) * step:g} s, longer than "
+                    f"the flight ({scenario.duration:g} s)")
     return None
 
 
 def tally(allocations: list[str], statuses: list[str], flights: int) -> list[Survival]:
-    """Per allocation, from the statuses of allocation-major flights (allocation a, variant k at a·flights + k)."""
-    return [Survival(name, flights, tuple(k for k in range(flights) if statuses[a * flights + k] == "diverged"))
-            for a, name in enumerate(allocations)]
+    """Per allocation, from the statuses of allocation-major flights (allocation a, variant k at a·flights + k);
+    flights stopped by a signal are left out."""
+    results = []
+    for a, name in enumerate(allocations):
+        mine = statuses[a * flights:(a + 1) * flights]
+        flown = sum(s in ("completed", "diverged") for s in mine)
+        results.append(Survival(name, flown, tuple(k for k, s in enumerate(mine) if s == "diverged")))
+    return results
 
 
 def table(results: list[Survival]) -> str:
@@ -81,7 +112,8 @@ def table(results: list[Survival]) -> str:
              "|---|---:|---:|---|---|"]
     for r in results:
         rate = r.to_json()["survived"]
+        shown = "—" if rate["value"] is None else (
+            f"{100 * rate['value']:.1f} % [{100 * rate['low']:.1f}, {100 * rate['high']:.1f}]")
         listed = ", ".join(str(k) for k in r.diverged[:12]) + (", …" if len(r.diverged) > 12 else "")
-        lines.append(f"| {r.allocation} | {r.flights} | {len(r.diverged)} | {100 * rate['value']:.1f} % "
-                     f"[{100 * rate['low']:.1f}, {100 * rate['high']:.1f}] | {listed or '—'} |")
+        lines.append(f"| {r.allocation} | {r.flights} | {len(r.diverged)} | {shown} | {listed or '—'} |")
     return "\n".join(lines)
