@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 import signal
 from dataclasses import replace
 from pathlib import Path
@@ -11,7 +12,7 @@ import pytest
 
 from hexarotor import cli
 from hexarotor.cli import main
-from hexarotor.scenario import load_scenario
+from hexarotor.scenario import load_scenario, parse_scenario
 from hexarotor.setup import build_simulation
 from hexarotor.stopping import STOP
 from hexarotor.survival import MAX_SEED, START_STEP, Survival, check_variation, tally, variant
@@ -79,7 +80,10 @@ def test_a_variation_that_cannot_be_flown_or_says_nothing_is_refused() -> None:
     assert "at least one control period" in check_variation(scenario, 4, "starts", float("nan"))
     assert "span 31.5 s, longer than the flight (30 s)" in check_variation(scenario, 4, "starts", 10.5)
     assert "every seed flies the same flight" in check_variation(scenario, 4, "seeds", START_STEP)
-    assert check_variation(load_scenario("circle_wind"), 4, "seeds", START_STEP) is None  # turbulence
+    wind = load_scenario("circle_wind")
+    assert check_variation(wind, 4, "seeds", START_STEP) is None  # turbulence: each seed another flight
+    calm = parse_scenario(re.sub(r"turbulence_std = \[[^]]*\]", "turbulence_std = [0.0, 0.0, 0.0]", wind.text), "calm")
+    assert "every seed flies the same flight" in check_variation(calm, 4, "seeds", START_STEP)  # wind, no gusts drawn
     assert "has no faults" in check_variation(load_scenario("hover"), 4, "starts", START_STEP)
     short = load_scenario("circle_fault", duration=12.0005)  # the last control step is at 11.999 s
     for vary in ("starts", "seeds"):
