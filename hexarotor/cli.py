@@ -58,29 +58,36 @@ def _names(scenarios: list[Scenario]) -> list[str]:
     return [f"{s.controller}-{s.allocation}" for s in scenarios]
 
 
-def _fly(scenarios: list[Scenario], recording: "Recording | None") -> tuple[list[RunResult], list[dict]]:
-    """Fly the scenarios as one batch (one vehicle each, recording each into its subtree if asked); return their
-    results and JSON summaries, in order."""
-    names = _names(scenarios)
-    label = f"{scenarios[0].name} / {', '.join(names)}"
+def _fly_batches(simulations: list, sinks: list[list], label: str) -> list[RunResult]:
+    """Fly the simulations, one batch per log layout, each streaming to its sinks, with a progress line on a
+    terminal labelled `label`; their results, in order."""
     progress = _progress(label)
-    simulations = [build_simulation(scenario) for scenario in scenarios]
-    recorders = [recording.run(name, simulation.model, scenario.control_rate)
-                 for name, scenario, simulation in zip(names, scenarios, simulations, strict=True)] if recording else []
-    sinks = [[r] for r in recorders] or [[] for _ in scenarios]
     results: list[RunResult | None] = [None] * len(simulations)
     try:
         for members in _batches(simulations):
             flown = BatchFlight([simulations[i] for i in members]).run([sinks[i] for i in members], progress)
             for i, result in zip(members, flown, strict=True):
                 results[i] = result
+    finally:
+        if progress is not None:
+            print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
+    return results
+
+
+def _fly(scenarios: list[Scenario], recording: "Recording | None") -> tuple[list[RunResult], list[dict]]:
+    """Fly the scenarios as one batch (one vehicle each, recording each into its subtree if asked); return their
+    results and JSON summaries, in order."""
+    names = _names(scenarios)
+    simulations = [build_simulation(scenario) for scenario in scenarios]
+    recorders = [recording.run(name, simulation.model, scenario.control_rate)
+                 for name, scenario, simulation in zip(names, scenarios, simulations, strict=True)] if recording else []
+    sinks = [[r] for r in recorders] or [[] for _ in scenarios]
+    try:
+        results = _fly_batches(simulations, sinks, f"{scenarios[0].name} / {', '.join(names)}")
     except BaseException as error:
         for recorder in recorders:
             recorder.fail(error)
         raise
-    finally:
-        if progress is not None:
-            print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
     summaries = [run_summary(scenario, result) for scenario, result in zip(scenarios, results, strict=True)]
     for recorder, summary in zip(recorders, summaries, strict=False):  # no recorders without a recording
         recorder.finish(summary)
@@ -256,19 +263,8 @@ def cmd_survival(args: argparse.Namespace) -> int:
         raise UsageError(f"--start-step: a shifted fault is refused: {error}") from None
     model = build_model_for(scenario)  # the variants differ in faults and seed only: one model for all
     simulations = [build_simulation(v, model) for v in variants]
-    label = f"{scenario.name}: {len(variants)} flights"
-    progress = _progress(label)
-    statuses = ["interrupted"] * len(variants)
-    try:
-        for members in _batches(simulations):
-            if STOP.requested:
-                break
-            flown = BatchFlight([simulations[i] for i in members]).run((), progress)
-            for i, result in zip(members, flown, strict=True):
-                statuses[i] = result.status
-    finally:
-        if progress is not None:
-            print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
+    flown = _fly_batches(simulations, [[] for _ in simulations], f"{scenario.name}: {len(variants)} flights")
+    statuses = [result.status for result in flown]
     results = survival.tally(allocations, statuses, args.flights)
     stopped = STOP.requested or any(s in STOPPED for s in statuses)
     if args.json:
