@@ -21,7 +21,6 @@ from hexarotor.engine import BatchFlight
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.events import MAX_PER_KIND
 from hexarotor.json_text import json_text
-from hexarotor.model import VehicleError, VehicleOverrides, build_model
 from hexarotor.outputs import Outputs, plan_outputs, write_json
 from hexarotor.plugins import plugins
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
@@ -30,6 +29,7 @@ from hexarotor.setup import build_model_for, build_simulation, checked_vehicle
 from hexarotor.simulation import RunResult
 from hexarotor.stopping import STOP
 from hexarotor.summary import run_summary
+from hexarotor.vehicle.model import VehicleError, VehicleOverrides, build_model
 
 if TYPE_CHECKING:
     from hexarotor.recording import Recording

@@ -26,10 +26,10 @@ from hexarotor.disturbances import NoDisturbance
 from hexarotor.events import Event, EventRecord
 from hexarotor.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.metrics import SUMS, MetricsAccumulator, accumulate_batch, final_window, metric_columns
-from hexarotor.model import VEHICLE_BODY
 from hexarotor.sensors import STATE_SIZE
 from hexarotor.state import SINGULARITY_COS_THETA, write_initial_state
 from hexarotor.stopping import STOP
+from hexarotor.vehicle.model import VEHICLE_BODY
 
 # Per-vehicle integer row (ints[v]).
 ACTIVE, PENDING, STEPS_DONE, STEPS_TOTAL, MASK, SINGULAR = range(6)

@@ -32,13 +32,13 @@ from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.controllers.state_layout import REFERENCE_SIZE, STATE_SIZE
 from hexarotor.disturbances import NoDisturbance
 from hexarotor.faults import FaultSchedule
-from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario, load_scenario, parse_scenario
 from hexarotor.schema import ScenarioError, read_toml
 from hexarotor.setup import build_simulation
 from hexarotor.state import euler_from_quaternion, sense, write_initial_state
 from hexarotor.toml_text import dumps
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import VEHICLE_BODY
 
 ACTIONS = ("thrust", "correction")
 #: Reward scales: position error (m) and attitude error angle (rad) at which each factor of the reward is 1/2.

@@ -31,10 +31,10 @@ from hexarotor.errors import RecordingError
 from hexarotor.events import Event
 from hexarotor.json_text import json_text
 from hexarotor.log import LogChunk
-from hexarotor.model import VEHICLE_BODY
 from hexarotor.scenario import Scenario
 from hexarotor.state import quaternion_from_euler
 from hexarotor.vehicle import rotor_frames
+from hexarotor.vehicle.model import VEHICLE_BODY
 
 TIMELINE = "sim_time"
 POSE_RATE = 50.0  # Hz: the 3D stream's rate (time series keep the control rate)

@@ -10,7 +10,12 @@ from pathlib import Path
 
 from hexarotor.disturbances import Disturbance, NoDisturbance
 from hexarotor.faults import FaultSchedule
-from hexarotor.model import (
+from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
+from hexarotor.references import Reference
+from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
+from hexarotor.sensors import SensorModel
+from hexarotor.simulation import control_steps, last_control_time
+from hexarotor.vehicle.model import (
     MAX_ARM_LENGTH,
     MAX_DRAG_COEFFICIENT,
     MIN_ARM_LENGTH,
@@ -19,12 +24,7 @@ from hexarotor.model import (
     VehicleError,
     VehicleOverrides,
 )
-from hexarotor.model_error import ModelError
-from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
-from hexarotor.references import Reference
-from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
-from hexarotor.sensors import SensorModel
-from hexarotor.simulation import control_steps, last_control_time
+from hexarotor.vehicle.model_error import ModelError
 
 #: The shipped scenarios (the repository's scenarios/, installed as the package data `hexarotor.scenarios`).
 SCENARIOS_DIR = Path(str(files("hexarotor.scenarios")))

@@ -35,8 +35,8 @@ class ScenarioError(ValueError):
 @dataclass(frozen=True)
 class Field:
     """One key. kind: number, integer, string, bool, vector (`length` numbers; `scalar_ok` broadcasts one),
-    numbers (a list of numbers), vectors (a list of `length`-vectors), rotors (1…6 or "all"),
-    number_or_numbers (one number or a list)."""
+    numbers (a list of numbers), vectors (a list of `length`-vectors), strings (a list of strings), rotors (rotor
+    numbers 1…N of the vehicle, the Validator's `rotor_count`, or "all"), number_or_numbers (one number or a list)."""
 
     kind: str
     default: Any = REQUIRED
@@ -64,7 +64,8 @@ class Field:
             "vector": f"a list of {self.length} numbers" + (" or one number" if self.scalar_ok else ""),
             "numbers": "a list of numbers",
             "vectors": f"a list of lists of {self.length} numbers",
-            "rotors": '"all" or a list of rotor numbers 1 to 6',
+            "strings": "a list of strings",
+            "rotors": '"all" or a list of rotor numbers 1 to N (N: the airframe\'s rotors)',
             "number_or_numbers": "a number or a list of numbers",
         }[self.kind]
         return base + self._range_text()
@@ -83,8 +84,10 @@ class Field:
 class Validator:
     """Checks tables against field specs; `where` is the file name used in messages."""
 
-    def __init__(self, where: str) -> None:
+    def __init__(self, where: str, rotor_count: int = 6) -> None:
         self.where = where
+        #: N, the rotors of the vehicle a "rotors" key may name (1…N).
+        self.rotor_count = rotor_count
 
     def fail(self, key: str, message: str) -> None:
         """Raise the one-line error for `key`."""
@@ -173,15 +176,23 @@ class Validator:
             if isinstance(value, list):
                 return tuple(self._number(v, f"{key}[{i}]", _element(spec)) for i, v in enumerate(value))
             return self._number(value, key, spec)
+        if kind == "strings":
+            items = self._list(value, key, spec)
+            for i, item in enumerate(items):
+                if not isinstance(item, str):
+                    self.fail(f"{key}[{i}]", f"must be a string, got {_shown(item)}")
+            return tuple(items)
         if kind == "rotors":
+            count = self.rotor_count
             if value == "all":
-                return (1, 2, 3, 4, 5, 6)
+                return tuple(range(1, count + 1))
             if not isinstance(value, list) or not value:
-                self.fail(key, f"must be {spec.describe()}, got {_shown(value)}")
+                self.fail(key, f'must be "all" or a list of rotor numbers 1 to {count}, got {_shown(value)}')
             rotors = []
             for i, rotor in enumerate(value):
-                if isinstance(rotor, bool) or not isinstance(rotor, int) or not 1 <= rotor <= 6:
-                    self.fail(f"{key}[{i}]", f"must be a rotor number 1 to 6, got {_shown(rotor)}")
+                if isinstance(rotor, bool) or not isinstance(rotor, int) or not 1 <= rotor <= count:
+                    self.fail(f"{key}[{i}]", f"must be a rotor number 1 to {count} (the vehicle has {count} rotors), "
+                                             f"got {_shown(rotor)}")
                 if rotor in rotors:
                     self.fail(f"{key}[{i}]", f"rotor {rotor} is listed twice")
                 rotors.append(rotor)

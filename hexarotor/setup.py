@@ -2,13 +2,13 @@
 
 import mujoco
 
-from hexarotor.model import VehicleError, VehicleOverrides, build_model
-from hexarotor.model_error import believed_vehicle
 from hexarotor.plugins import BuildContext, OptionError, options_for, plugin
 from hexarotor.scenario import Scenario
 from hexarotor.schema import ScenarioError
 from hexarotor.simulation import InitialState, Simulation, SimulationSettings
 from hexarotor.vehicle import VehicleProperties, read_vehicle
+from hexarotor.vehicle.model import VehicleError, VehicleOverrides, build_model
+from hexarotor.vehicle.model_error import believed_vehicle
 
 INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 if TYPE_CHECKING:
-    from hexarotor.vehicle import Vehicle
+    from hexarotor.vehicle import VehicleProperties as Vehicle
 
 #: |cos θ| below this is reported as passing the Euler singularity (θ within 1.15° of ±90°, where T(η) amplifies
 #: by 1/|cos θ| > 50): wide enough that a flip at 720°/s shows it at 1 kHz.

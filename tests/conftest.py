@@ -7,9 +7,9 @@ from dataclasses import replace
 import pytest
 
 from hexarotor.log import LogChunk, concatenate
-from hexarotor.model import VehicleOverrides
 from hexarotor.scenario import Scenario, parse_scenario
 from hexarotor.setup import build_simulation
+from hexarotor.vehicle.model import VehicleOverrides
 
 os.environ.setdefault("MUJOCO_GL", "disable")  # headless: no GLFW warning from dm_control
 

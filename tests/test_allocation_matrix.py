@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import IDEAL
 
-from hexarotor.model import MODELS_DIR, VehicleOverrides, build_model
 from hexarotor.state import quaternion_from_euler
 from hexarotor.vehicle import GRAVITY, allocation_matrix_formula, read_vehicle
+from hexarotor.vehicle.model import MODELS_DIR, VehicleOverrides, build_model
 
 VARIANTS = [
     VehicleOverrides(),

@@ -5,8 +5,8 @@ import pytest
 
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
 from hexarotor.controllers.allocation.adaptive import parameter_error_energy
-from hexarotor.model import build_model
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import build_model
 
 B = read_vehicle(build_model()).allocation_matrix
 RNG = np.random.default_rng(3)

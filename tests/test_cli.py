@@ -50,7 +50,8 @@ def test_bad_scenario_exits_2_with_one_line_and_no_traceback(tmp_path: Path) -> 
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
     lines = done.stderr.strip().splitlines()
-    assert lines == [f"hexarotor: {bad}: faults[1].rotors[0]: must be a rotor number 1 to 6, got 9"]
+    assert lines == [f"hexarotor: {bad}: faults[1].rotors[0]: must be a rotor number 1 to 6 (the vehicle has 6 "
+                     "rotors), got 9"]
     assert not (tmp_path / "runs").exists()
 
 

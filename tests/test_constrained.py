@@ -9,10 +9,10 @@ from scipy.optimize import lsq_linear
 
 from hexarotor.controllers.allocation.bounded_least_squares import solve
 from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, ConstrainedOracleAllocator
-from hexarotor.model import build_model
 from hexarotor.scenario import load_scenario
 from hexarotor.setup import build_simulation
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import build_model
 
 VEHICLE = read_vehicle(build_model())
 B = VEHICLE.allocation_matrix

@@ -18,9 +18,9 @@ import pytest
 
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.controllers.kinematics import rotation_from_euler
-from hexarotor.model import VehicleOverrides, build_model
 from hexarotor.state import quaternion_from_euler, sense
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import VehicleOverrides, build_model
 
 GAINS = BacksteppingGains(k1=(1.5, 2.0, 2.5), k2=(7.0, 8.0, 9.0), k3=(5.0, 6.0, 7.0), k4=(0.5, 0.6, 0.7))
 K1, K2, K3, K4 = (np.asarray(k) for k in (GAINS.k1, GAINS.k2, GAINS.k3, GAINS.k4))

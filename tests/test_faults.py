@@ -64,8 +64,8 @@ def test_schedule_timing_matches_what_mujoco_applies() -> None:
 
 def test_effectiveness_scales_drag_torque_and_caps_a_weak_rotor() -> None:
     # With thrust limits, a rotor at Λ = 0.5 commanded beyond T_max delivers 0.5 · T_max.
-    from hexarotor.model import VehicleOverrides, build_model
     from hexarotor.vehicle import read_vehicle
+    from hexarotor.vehicle.model import VehicleOverrides, build_model
 
     model = build_model(VehicleOverrides(motor_time_constant=0.0))
     vehicle = read_vehicle(model)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hexarotor.feasibility import rotor_loss_hover, thrust_margin
-from hexarotor.model import VehicleOverrides, build_model
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import VehicleOverrides, build_model
 
 VEHICLE = read_vehicle(build_model(VehicleOverrides()))
 B = VEHICLE.allocation_matrix

@@ -18,8 +18,8 @@ from hexarotor.attitude_references import rotation_from_euler_angles, rotation_f
 from hexarotor.controllers.backstepping import BacksteppingGains
 from hexarotor.controllers.geometric import GeometricController, geometric_kernel
 from hexarotor.controllers.kernel import KernelSpec
-from hexarotor.model import VehicleOverrides, build_model
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import VehicleOverrides, build_model
 
 GAINS = BacksteppingGains(k1=(1.5, 2.0, 2.5), k2=(7.0, 8.0, 9.0), k3=(5.0, 6.0, 7.0), k4=(0.5, 0.6, 0.7))
 K1, K2, K3, K4 = (np.asarray(k) for k in (GAINS.k1, GAINS.k2, GAINS.k3, GAINS.k4))

@@ -12,10 +12,10 @@ from numba import njit
 from hexarotor.attitude_references import rotation_from_euler_angles, rotation_from_quaternion
 from hexarotor.controllers.impedance import ImpedanceController, ImpedanceGains, impedance_kernel
 from hexarotor.controllers.kernel import KernelSpec
-from hexarotor.model import build_model
 from hexarotor.scenario import load_scenario
 from hexarotor.setup import build_simulation
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import build_model
 
 VEHICLE = read_vehicle(build_model())
 RNG = np.random.default_rng(3)

@@ -12,9 +12,9 @@ from test_recording import Recorded, assert_closed
 
 from hexarotor.actuation import apply_thrust
 from hexarotor.log import LogChunk
-from hexarotor.model import VEHICLE_BODY
 from hexarotor.recording import POSE_RATE, Recording
 from hexarotor.setup import build_simulation
+from hexarotor.vehicle.model import VEHICLE_BODY
 
 GAIN = 0.5
 # From the ground to 1 m (the rotors saturate at the start), a fault at 0.2 s, adaptive allocation, Euler

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
 
-from hexarotor.model import VehicleOverrides, build_model
-from hexarotor.model_error import ModelError, believed_vehicle
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
 from hexarotor.vehicle import allocation_matrix_formula, read_vehicle
+from hexarotor.vehicle.model import VehicleOverrides, build_model
+from hexarotor.vehicle.model_error import ModelError, believed_vehicle
 
 MODEL = build_model(VehicleOverrides())
 TRUTH = read_vehicle(MODEL)

@@ -13,11 +13,11 @@ from hexarotor.controllers.allocation.robust import (
     RobustAdaptiveAllocator,
     RobustModifications,
 )
-from hexarotor.model import build_model
 from hexarotor.scenario import load_scenario
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
 from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.model import build_model
 
 VEHICLE = read_vehicle(build_model())
 B = VEHICLE.allocation_matrix

@@ -91,7 +91,7 @@ def test_negative_time() -> None:
 
 def test_rotor_number_out_of_range() -> None:
     message = error_for(GOOD + "[[faults]]\nrotors = [1, 7]\neffectiveness = 0.5\nstart = 1.0\n")
-    assert "faults[1].rotors[1]: must be a rotor number 1 to 6, got 7" in message
+    assert "faults[1].rotors[1]: must be a rotor number 1 to 6 (the vehicle has 6 rotors), got 7" in message
 
 
 def test_rotor_listed_twice() -> None:

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from hexarotor.controllers.kinematics import rotation_from_euler
-from hexarotor.model import VEHICLE_BODY, build_model
 from hexarotor.sensors import GaussianSensors, gaussian_kernel
 from hexarotor.state import sense
+from hexarotor.vehicle.model import VEHICLE_BODY, build_model
 
 RNG = np.random.default_rng(5)
 

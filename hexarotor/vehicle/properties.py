@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hexarotor.model import ROTOR_COUNT, VEHICLE_BODY, rotor_actuator, rotor_spin
+from hexarotor.vehicle.builder import VEHICLE_BODY, rotor_actuator, rotor_count_of
 
 #: Standard gravity (m/s²): the model's option, and the value a test compares with.
 GRAVITY = 9.81
@@ -17,10 +17,11 @@ MAX_CONDITION_NUMBER = 100.0
 
 @dataclass(frozen=True)
 class VehicleProperties:
-    """Mass (kg), inertia about the CoM (3×3, body frame, kg·m²), allocation matrix B (6×6: body force in N and
+    """Mass (kg), inertia about the CoM (3×3, body frame, kg·m²), allocation matrix B (6×N: body force in N and
     moment about the CoM in N·m per newton of rotor thrust), per-rotor thrust range (N; ±inf when unlimited),
-    motor time constant (s, 0 = none), the actuator ids of rotors 1…6, each rotor's position relative to the
-    CoM (m) and unit thrust axis, both in the body frame (6×3), and gravity g (m/s², from the model's option)."""
+    motor time constant (s, 0 = none; rotor 1's when they differ: `motor_time_constants` has each), the actuator
+    ids of rotors 1…N, each rotor's position relative to the CoM (m) and unit thrust axis, both in the body frame
+    (N×3), and gravity g (m/s², from the model's option)."""
 
     mass: float
     inertia: np.ndarray
@@ -32,6 +33,7 @@ class VehicleProperties:
     rotor_positions: np.ndarray
     rotor_axes: np.ndarray
     gravity: float = GRAVITY
+    motor_time_constants: np.ndarray | None = None
 
     @property
     def rotor_count(self) -> int:
@@ -44,9 +46,11 @@ class VehicleProperties:
         return bool(np.all(np.isfinite(self.thrust_max)))
 
     def hover_thrust(self) -> np.ndarray:
-        """λ = B⁻¹ [0, 0, m g, 0, 0, 0] (N per rotor) at level hover."""
+        """λ = B⁺ [0, 0, m g, 0, 0, 0] (N per rotor) at level hover (B⁻¹ for a square B)."""
         wrench = np.array([0.0, 0.0, self.mass * self.gravity, 0.0, 0.0, 0.0])
-        return np.linalg.solve(self.allocation_matrix, wrench)
+        if self.allocation_matrix.shape[0] == self.allocation_matrix.shape[1]:
+            return np.linalg.solve(self.allocation_matrix, wrench)
+        return np.linalg.pinv(self.allocation_matrix) @ wrench
 
     def arm_length(self) -> float:
         """Mean distance (m) from the centre of mass to the rotors."""
@@ -72,19 +76,19 @@ class VehicleProperties:
         """Per rotor, the effectiveness below which a fault of that rotor alone cannot be compensated at hover:
         (B⁻¹W_hover)ᵢ / T_max (0 when thrust is unlimited)."""
         if not self.thrust_limited:
-            return np.zeros(ROTOR_COUNT)
+            return np.zeros(self.rotor_count)
         return self.hover_thrust() / self.thrust_max
 
 
 def _site_frames(model: mujoco.MjModel) -> list[tuple[object, np.ndarray, np.ndarray]]:
-    """Per rotor 1…6: its actuator, its site's position relative to the CoM (m) and its site→body rotation,
+    """Per rotor 1…N: its actuator, its site's position relative to the CoM (m) and its site→body rotation,
     both in the vehicle body frame (read at the model's reference pose)."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     body = model.body(VEHICLE_BODY).id
     body_rotation = data.xmat[body].reshape(3, 3)
     frames = []
-    for i in range(ROTOR_COUNT):
+    for i in range(rotor_count_of(model)):
         actuator = model.actuator(rotor_actuator(i + 1))
         if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_SITE:
             raise ValueError(f"actuator {actuator.name} must drive a site")
@@ -96,16 +100,17 @@ def _site_frames(model: mujoco.MjModel) -> list[tuple[object, np.ndarray, np.nda
 
 
 def rotor_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Rotor positions relative to the CoM (m) and unit thrust axes (site z), body frame, 6×3 each."""
+    """Rotor positions relative to the CoM (m) and unit thrust axes (site z), body frame, N×3 each."""
     frames = _site_frames(model)
-    return np.array([p for _, p, _ in frames]), np.array([r[:, 2] for _, _, r in frames])
+    return np.array([p for _, p, _ in frames]).reshape(-1, 3), np.array([r[:, 2] for _, _, r in frames]).reshape(-1, 3)
 
 
 def allocation_matrix(model: mujoco.MjModel) -> np.ndarray:
     """B from the compiled model: for each rotor actuator, the wrench its site transmission applies per unit
     force (gear × gain), expressed in the vehicle body frame about the vehicle's centre of mass."""
-    matrix = np.zeros((6, ROTOR_COUNT))
-    for column, (actuator, position, rotation) in enumerate(_site_frames(model)):
+    frames = _site_frames(model)
+    matrix = np.zeros((6, len(frames)))
+    for column, (actuator, position, rotation) in enumerate(frames):
         gain = actuator.gainprm[0]
         force = rotation @ actuator.gear[:3] * gain
         matrix[:3, column] = force
@@ -114,11 +119,13 @@ def allocation_matrix(model: mujoco.MjModel) -> np.ndarray:
 
 
 def allocation_matrix_formula(arm_length: float, tilt: float, drag_coefficient: float) -> np.ndarray:
-    """B from docs/equations.md: column i = [zᵢ; pᵢ × zᵢ − σᵢγzᵢ], zᵢ = cos α e₃ + σᵢ sin α tᵢ (tilt α in rad)."""
-    matrix = np.zeros((6, ROTOR_COUNT))
-    for column in range(ROTOR_COUNT):
+    """B of the thesis hexarotor from docs/equations.md: column i = [zᵢ; pᵢ × zᵢ − σᵢγzᵢ], zᵢ = cos α e₃ + σᵢ sin α tᵢ
+    (tilt α in rad; rotor i at arm angle (i − 1)·60°, σᵢ = +1 for odd i, −1 for even): an independent check of the
+    table and the builder."""
+    matrix = np.zeros((6, 6))
+    for column in range(6):
         psi = column * math.pi / 3.0
-        spin = rotor_spin(column + 1)
+        spin = 1.0 if column % 2 == 0 else -1.0
         position = arm_length * np.array([math.cos(psi), math.sin(psi), 0.0])
         tangent = np.array([-math.sin(psi), math.cos(psi), 0.0])
         axis = math.cos(tilt) * np.array([0.0, 0.0, 1.0]) + spin * math.sin(tilt) * tangent
@@ -134,12 +141,14 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
     mujoco.mju_quat2Mat(inertia_rotation, body.iquat)
     inertia_rotation = inertia_rotation.reshape(3, 3)
     inertia = inertia_rotation @ np.diag(body.inertia) @ inertia_rotation.T
-    ids = np.array([model.actuator(rotor_actuator(i)).id for i in range(1, ROTOR_COUNT + 1)])
+    ids = np.array([model.actuator(rotor_actuator(i)).id for i in range(1, rotor_count_of(model) + 1)], dtype=int)
+    if ids.size == 0:
+        raise ValueError("the model has no rotor actuators (thrust_1 …)")
     limited = model.actuator_ctrllimited[ids].astype(bool)
     thrust_min = np.where(limited, model.actuator_ctrlrange[ids, 0], -np.inf)
     thrust_max = np.where(limited, model.actuator_ctrlrange[ids, 1], np.inf)
     lagged = model.actuator_dyntype[ids] != mujoco.mjtDyn.mjDYN_NONE
-    time_constant = float(model.actuator_dynprm[ids[0], 0]) if lagged[0] else 0.0
+    time_constants = np.where(lagged, model.actuator_dynprm[ids, 0], 0.0)
     positions, axes = rotor_frames(model)
     gravity = np.asarray(model.opt.gravity, dtype=float)
     if gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] > 0.0:
@@ -150,7 +159,8 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
         allocation_matrix=allocation_matrix(model),
         thrust_min=thrust_min,
         thrust_max=thrust_max,
-        motor_time_constant=time_constant,
+        motor_time_constant=float(time_constants[0]),
+        motor_time_constants=time_constants,
         actuator_ids=ids,
         rotor_positions=positions,
         rotor_axes=axes,

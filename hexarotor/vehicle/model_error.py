@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 import mujoco
 import numpy as np
 
-from hexarotor.model import VehicleOverrides, build_model
 from hexarotor.vehicle import VehicleProperties, read_vehicle
+from hexarotor.vehicle.model import VehicleOverrides, build_model
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,332 @@
+"""The airframe: a vehicle as a rotor table (TOML), the one source of its geometry.
+
+A file gives the rigid body (mass, inertia about the centre of mass) and one `[[rotor]]` table per rotor, numbered
+1…N in file order (or a `[ring]` that generates them); a `[defaults]` table gives keys every rotor inherits. Frames:
+body frame x forward, y left, z up, origin at the centre of mass; SI units; angles in keys ending `_deg`.
+The MJCF is built from this table (hexarotor.vehicle.builder) and B from it (hexarotor.vehicle.effectiveness).
+The schema is documented in models/README.md.
+"""
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+
+from hexarotor.schema import Field, ScenarioError, Validator, read_toml
+
+#: The shipped airframes (the repository's models/airframes/, installed as package data).
+AIRFRAMES_DIR = Path(str(files("hexarotor.models"))) / "airframes"
+#: The airframe a scenario flies when it names none: the thesis's tilted hexarotor.
+DEFAULT_AIRFRAME = "thesis_hexarotor"
+#: Most rotors an airframe may have (PX4's allocator has 16 actuators; the engine sizes its rows from N).
+MAX_ROTORS = 64
+SPINS = ("ccw", "cw")
+MIN_MASS = 1e-4  # kg
+MIN_INERTIA = 1e-9  # kg·m²
+MAX_TORQUE_RATIO = 10.0  # m
+#: Largest distance of a rotor from the centre of mass (m): beyond it B loses rank to round-off.
+MAX_ROTOR_DISTANCE = 1000.0
+#: Smallest distance between two rotors' hubs (m): two rotors in one place are one rotor counted twice (coaxial
+#: pairs sit apart along z).
+MIN_ROTOR_SEPARATION = 1e-6
+
+#: Keys of one rotor (a [[rotor]] table, [defaults] or [ring]), with their defaults.
+ROTOR_FIELDS = {
+    "position": Field("vector", low=-MAX_ROTOR_DISTANCE, high=MAX_ROTOR_DISTANCE, unit="m",
+                      doc="rotor hub, body frame, from the centre of mass"),
+    "axis": Field("vector", default=None, unit="", doc="thrust direction, body frame (normalised on load); "
+                  "default [0, 0, 1]"),
+    "tilt_deg": Field("number", default=None, low=-180.0, high=180.0, unit="deg",
+                      doc="instead of `axis`: the thrust axis is +z turned by this angle about the arm (the "
+                          "horizontal direction from the centre of mass to the rotor), right-handed"),
+    "spin": Field("string", choices=SPINS, doc="seen from the tip of `axis`; a ccw rotor's drag torque on the body "
+                  "is −torque_ratio·f·axis, a cw one's +torque_ratio·f·axis"),
+    "thrust_min": Field("number", default=0.0, low=-1e6, high=1e6, unit="N", doc="negative: reversible propeller"),
+    "thrust_max": Field("number", default=10.0, low=-1e6, high=1e6, unit="N"),
+    "torque_ratio": Field("number", default=0.016, low=0.0, high=MAX_TORQUE_RATIO, unit="m",
+                          doc="drag torque per newton of thrust (k_Q / k_T)"),
+    "time_constant": Field("number", default=0.02, low=0.0, high=10.0, unit="s",
+                           doc="first-order motor lag of the thrust; 0: none"),
+    "propeller_radius": Field("number", default=0.115, low=0.0, low_open=True, high=100.0, unit="m",
+                              doc="drawn disc (visual only)"),
+}
+BODY_FIELDS = {
+    "mass": Field("number", low=MIN_MASS, high=1e6, unit="kg"),
+    "inertia": Field("numbers", low=-1e6, high=1e6, unit="kg m^2",
+                     doc="[Ixx, Iyy, Izz] or a full 3×3 list, body frame, about the centre of mass"),
+}
+VISUAL_FIELDS = {
+    "hub_radius": Field("number", default=0.08, low=0.0, low_open=True, high=100.0, unit="m"),
+    "hub_height": Field("number", default=0.05, low=0.0, low_open=True, high=100.0, unit="m"),
+    "arm_radius": Field("number", default=0.012, low=0.0, low_open=True, high=10.0, unit="m"),
+}
+RING_FIELDS = {
+    "count": Field("integer", low=1, high=MAX_ROTORS, doc="rotors on the ring"),
+    "radius": Field("number", low=0.0, low_open=True, high=MAX_ROTOR_DISTANCE, unit="m"),
+    "height": Field("number", default=0.0, low=-MAX_ROTOR_DISTANCE, high=MAX_ROTOR_DISTANCE, unit="m",
+                    doc="z of the rotors"),
+    "first_angle_deg": Field("number", default=0.0, low=-360.0, high=360.0, unit="deg",
+                             doc="arm angle of rotor 1 from body x; rotor i at first + (i − 1)·360°/count, "
+                                 "counter-clockwise seen from above"),
+    "spin": Field("strings", doc='spins repeated around the ring, e.g. ["ccw", "cw"]'),
+    "tilt_deg": Field("number_or_numbers", default=0.0, low=-180.0, high=180.0, unit="deg",
+                      doc="tilt of each rotor about its arm (see the rotor key), a list repeated around the ring"),
+}
+TOP_FIELDS = {
+    "name": Field("string", default=None, doc="defaults to the file name"),
+    "description": Field("string", default=""),
+}
+TABLES = ("body", "defaults", "ring", "rotor", "visual")
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """One rotor, body frame (x forward, y left, z up; origin at the centre of mass), SI.
+
+    position: hub (m). axis: unit thrust direction. spin: "ccw" or "cw" seen from the tip of the axis.
+    thrust_min, thrust_max: N (thrust_min < 0: reversible). torque_ratio: m, drag torque per newton.
+    time_constant: s (0: no motor lag). tilt_deg: the tilt about the arm the axis came from, if the file gave one
+    (the MJCF then states that rotation, so a table with tilts compiles to the hand-written thesis model exactly).
+    """
+
+    position: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    spin: str
+    thrust_min: float = 0.0
+    thrust_max: float = 10.0
+    torque_ratio: float = 0.016
+    time_constant: float = 0.02
+    tilt_deg: float | None = None
+    propeller_radius: float = 0.115
+
+    @property
+    def spin_sign(self) -> float:
+        """+1 for a counter-clockwise rotor, −1 for a clockwise one (its drag torque is −sign·ratio·f·axis)."""
+        return 1.0 if self.spin == "ccw" else -1.0
+
+
+@dataclass(frozen=True)
+class Visual:
+    """Sizes of the drawn body (m): the hub cylinder's radius and height, the arms' radius."""
+
+    hub_radius: float = 0.08
+    hub_height: float = 0.05
+    arm_radius: float = 0.012
+
+
+@dataclass(frozen=True)
+class Airframe:
+    """A vehicle: rigid body (mass kg; inertia 3×3 kg·m², body frame, about the centre of mass), its rotors 1…N,
+    and whether MuJoCo clamps their thrust (`thrust_limits`; False: ideal actuators, the thesis's proof)."""
+
+    name: str
+    mass: float
+    inertia: tuple[tuple[float, float, float], ...]
+    rotors: tuple[Rotor, ...]
+    description: str = ""
+    visual: Visual = field(default_factory=Visual)
+    thrust_limits: bool = True
+    source: str = ""
+
+    @property
+    def rotor_count(self) -> int:
+        """N, the number of rotors."""
+        return len(self.rotors)
+
+    def positions(self) -> np.ndarray:
+        """Rotor hubs (N×3, m, body frame)."""
+        return np.array([r.position for r in self.rotors], dtype=float)
+
+    def axes(self) -> np.ndarray:
+        """Unit thrust axes (N×3, body frame)."""
+        return np.array([r.axis for r in self.rotors], dtype=float)
+
+
+def arm_direction(position: tuple[float, float, float]) -> np.ndarray | None:
+    """The horizontal unit vector from the centre of mass towards a rotor hub, or None for a hub on the z axis."""
+    length = math.hypot(position[0], position[1])  # correctly rounded: 0.25 for the thesis hubs, not 0.24999…
+    return None if length == 0.0 else np.array([position[0] / length, position[1] / length, 0.0])
+
+
+def tilted_axis(position: tuple[float, float, float], tilt_deg: float) -> tuple[float, float, float]:
+    """+z turned by `tilt_deg` about the arm direction of `position` (right-handed): cos t e₃ + sin t (u × e₃)."""
+    u = arm_direction(position)
+    t = math.radians(tilt_deg)
+    axis = math.cos(t) * np.array([0.0, 0.0, 1.0]) + math.sin(t) * np.array([u[1], -u[0], 0.0])
+    return tuple(float(x) for x in axis)
+
+
+def _inertia(check: Validator, values: tuple[float, ...], key: str) -> tuple[tuple[float, float, float], ...]:
+    if len(values) == 3:
+        matrix = np.diag(values)
+    elif len(values) == 9:
+        matrix = np.array(values).reshape(3, 3)
+    else:
+        check.fail(key, f"must be [Ixx, Iyy, Izz] or a full 3×3 list (9 numbers or 3 rows), got {len(values)} "
+                        "numbers")
+    if not np.allclose(matrix, matrix.T, rtol=1e-9, atol=1e-15):
+        check.fail(key, "must be symmetric (a 3×3 inertia about the centre of mass)")
+    matrix = 0.5 * (matrix + matrix.T)
+    moments = np.linalg.eigvalsh(matrix)
+    if not moments[0] >= MIN_INERTIA:
+        check.fail(key, f"is singular or not positive definite (principal moments {moments.round(12).tolist()}); "
+                        f"each must be ≥ {MIN_INERTIA:g} kg·m²")
+    for i in range(3):
+        others = float(moments.sum() - moments[i])
+        if moments[i] > others * (1.0 + 1e-12):
+            check.fail(key, f"is not a physical body: each principal moment must be at most the sum of the other two "
+                            f"({moments[i]:g} > {others:g})")
+    return tuple(tuple(float(x) for x in row) for row in matrix)
+
+
+def _inertia_values(check: Validator, value: object, key: str) -> tuple[float, ...]:
+    """The inertia key's numbers, flat (a 3×3 list of rows is accepted as well as 3 or 9 numbers)."""
+    if isinstance(value, list) and value and all(isinstance(row, list) for row in value):
+        if len(value) != 3:
+            check.fail(key, f"a full inertia must have 3 rows of 3 numbers, got {len(value)} rows")
+        rows = [check.value(row, f"{key}[{i}]", Field("vector", low=-1e6, high=1e6)) for i, row in enumerate(value)]
+        return tuple(x for row in rows for x in row)
+    return check.value(value, key, BODY_FIELDS["inertia"])
+
+
+def _rotor(check: Validator, table: dict, key: str) -> Rotor:
+    """One rotor from its merged table (defaults, then the rotor's own keys)."""
+    values = check.section(table, f"{key}.", ROTOR_FIELDS)
+    position = values["position"]
+    if values["axis"] is not None and values["tilt_deg"] is not None:
+        check.fail(f"{key}.tilt_deg", "give either axis or tilt_deg, not both")
+    if values["tilt_deg"] is not None:
+        if arm_direction(position) is None:
+            check.fail(f"{key}.tilt_deg", "the rotor is on the z axis, so it has no arm to tilt about; give `axis`")
+        axis = tilted_axis(position, values["tilt_deg"])
+    else:
+        raw = np.array(values["axis"] if values["axis"] is not None else (0.0, 0.0, 1.0))
+        norm = float(np.linalg.norm(raw))
+        if not norm > 1e-9:
+            check.fail(f"{key}.axis", f"must not be zero (a thrust direction), got {list(values['axis'])}")
+        axis = tuple(float(x) for x in raw / norm)
+    if not values["thrust_min"] < values["thrust_max"]:
+        check.fail(f"{key}.thrust_min", f"{values['thrust_min']!r} N must be below thrust_max "
+                                        f"({values['thrust_max']!r} N)")
+    return Rotor(position=position, axis=axis, spin=values["spin"], thrust_min=values["thrust_min"],
+                 thrust_max=values["thrust_max"], torque_ratio=values["torque_ratio"],
+                 time_constant=values["time_constant"], tilt_deg=values["tilt_deg"],
+                 propeller_radius=values["propeller_radius"])
+
+
+def _ring(check: Validator, ring: dict, defaults: dict) -> list[dict]:
+    """The [[rotor]] tables a [ring] stands for: `count` rotors evenly spaced on a circle."""
+    values = check.section(ring, "ring.", RING_FIELDS)
+    spins = values["spin"]
+    if not spins:
+        check.fail("ring.spin", 'must list at least one spin, e.g. ["ccw", "cw"]')
+    for i, spin in enumerate(spins):
+        if spin not in SPINS:
+            check.fail(f"ring.spin[{i}]", f"must be one of {', '.join(repr(s) for s in SPINS)}, got {spin!r}")
+    tilts = values["tilt_deg"] if isinstance(values["tilt_deg"], tuple) else (values["tilt_deg"],)
+    if not tilts:
+        check.fail("ring.tilt_deg", "must be a number or a non-empty list of numbers")
+    tables = []
+    count = values["count"]
+    for i in range(count):
+        angle = math.radians(values["first_angle_deg"] + 360.0 * i / count)
+        position = [values["radius"] * math.cos(angle), values["radius"] * math.sin(angle), values["height"]]
+        tables.append({**defaults, "position": position, "spin": spins[i % len(spins)],
+                       "tilt_deg": tilts[i % len(tilts)]})
+    return tables
+
+
+def parse_airframe(text: str, where: str, default_name: str = "airframe") -> Airframe:
+    """Validate airframe TOML `text`; `where` names it in the one-line errors (ScenarioError)."""
+    check = Validator(where)
+    document = read_toml(text, where, "airframe")
+    top = check.section({k: v for k, v in document.items() if k not in TABLES}, "", TOP_FIELDS, tables=TABLES)
+    body = check.table(document.get("body"), "body")
+    if "body" not in document:
+        check.fail("body", "missing; a [body] table with mass and inertia is required")
+    body_values = check.section({k: v for k, v in body.items() if k != "inertia"}, "body.",
+                                {"mass": BODY_FIELDS["mass"]})
+    if "inertia" not in body:
+        check.fail("body.inertia", "missing; must be [Ixx, Iyy, Izz] or a full 3×3 list (kg·m²)")
+    unknown = [k for k in body if k not in BODY_FIELDS]
+    if unknown:
+        check.fail(f"body.{unknown[0]}", f"unknown key (allowed here: {', '.join(BODY_FIELDS)})")
+    inertia = _inertia(check, _inertia_values(check, body["inertia"], "body.inertia"), "body.inertia")
+    defaults = check.table(document.get("defaults"), "defaults")
+    for name in defaults:
+        if name not in ROTOR_FIELDS:
+            check.fail(f"defaults.{name}", f"unknown key (allowed here: {', '.join(ROTOR_FIELDS)})")
+    entries = document.get("rotor")
+    ring = document.get("ring")
+    if entries is not None and ring is not None:
+        check.fail("ring", "give either [ring] or [[rotor]] tables, not both")
+    if ring is not None:
+        tables = _ring(check, check.table(ring, "ring"), defaults)
+        keys = [f"ring rotor {i}" for i in range(1, len(tables) + 1)]
+    else:
+        if entries is None or entries == []:
+            check.fail("rotor", "no rotors: give one [[rotor]] table per rotor (or a [ring])")
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            check.fail("rotor", "must be an array of tables ([[rotor]])")
+        if len(entries) > MAX_ROTORS:
+            check.fail("rotor", f"{len(entries)} rotors; at most {MAX_ROTORS} are allowed")
+        tables = [{**defaults, **entry} for entry in entries]
+        keys = [f"rotor[{i}]" for i in range(1, len(tables) + 1)]
+    rotors = tuple(_rotor(check, table, key) for table, key in zip(tables, keys, strict=True))
+    positions = np.array([r.position for r in rotors])
+    for i in range(len(rotors)):
+        for j in range(i):
+            if np.linalg.norm(positions[i] - positions[j]) < MIN_ROTOR_SEPARATION:
+                check.fail(f"{keys[i]}.position", f"is where rotor {j + 1} is: two rotors need two places")
+    visual = Visual(**check.section(check.table(document.get("visual"), "visual"), "visual.", VISUAL_FIELDS))
+    return Airframe(name=top["name"] or default_name, mass=body_values["mass"], inertia=inertia, rotors=rotors,
+                    description=top["description"], visual=visual, source=where)
+
+
+def shipped_airframes() -> dict[str, Path]:
+    """Name → path of the airframes shipped in models/airframes/."""
+    return {p.stem: p for p in sorted(AIRFRAMES_DIR.glob("*.toml"))}
+
+
+def resolve_airframe(name_or_path: str, relative_to: Path | None = None) -> Path:
+    """A shipped airframe's name, or a path (relative to `relative_to`, the folder of the file that names it, when
+    given). ScenarioError when neither exists."""
+    shipped = shipped_airframes()
+    if name_or_path in shipped:
+        return shipped[name_or_path]
+    path = Path(name_or_path)
+    if relative_to is not None and not path.is_absolute():
+        path = relative_to / path
+    try:
+        if path.is_file():
+            return path
+    except OSError as error:
+        raise ScenarioError(f"{str(path)[:80]}: cannot read: {error.strerror or error}") from None
+    raise ScenarioError(f"{name_or_path!r}: no such airframe file or shipped airframe (shipped: "
+                        f"{', '.join(shipped)}; a path is relative to the file that names it)")
+
+
+_CACHE: dict[tuple[str, float, int], Airframe] = {}
+
+
+def load_airframe(name_or_path: str = DEFAULT_AIRFRAME, relative_to: Path | None = None) -> Airframe:
+    """The validated airframe of a shipped name or a file (cached by path and modification time)."""
+    path = resolve_airframe(name_or_path, relative_to)
+    try:
+        stat = path.stat()
+        key = (str(path.resolve()), stat.st_mtime, stat.st_size)
+        if key in _CACHE:
+            return _CACHE[key]
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: cannot read: {error}") from None
+    airframe = parse_airframe(text, str(path), path.stem)
+    _CACHE[key] = airframe
+    return airframe
+
+
+def with_rotors(airframe: Airframe, **changes: object) -> Airframe:
+    """The airframe with the same change applied to every rotor (e.g. thrust_max=8.0)."""
+    return replace(airframe, rotors=tuple(replace(r, **changes) for r in airframe.rotors))
