@@ -42,6 +42,8 @@ class BenchmarkResult:
     batch_raw_vehicle_step_us: float | None = None
     batch_vehicle_step_us: float | None = None
     batch_ratio: float | None = None
+    airframe: str = ""
+    rotor_count: int = 0
 
     def to_json(self) -> dict:
         """Plain dict."""
@@ -108,13 +110,14 @@ def _batch_figures(scenario, size: int, threads: int, duration: float, repeats: 
 def benchmark(
     scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float | None = None,
     repeats: int = 3, recording: bool = True, batch_size: int = 256, batch_threads: int | None = None,
-    batch_duration: float = 1.0,
+    batch_duration: float = 1.0, vehicle: str | None = None,
 ) -> BenchmarkResult:
     """Time `repeats` closed-loop runs (of `duration` s, default the scenario's) and as many raw mj_step loops of
     the same length, interleaved; with `recording`, also as many runs recorded to a temporary .rrd file; with
     `batch_size` > 0, a batch of that many copies flown for `batch_duration` s on `batch_threads` threads
-    (default: the machine's cores) against the open-loop Batch.step of the same size and threads."""
-    scenario = load_scenario(scenario_name).with_allocation(allocation)
+    (default: the machine's cores) against the open-loop Batch.step of the same size and threads. `vehicle`: an
+    airframe flown instead of the scenario's."""
+    scenario = load_scenario(scenario_name, vehicle=vehicle).with_allocation(allocation)
     if duration is not None:
         scenario = scenario.with_duration(duration)
     build_simulation(scenario.with_duration(2.0 / scenario.control_rate)).run()  # compile/load the kernels first
@@ -137,7 +140,8 @@ def benchmark(
                 sizes.append(size)
     raw_us, closed_us = min(raw), min(closed)
     figures = BenchmarkResult(scenario.name, allocation, steps, repeats, raw_us, closed_us,
-                              raw_us / closed_us).to_json()
+                              raw_us / closed_us, airframe=scenario.airframe.name,
+                              rotor_count=scenario.rotor_count).to_json()
     if recording:
         recorded_us = min(recorded)
         figures.update(recorded_step_us=recorded_us, recording_overhead=recorded_us / closed_us - 1.0,

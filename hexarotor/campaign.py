@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.campaign_file import ROTORS, Campaign
-from hexarotor.campaign_runs import Run, physics_key, run, scenario, shared_model
+from hexarotor.campaign_file import Campaign
+from hexarotor.campaign_runs import Run, physics_key, rotor_columns, run, scenario, shared_model
 from hexarotor.feasibility import thrust_margin
 from hexarotor.schema import ScenarioError
 
@@ -36,9 +36,9 @@ class CampaignError(ScenarioError):
 
 
 def digest(campaign: Campaign) -> str:
-    """What a resume must match: the campaign file, the base scenario and the number of runs."""
+    """What a resume must match: the campaign file, the base scenario, the number of runs and --vehicle."""
     h = hashlib.sha256()
-    for part in (campaign.text, campaign.base_text, str(campaign.runs)):
+    for part in (campaign.text, campaign.base_text, str(campaign.runs), campaign.vehicle or ""):
         h.update(part.encode() + b"\0")
     return h.hexdigest()
 
@@ -104,17 +104,19 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
             if result.status in ("interrupted", "terminated"):
                 raise KeyboardInterrupt
     feasibility: dict[tuple[int, int], dict[str, Any]] = {}
+    columns = rotor_columns(campaign)
     for (spec, allocation, flown, simulation), result in zip(flights, results, strict=True):
         key = (spec.sample, spec.cell)
         if key not in feasibility:
             feasibility[key] = _feasibility(spec, flown, simulation)
-        rows.append(_row(spec, allocation, result, feasibility[key], len(results), flown.seed))
+        rows.append(_row(spec, allocation, result, feasibility[key], len(results), columns, flown.seed))
     return rows
 
 
 def _feasibility(spec: Run, flown, simulation) -> dict[str, Any]:
     vehicle = simulation.vehicle
-    effectiveness = spec.fault.final_effectiveness() if spec.fault is not None else np.ones(ROTORS)
+    rotors = simulation.vehicle.rotor_count
+    effectiveness = spec.fault.final_effectiveness(rotors) if spec.fault is not None else np.ones(rotors)
     peak_key = (physics_key(flown), flown.position_reference, flown.attitude_reference, flown.controller,
                 json.dumps(flown.controller_options, sort_keys=True, default=str), flown.duration)
     if peak_key not in _PEAKS:
@@ -128,10 +130,13 @@ def _feasibility(spec: Run, flown, simulation) -> dict[str, Any]:
             "peak_feasible": peak.feasible, "peak_margin_n": peak.margin_n}
 
 
-def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_size: int,
+def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_size: int, rotor_columns: int,
          seed: int | None = None) -> dict[str, Any]:
+    """One Parquet row; `rotor_columns` effectiveness columns (the campaign's largest N; NaN past the run's N)."""
     fault = spec.fault
-    effectiveness = fault.final_effectiveness() if fault is not None else np.ones(ROTORS)
+    effectiveness = fault.final_effectiveness(spec.rotor_count) if fault is not None else np.ones(spec.rotor_count)
+    padded = np.full(rotor_columns, np.nan)
+    padded[:effectiveness.size] = effectiveness
     row: dict[str, Any] = {"run": spec.index, "sample": spec.sample, "cell": spec.cell, "allocation": allocation,
                            "seed": spec.seed if seed is None else seed}  # the flown one (a swept seed wins)
     for key, value in spec.sweep:
@@ -139,7 +144,7 @@ def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_
     row.update({
         "fault_rotors": ",".join(str(r) for r in fault.rotors) if fault else "",
         "fault_count": len(fault.rotors) if fault else 0,
-        **{f"effectiveness_{i + 1}": float(effectiveness[i]) for i in range(ROTORS)},
+        **{f"effectiveness_{i + 1}": float(padded[i]) for i in range(rotor_columns)},
         "weakest_effectiveness": float(effectiveness.min()),
         "total_loss": bool(np.any(effectiveness == 0.0)),
         "fault_start_s": fault.start if fault else None,
@@ -176,7 +181,8 @@ def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
             except Exception as error:
                 for allocation in campaign.allocations:
                     row = _row(spec, allocation, None, {"hover_feasible": None, "hover_margin_n": None,
-                                                        "peak_feasible": None, "peak_margin_n": None}, 1)
+                                                        "peak_feasible": None, "peak_margin_n": None}, 1,
+                               rotor_columns(campaign))
                     row["error"] = f"run {spec.index}: {type(error).__name__}: {error}"[:500]
                     rows.append(row)
         return rows

@@ -30,6 +30,8 @@ def add_parser(commands) -> None:
     """The `campaign` subcommand."""
     campaign = commands.add_parser("campaign", help="fly a fault campaign and write its statistics and report")
     campaign.add_argument("file", help="a campaign file, or the name of a shipped one (scenarios/campaigns/)")
+    campaign.add_argument("--vehicle", metavar="NAME|PATH",
+                          help="fly every run on this airframe instead of the base scenario's (`hexarotor list`)")
     campaign.add_argument("--runs", type=int, help="fault samples (replaces the file's `runs`)")
     campaign.add_argument("--out", help="a new folder for the results (default: campaigns/NAME-TIME)")
     campaign.add_argument("--resume", metavar="DIR", help="finish the campaign in DIR (same file and --runs)")
@@ -45,7 +47,7 @@ def add_parser(commands) -> None:
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Fly (or resume) the campaign, then write statistics.json, report.md, the plots, and print the table."""
-    campaign = load_campaign(args.file)
+    campaign = load_campaign(args.file, vehicle=args.vehicle)
     if args.runs is not None:
         campaign = campaign.with_runs(args.runs)
     if args.scenario is not None:

@@ -18,12 +18,12 @@ import numpy as np
 from hexarotor.plugins import plugins
 from hexarotor.scenario import parse_scenario, resolve
 from hexarotor.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator, read_toml
+from hexarotor.vehicle.airframe import MAX_ROTORS, load_airframe, resolve_airframe, shipped_airframes
 
 #: Allocations flown when a campaign names none.
 DEFAULT_ALLOCATIONS = ("nominal", "adaptive")
 #: Most runs of one campaign (samples × sweep cells).
 MAX_RUNS = 10_000_000
-ROTORS = 6
 
 TOP = {
     "name": Field("string", default=None, doc="defaults to the file name"),
@@ -121,6 +121,10 @@ class Campaign:
     shard_size: int
     faults: FaultDistribution
     sweep: tuple[SweepAxis, ...]
+    #: The airframe every run flies instead of the base scenario's (`--vehicle`; a shipped name or an absolute
+    #: path), and the campaign file's folder (a swept airframe file is relative to it).
+    vehicle: str | None = None
+    folder: Path | None = None
 
     @property
     def cells(self) -> tuple[tuple[Any, ...], ...]:
@@ -169,7 +173,7 @@ def _distribution(check: Validator, value: Any, key: str, spec: Field) -> Distri
 
 
 def _counts(check: Validator, value: Any, key: str) -> tuple[int, ...]:
-    count = Field("integer", low=0, high=ROTORS)
+    count = Field("integer", low=0, high=MAX_ROTORS)
     items = value if isinstance(value, list) else [value]
     if not items:
         check.fail(key, "needs at least one count")
@@ -256,8 +260,10 @@ def _scenario_value_problem(value: Any) -> str | None:
     return None
 
 
-def parse_campaign(text: str, where: str, default_name: str = "campaign", folder: Path | None = None) -> Campaign:
-    """Validate campaign TOML `text` (`where` names it in messages; `folder` resolves a relative base path)."""
+def parse_campaign(text: str, where: str, default_name: str = "campaign", folder: Path | None = None,
+                   vehicle: str | None = None) -> Campaign:
+    """Validate campaign TOML `text` (`where` names it in messages; `folder` resolves a relative base path and
+    swept airframe files; `vehicle`, a shipped airframe or an absolute path, replaces the base's airframe)."""
     from hexarotor.campaign_runs import check_runs  # the runs themselves are checked by parsing their scenarios
 
     check = Validator(where)
@@ -266,17 +272,26 @@ def parse_campaign(text: str, where: str, default_name: str = "campaign", folder
     top = {k: v for k, v in document.items() if k not in ("faults", "sweep", "allocations")}
     v = check.section(top, "", TOP, tables=("faults", "[sweep]", "allocations (a list)"))
     allocations = _allocations(check, document.get("allocations", list(DEFAULT_ALLOCATIONS)))
-    faults = _fault_distribution(check, check.table(document.get("faults"), "faults"))
     sweep = _sweep(check, document.get("sweep"))
+    if vehicle is not None and any(axis.key == "vehicle.airframe" for axis in sweep):
+        raise ScenarioError(f"--vehicle: {where} sweeps vehicle.airframe; leave --vehicle out or the sweep")
     base = v["base"]
+    airframe = None
     try:
+        if vehicle is not None:
+            airframe = load_airframe(vehicle)
         base_path = _base_path(base, folder)
         base_text = base_path.read_text(encoding="utf-8")
-        parse_scenario(base_text, str(base_path), base_path.stem, duration=v["duration"])
+        flown = parse_scenario(base_text, str(base_path), base_path.stem, duration=v["duration"],
+                               folder=base_path.parent, airframe=airframe)
     except ScenarioError as error:
         check.fail("base", str(error))
     except (OSError, UnicodeDecodeError) as error:
         check.fail("base", f"cannot read {base}: {error}")
+    # Rotor numbers are checked against the largest airframe the campaign flies here, and against each cell's
+    # own by check_runs.
+    check.rotor_count = max([flown.rotor_count, *_swept_rotor_counts(check, sweep, folder)])
+    faults = _fault_distribution(check, check.table(document.get("faults"), "faults"))
     cells = 1
     for axis in sweep:
         cells *= len(axis.values)
@@ -285,10 +300,27 @@ def parse_campaign(text: str, where: str, default_name: str = "campaign", folder
     campaign = Campaign(
         name=v["name"] or default_name, description=v["description"], path=None, text=text, base=base,
         base_path=base_path, base_text=base_text, allocations=tuple(allocations), runs=v["runs"], seed=v["seed"],
-        duration=v["duration"], shard_size=v["shard_size"], faults=faults, sweep=sweep,
+        duration=v["duration"], shard_size=v["shard_size"], faults=faults, sweep=sweep, vehicle=vehicle,
+        folder=folder,
     )
     check_runs(campaign, where)
     return campaign
+
+
+def _swept_rotor_counts(check: Validator, sweep: tuple[SweepAxis, ...], folder: Path | None) -> list[int]:
+    """N of every airframe a sweep of vehicle.airframe names (relative to the campaign file)."""
+    counts = []
+    for n, axis in enumerate(sweep, start=1):
+        if axis.key != "vehicle.airframe":
+            continue
+        for i, value in enumerate(axis.values):
+            if not isinstance(value, str):
+                check.fail(f"sweep[{n}].values[{i}]", f"must be an airframe name or file, got {value!r}")
+            try:
+                counts.append(load_airframe(value, folder).rotor_count)
+            except ScenarioError as error:
+                check.fail(f"sweep[{n}].values[{i}]", str(error))
+    return counts
 
 
 def _allocations(check: Validator, value: Any) -> tuple[str, ...]:
@@ -309,8 +341,9 @@ def _base_path(base: str, folder: Path | None) -> Path:
     return resolve(base)
 
 
-def load_campaign(name_or_path: str) -> Campaign:
-    """Read and validate a campaign file (a path, or the name of a shipped one in scenarios/campaigns/)."""
+def load_campaign(name_or_path: str, vehicle: str | None = None) -> Campaign:
+    """Read and validate a campaign file (a path, or the name of a shipped one in scenarios/campaigns/); `vehicle`
+    (a shipped airframe or a file relative to the working folder) replaces its base scenario's airframe."""
     from dataclasses import replace
 
     from hexarotor.scenario import SCENARIOS_DIR
@@ -327,4 +360,9 @@ def load_campaign(name_or_path: str) -> Campaign:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{name_or_path}: cannot read: {error}") from None
-    return replace(parse_campaign(text, str(path), path.stem, path.parent), path=path)
+    if vehicle is not None and vehicle not in shipped_airframes():
+        try:
+            vehicle = str(resolve_airframe(vehicle, Path.cwd()).resolve())
+        except ScenarioError as error:
+            raise ScenarioError(f"--vehicle: {error}") from None
+    return replace(parse_campaign(text, str(path), path.stem, path.parent, vehicle), path=path)

@@ -4,16 +4,18 @@ distribution with a generator seeded by (campaign seed, sample), so that a run i
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hexarotor.campaign_file import ROTORS, Campaign, FaultDistribution
+from hexarotor.campaign_file import Campaign, FaultDistribution
 from hexarotor.scenario import Scenario, parse_scenario
 from hexarotor.schema import MAX_INTEGER, ScenarioError, read_toml
 from hexarotor.setup import build_model_for, build_simulation
 from hexarotor.simulation import last_control_time
 from hexarotor.toml_text import dumps
+from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, load_airframe, resolve_airframe, shipped_airframes
 
 
 @dataclass(frozen=True)
@@ -35,18 +37,20 @@ class SampledFault:
             entry["end"] = self.start + self.ramp + self.duration
         return entry
 
-    def final_effectiveness(self) -> np.ndarray:
-        """Λ of all rotors once the fault has fully set in (6)."""
-        values = np.ones(ROTORS)
+    def final_effectiveness(self, rotor_count: int) -> np.ndarray:
+        """Λ of all N rotors once the fault has fully set in."""
+        values = np.ones(rotor_count)
         for rotor, value in zip(self.rotors, self.effectiveness, strict=True):
             values[rotor - 1] = value
         return values
 
 
-def sample_fault(distribution: FaultDistribution, rng: np.random.Generator) -> SampledFault | None:
-    """One draw of the distribution (None when no rotor fails). Always draws in the same order."""
+def sample_fault(distribution: FaultDistribution, rng: np.random.Generator, rotor_count: int) -> SampledFault | None:
+    """One draw of the distribution for a vehicle of `rotor_count` rotors (None when no rotor fails). Always draws
+    in the same order: a count, a permutation of the N rotors, a rotor set, then N (Λ, total loss) pairs, the start,
+    ramp and duration, so for N = 6 the stream is the one the campaigns published before airframes had N."""
     count_choice = distribution.count[min(int(rng.random() * len(distribution.count)), len(distribution.count) - 1)]
-    permutation = rng.permutation(ROTORS) + 1
+    permutation = rng.permutation(rotor_count) + 1
     set_choice = rng.random()
     if distribution.rotor_sets is None:
         rotors = tuple(sorted(int(r) for r in permutation[:count_choice]))
@@ -54,7 +58,7 @@ def sample_fault(distribution: FaultDistribution, rng: np.random.Generator) -> S
         sets = distribution.rotor_sets
         rotors = sets[min(int(set_choice * len(sets)), len(sets) - 1)]
     values = []
-    for _ in range(ROTORS):  # one Λ and one total-loss draw per rotor slot, used or not
+    for _ in range(rotor_count):  # one Λ and one total-loss draw per rotor slot, used or not
         value = distribution.effectiveness.sample(rng)
         lost = rng.random() < distribution.total_loss_probability
         values.append(0.0 if lost else value)
@@ -76,6 +80,7 @@ class Run:
     sweep: tuple[tuple[str, Any], ...]
     fault: SampledFault | None
     seed: int
+    rotor_count: int = 6
 
 
 def run(campaign: Campaign, index: int) -> Run:
@@ -85,10 +90,11 @@ def run(campaign: Campaign, index: int) -> Run:
         raise ScenarioError(f"--scenario: run {index} does not exist (runs 0 to {campaign.total_runs - 1})")
     sample, cell = divmod(index, len(cells))
     rng = np.random.default_rng([campaign.seed, sample])
-    fault = sample_fault(campaign.faults, rng)
+    rotors = cell_rotor_count(campaign, cell)
+    fault = sample_fault(campaign.faults, rng, rotors)
     seed = int(rng.integers(0, MAX_INTEGER, endpoint=True))
     sweep = tuple((axis.key, value) for axis, value in zip(campaign.sweep, cells[cell], strict=True))
-    return Run(index, sample, cell, sweep, fault, seed)
+    return Run(index, sample, cell, sweep, fault, seed, rotors)
 
 
 def _set(document: dict[str, Any], key: str, value: Any) -> None:
@@ -102,9 +108,61 @@ def _set(document: dict[str, Any], key: str, value: Any) -> None:
     target[name] = value
 
 
+def _airframe_reference(value: Any, folder: Path | None) -> Any:
+    """An airframe as a run's scenario names it: a shipped name as it is, a file as an absolute path (a run's TOML
+    is parsed from text and printed by --scenario, far from the file that named it)."""
+    if not isinstance(value, str) or value in shipped_airframes():
+        return value
+    try:
+        return str(resolve_airframe(value, folder).resolve())
+    except ScenarioError:
+        return value  # the run's own parse names the key and the missing file
+
+
+def _base_document(campaign: Campaign) -> dict[str, Any]:
+    """The base scenario's document (a fresh one each time) with the campaign's --vehicle; an airframe file the
+    base names is resolved relative to the base scenario."""
+    document = read_toml(campaign.base_text, campaign.source, "scenario")
+    vehicle = document.get("vehicle")
+    if isinstance(vehicle, dict) and "airframe" in vehicle:
+        vehicle["airframe"] = _airframe_reference(vehicle["airframe"], campaign.base_path.parent)
+    if campaign.vehicle is not None:
+        _set(document, "vehicle.airframe", campaign.vehicle)
+    return document
+
+
+def _apply_sweep(campaign: Campaign, document: dict[str, Any], cell_values: tuple[tuple[str, Any], ...]) -> None:
+    """Set a sweep cell's values (a swept airframe file is relative to the campaign file)."""
+    for key, value in cell_values:
+        _set(document, key, _airframe_reference(value, campaign.folder) if key == "vehicle.airframe" else value)
+
+
+def cell_document(campaign: Campaign, cell_values: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+    """The base scenario's document with the campaign's --vehicle and a sweep cell's values."""
+    document = _base_document(campaign)
+    _apply_sweep(campaign, document, cell_values)
+    return document
+
+
+def cell_rotor_count(campaign: Campaign, cell: int) -> int:
+    """N of the airframe that sweep cell `cell` flies (the fault draw depends on it)."""
+    values = tuple((axis.key, value) for axis, value in zip(campaign.sweep, campaign.cells[cell], strict=True))
+    vehicle = cell_document(campaign, values).get("vehicle", {})
+    name = vehicle.get("airframe", DEFAULT_AIRFRAME) if isinstance(vehicle, dict) else DEFAULT_AIRFRAME
+    try:
+        return load_airframe(name).rotor_count if isinstance(name, str) else 6
+    except ScenarioError:
+        return 6  # the cell's own parse names the bad airframe
+
+
+def rotor_columns(campaign: Campaign) -> int:
+    """Effectiveness columns of the campaign's rows: the largest N of the airframes it flies."""
+    return max(cell_rotor_count(campaign, cell) for cell in range(len(campaign.cells)))
+
+
 def scenario_document(campaign: Campaign, spec: Run, allocation: str) -> dict[str, Any]:
     """The base scenario's document with the run's name, faults, sweep values, seed and allocation."""
-    document = read_toml(campaign.base_text, campaign.source, "scenario")  # a fresh document each time
+    document = _base_document(campaign)
     document["name"] = f"{campaign.name}-{spec.index:06d}"
     document["description"] = (f"run {spec.index} of campaign {campaign.name} (sample {spec.sample}, cell "
                                f"{spec.cell}), on {campaign.base}")
@@ -113,8 +171,7 @@ def scenario_document(campaign: Campaign, spec: Run, allocation: str) -> dict[st
     document.setdefault("simulation", {})["seed"] = spec.seed
     allocation_table = document.setdefault("allocation", {})
     allocation_table["type"] = allocation
-    for key, value in spec.sweep:
-        _set(document, key, value)
+    _apply_sweep(campaign, document, spec.sweep)
     document["faults"] = [spec.fault.entry()] if spec.fault is not None else []
     if not document["faults"]:
         del document["faults"]
@@ -143,7 +200,7 @@ _MODELS: dict[tuple, Any] = {}
 
 def physics_key(s: Scenario) -> tuple:
     """What a compiled model depends on: flights with equal keys can share one."""
-    return (s.vehicle, s.timestep, s.integrator)
+    return (s.airframe, s.vehicle, s.timestep, s.integrator)
 
 
 def shared_model(s: Scenario) -> Any:
@@ -183,6 +240,15 @@ def check_runs(campaign: Campaign, where: str) -> None:
         axes = ", ".join(f"{k} = {v!r}" for k, v in spec.sweep)
         if may_fail:
             _check_fault_start(campaign, spec, where, axes)
+        rotors = cell_rotor_count(campaign, cell)
+        problem = None
+        if max(faults.count) > rotors:
+            problem = f"faults.count: {max(faults.count)} rotors to fail, but the airframe has {rotors}"
+        for rotor_set in faults.rotor_sets or ():
+            if max(rotor_set) > rotors:
+                problem = f"faults.rotors: rotor {max(rotor_set)} does not exist (the airframe has {rotors} rotors)"
+        if problem:
+            raise ScenarioError(f"{where}: run {cell} ({axes or 'no sweep'}): {problem}")
         for allocation in campaign.allocations:
             try:
                 flown = scenario(campaign, spec, allocation)

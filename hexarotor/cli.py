@@ -13,6 +13,7 @@ import sys
 import time
 from contextlib import nullcontext
 from dataclasses import asdict
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -21,15 +22,19 @@ from hexarotor.engine import BatchFlight
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.events import MAX_PER_KIND
 from hexarotor.json_text import json_text
-from hexarotor.outputs import Outputs, plan_outputs, write_json
+from hexarotor.outputs import Outputs, plan_outputs, write_json, write_text_atomically
 from hexarotor.plugins import plugins
 from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
 from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_model_for, build_simulation, checked_vehicle
+from hexarotor.setup import build_model_for, build_simulation
 from hexarotor.simulation import RunResult
 from hexarotor.stopping import STOP
 from hexarotor.summary import run_summary
-from hexarotor.vehicle.model import VehicleError, VehicleOverrides, build_model
+from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.airframe import Airframe, load_airframe, shipped_airframes
+from hexarotor.vehicle.effectiveness import WRENCH_ROWS
+from hexarotor.vehicle.effectiveness import rank as effectiveness_rank
+from hexarotor.vehicle.model import VehicleError, VehicleOverrides, apply_overrides, build_model
 
 if TYPE_CHECKING:
     from hexarotor.recording import Recording
@@ -287,7 +292,7 @@ def cmd_survival(args: argparse.Namespace) -> int:
 
 
 def _prepare(args: argparse.Namespace) -> Scenario:
-    scenario = load_scenario(args.scenario, duration=args.duration)
+    scenario = load_scenario(args.scenario, duration=args.duration, vehicle=getattr(args, "vehicle", None))
     allocation = getattr(args, "allocation", None)
     if allocation is not None:
         scenario = scenario.with_allocation(allocation)
@@ -310,15 +315,29 @@ MAX_REPEATS = 1000
 def cmd_model(args: argparse.Namespace) -> int:
     from hexarotor.feasibility import rotor_loss_hover  # scipy: loaded only for this command
 
+    airframe = _airframe(args.vehicle)
     try:
         overrides = VehicleOverrides(tilt_deg=args.tilt_deg, arm_length=args.arm_length)
-        vehicle = checked_vehicle(build_model(overrides), overrides)
+        flown = apply_overrides(airframe, overrides)
+        model = build_model(VehicleOverrides(), flown)
+        vehicle = read_vehicle(model)
     except VehicleError as error:
         raise UsageError(f"{MODEL_OPTIONS.get(error.key, 'vehicle')}: {error.reason}") from None
+    if args.mjcf is not None:
+        return _write_mjcf(args, flown)
+    rank = effectiveness_rank(vehicle.allocation_matrix)
+    problem = vehicle.actuation_problem()
     matrix = vehicle.allocation_matrix
     condition = float(np.linalg.cond(matrix))
     report = {
+        "airframe": airframe.name,
+        "source": airframe.source,
+        "rotor_count": vehicle.rotor_count,
+        "B_rows": list(WRENCH_ROWS),
         "B": matrix.tolist(),
+        "rank": rank,
+        "fully_actuated": problem is None,
+        "actuation_problem": problem,
         "condition_number": condition,
         "condition_number_normalized": vehicle.normalised_condition_number(),
         "hover_thrust_n": vehicle.hover_thrust().tolist(),
@@ -326,14 +345,18 @@ def cmd_model(args: argparse.Namespace) -> int:
         "mass_kg": vehicle.mass,
         "max_thrust_n": vehicle.thrust_max.tolist(),
         "single_rotor_loss": [asdict(r) for r in rotor_loss_hover(
-            matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)],
+            matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)] if problem is None
+        else None,
     }
     if args.json:
         print(json_text(report))
         return EXIT_OK
+    print(f"airframe {airframe.name} ({airframe.source}): {vehicle.rotor_count} rotors, {vehicle.mass:g} kg")
     with np.printoptions(precision=5, suppress=True, linewidth=120):
-        print("allocation matrix B (rows Fx Fy Fz Mx My Mz, body frame; columns rotors 1-6; N and N·m per N):")
+        print(f"allocation matrix B (rows Fx Fy Fz Mx My Mz, body frame; columns rotors 1-{vehicle.rotor_count}; N "
+              "and N·m per N):")
         print(matrix)
+    print(f"rank {rank}" + (f": {problem}" if problem else " (fully actuated)"))
     print(f"condition number: {condition:.4f} (with moments per arm length: "
           f"{report['condition_number_normalized']:.4f})")
     print("hover thrust [N]: " + " ".join(f"{v:.4f}" for v in report["hover_thrust_n"]))
@@ -343,6 +366,9 @@ def cmd_model(args: argparse.Namespace) -> int:
     if np.any(hover > vehicle.thrust_max) or np.any(hover < vehicle.thrust_min):
         print("note: even the healthy vehicle cannot hover level: its hover thrust is beyond the rotors' range, so "
               "the floor above exceeds 1 and the table below is academic")
+    if problem is not None:
+        print("(the table of static hover after a rotor loss needs a fully actuated vehicle)")
+        return EXIT_OK
     print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
     print("  lost  feasible  idle  roll [deg]  pitch [deg]  margin of the others [N]   level, yaw given up: "
           "margin [N], yaw moment left [N·m]")
@@ -355,15 +381,58 @@ def cmd_model(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _airframe(vehicle: str | None) -> Airframe:
+    """The airframe --vehicle names (a shipped name or a file, relative to the working folder; default: the
+    thesis hexarotor)."""
+    if vehicle is None:
+        return load_airframe()
+    try:
+        return load_airframe(vehicle, Path.cwd())
+    except ScenarioError as error:
+        message = str(error)
+        raise ScenarioError(f"--vehicle: {message}" if "no such airframe" in message else message) from None
+
+
+def _write_mjcf(args: argparse.Namespace, airframe: Airframe) -> int:
+    """`model --mjcf FILE`: the airframe's scene MJCF (or the vehicle alone with --no-scene), never over a file
+    that exists unless --force."""
+    from hexarotor.vehicle.builder import mjcf_text, scene_spec, vehicle_spec
+
+    path = Path(args.mjcf)
+    if path.is_dir():
+        raise UsageError(f"--mjcf: {args.mjcf} is a folder; give a file name")
+    if path.exists() and not args.force:
+        raise UsageError(f"--mjcf: {args.mjcf} exists; add --force to replace it")
+    spec, what = (vehicle_spec(airframe), "vehicle") if args.no_scene else (scene_spec(airframe), "scene")
+    text = mjcf_text(spec, airframe, what)
+    try:
+        write_text_atomically(path, text)
+    except OSError as error:
+        raise UsageError(f"--mjcf: cannot write {args.mjcf}: {error.strerror or error}") from None
+    print(f"{what} MJCF of {airframe.name} ({airframe.rotor_count} rotors): {path}  (open it with: python -m "
+          f"mujoco.viewer --mjcf {path})")
+    return EXIT_OK
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     scenarios = shipped_scenarios()
-    width = max(len(n) for n in scenarios)
+    airframes = shipped_airframes()
+    width = max(len(n) for n in (*scenarios, *airframes))
+    print("scenarios (hexarotor run NAME):")
     for name, path in scenarios.items():
         try:
             description = load_scenario(str(path)).description
         except ScenarioError as error:
             description = f"(invalid: {error})"
-        print(f"{name.ljust(width)}  {description}")
+        print(f"  {name.ljust(width)}  {description}")
+    print("\nairframes (--vehicle NAME, or [vehicle] airframe = \"NAME\" in a scenario):")
+    for name in airframes:
+        try:
+            airframe = load_airframe(name)
+            description = f"{airframe.rotor_count} rotors, {airframe.mass:g} kg: {airframe.description}"
+        except ScenarioError as error:
+            description = f"(invalid: {error})"
+        print(f"  {name.ljust(width)}  {description}")
     return EXIT_OK
 
 
@@ -379,12 +448,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.batch_threads is not None and not 1 <= args.batch_threads <= 1024:
         raise UsageError(f"--batch-threads: must be 1 to 1024, got {args.batch_threads}")
     result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record,
-                       batch_size=args.batch_size, batch_threads=args.batch_threads)
+                       batch_size=args.batch_size, batch_threads=args.batch_threads, vehicle=args.vehicle)
     if args.json:
         print(json_text(result.to_json()))
     else:
-        print(f"scenario {result.scenario} ({result.allocation}), {result.physics_steps} physics steps, "
-              f"best of {result.repeats}")
+        print(f"scenario {result.scenario} ({result.allocation}) on {result.airframe} ({result.rotor_count} rotors), "
+              f"{result.physics_steps} physics steps, best of {result.repeats}")
         print(f"raw_step_us          {result.raw_step_us:.2f}")
         print(f"closed_loop_step_us  {result.closed_loop_step_us:.2f}")
         print(f"throughput_ratio     {result.throughput_ratio:.3f}")
@@ -398,6 +467,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"batch_vehicle_step_us      {result.batch_vehicle_step_us:.2f}")
             print(f"batch_ratio                {result.batch_ratio:.3f}")
     return EXIT_OK
+
+
+def _vehicle_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--vehicle", metavar="NAME|PATH",
+                        help="fly this airframe instead of the scenario's: a shipped one (`hexarotor list`) or an "
+                             "airframe file (models/README.md)")
 
 
 def _recording_options(parser: argparse.ArgumentParser) -> None:
@@ -431,6 +506,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--allocation", help=f"override the allocator ({', '.join(ALLOCATORS)})")
     run.add_argument("--controller", help=f"override the controller ({', '.join(CONTROLLERS)})")
     run.add_argument("--duration", type=float, help="override the duration (s)")
+    _vehicle_option(run)
     run.add_argument("--summary", help="where to write the JSON summary (default: a new folder under runs/)")
     _recording_options(run)
     run.set_defaults(handler=cmd_run)
@@ -442,6 +518,7 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--controllers", help="comma-separated controllers, each flown with every allocator ("
                          + ", ".join(CONTROLLERS) + "; default: the scenario's)")
     compare.add_argument("--duration", type=float, help="override the duration (s)")
+    _vehicle_option(compare)
     compare.add_argument("--summary", help="where to write the JSON summaries (default: a new folder under runs/)")
     _recording_options(compare)
     compare.set_defaults(handler=cmd_compare)
@@ -460,21 +537,30 @@ def _parser() -> argparse.ArgumentParser:
     surviving.add_argument("--start-step", type=float, default=START_STEP,
                            help=f"shift between two fault starts (s, default {START_STEP})")
     surviving.add_argument("--duration", type=float, help="override the duration (s)")
+    _vehicle_option(surviving)
     surviving.add_argument("--json", action="store_true", help="print JSON")
     surviving.set_defaults(handler=cmd_survival)
 
-    model = commands.add_parser("model", help="allocation matrix, hover thrust and fault floor of the vehicle")
-    model.add_argument("--tilt-deg", type=float, help="rotor tilt α (deg)")
-    model.add_argument("--arm-length", type=float, help="arm length (m)")
+    model = commands.add_parser("model", help="allocation matrix, hover thrust and fault floor of a vehicle, or its "
+                                              "MJCF")
+    _vehicle_option(model)
+    model.add_argument("--tilt-deg", type=float, help="rotor tilt magnitude (deg; default: the airframe's)")
+    model.add_argument("--arm-length", type=float, help="distance of every rotor from the centre of mass (m; "
+                                                        "default: the airframe's)")
     model.add_argument("--json", action="store_true", help="print JSON")
+    model.add_argument("--mjcf", metavar="FILE", help="write the vehicle's MJCF (with its scene) to FILE and stop")
+    model.add_argument("--no-scene", action="store_true", help="with --mjcf: the vehicle alone, without floor, "
+                                                               "light and camera")
+    model.add_argument("--force", action="store_true", help="with --mjcf: replace FILE if it exists")
     model.set_defaults(handler=cmd_model)
 
-    listing = commands.add_parser("list", help="list the shipped scenarios")
+    listing = commands.add_parser("list", help="list the shipped scenarios and airframes")
     listing.set_defaults(handler=cmd_list)
 
     bench = commands.add_parser("bench", help="closed-loop cost as a ratio to raw mj_step")
     bench.add_argument("--scenario", default="circle_fault")
     bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS)
+    _vehicle_option(bench)
     bench.add_argument("--duration", type=float, help="simulated seconds per measurement (default: the scenario's)")
     bench.add_argument("--repeats", type=int, default=5, help="measurements of each kind; the best is reported")
     bench.add_argument("--no-record", action="store_true", help="skip the recording-overhead measurement")

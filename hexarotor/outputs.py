@@ -224,6 +224,11 @@ def _umask() -> int:
     return mask
 
 
+def write_text_atomically(path: Path, text: str) -> None:
+    """Write UTF-8 `text` to `path` atomically (a temporary file renamed over it); OSError if that fails."""
+    _write_bytes(path, text.encode("utf-8"))
+
+
 def write_json(path: Path, document: object) -> None:
     """Write `document` as indented JSON to `path`, atomically; OutputWriteError (one line) if that fails."""
     data = (json_text(document) + "\n").encode("utf-8")

@@ -15,6 +15,7 @@ from hexarotor.references import Reference
 from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
 from hexarotor.sensors import SensorModel
 from hexarotor.simulation import control_steps, last_control_time
+from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe, shipped_airframes
 from hexarotor.vehicle.model import (
     MAX_ARM_LENGTH,
     MAX_DRAG_COEFFICIENT,
@@ -46,6 +47,9 @@ SIMULATION = {
     "divergence_limit": Field("number", default=50.0, low=0.0, low_open=True, unit="m"),
 }
 VEHICLE = {
+    "airframe": Field("string", default=DEFAULT_AIRFRAME,
+                      doc="a shipped airframe (`hexarotor list`) or an airframe file, relative to the scenario file; "
+                          "the keys below override its table"),
     "tilt_deg": Field("number", default=None, low=0.0, high=90.0, high_open=True, unit="deg"),
     "arm_length": Field("number", default=None, low=MIN_ARM_LENGTH, high=MAX_ARM_LENGTH, unit="m"),
     "mass": Field("number", default=None, low=MIN_MASS, unit="kg"),
@@ -91,6 +95,7 @@ class Scenario:
     integrator: str
     divergence_limit: float
     vehicle: VehicleOverrides
+    airframe: Airframe
     initial_position: tuple[float, float, float]
     initial_velocity: tuple[float, float, float]
     initial_attitude: tuple[float, float, float]
@@ -130,6 +135,11 @@ class Scenario:
         if problem:
             raise ScenarioError(f"--duration: {problem}")
         return replace(self, duration=duration)
+
+    @property
+    def rotor_count(self) -> int:
+        """N, the rotors of the scenario's airframe."""
+        return self.airframe.rotor_count
 
     @property
     def source(self) -> str:
@@ -204,11 +214,27 @@ def _faults(check: Validator, entries: object, last_step: float | None) -> Fault
         check.fail("faults", str(error))
 
 
+def _airframe(check: Validator, name_or_path: str, folder: Path | None) -> Airframe:
+    """The scenario's airframe, or the one-line error naming vehicle.airframe (or the airframe file's own key)."""
+    if name_or_path not in shipped_airframes() and folder is None and not Path(name_or_path).is_absolute():
+        folder = Path.cwd()
+    try:
+        return load_airframe(name_or_path, folder)
+    except ScenarioError as error:
+        message = str(error)
+        if "no such airframe" in message:
+            check.fail("vehicle.airframe", message)
+        raise
+
+
 def parse_scenario(
-    text: str, where: str, default_name: str = "scenario", duration: float | None = None
+    text: str, where: str, default_name: str = "scenario", duration: float | None = None,
+    folder: Path | None = None, airframe: Airframe | None = None,
 ) -> Scenario:
     """Validate scenario TOML `text`; `where` names it in error messages. `duration` (s), when given, replaces
-    the file's (which may then be missing), as `--duration` does."""
+    the file's (which may then be missing), as `--duration` does. `folder`: where an airframe path is relative to
+    (the scenario file's folder; default the working folder). `airframe`, when given, replaces the file's (as
+    `--vehicle` does)."""
     check = Validator(where)
     text = text.removeprefix("\ufeff")
     document = read_toml(text, where, "scenario")
@@ -234,6 +260,8 @@ def parse_scenario(
     if too_short:
         check.fail("duration" if duration is None else "--duration", too_short)
     veh = check.section(check.table(document.get("vehicle"), "vehicle"), "vehicle.", VEHICLE)
+    airframe = _airframe(check, veh.pop("airframe"), folder) if airframe is None else airframe
+    check.rotor_count = airframe.rotor_count
     try:
         vehicle = VehicleOverrides(**veh)
     except VehicleError as error:
@@ -259,6 +287,7 @@ def parse_scenario(
         integrator=sim["integrator"],
         divergence_limit=sim["divergence_limit"],
         vehicle=vehicle,
+        airframe=airframe,
         initial_position=init["position"],
         initial_velocity=init["velocity"],
         initial_attitude=_radians(init["attitude_deg"]),
@@ -304,11 +333,20 @@ def resolve(name_or_path: str) -> Path:
     raise ScenarioError(f"{shown}: no such scenario file or shipped scenario (shipped: {', '.join(shipped)})")
 
 
-def load_scenario(name_or_path: str, duration: float | None = None) -> Scenario:
-    """Read and validate a scenario from a path or a shipped name; `duration` (s) replaces the file's."""
+def load_scenario(name_or_path: str, duration: float | None = None, vehicle: str | None = None) -> Scenario:
+    """Read and validate a scenario from a path or a shipped name; `duration` (s) replaces the file's, `vehicle`
+    (a shipped airframe's name or an airframe file, relative to the working folder) the file's airframe."""
     path = resolve(name_or_path)
+    airframe = None
+    if vehicle is not None:
+        try:
+            airframe = load_airframe(vehicle, Path.cwd())
+        except ScenarioError as error:
+            message = str(error)
+            raise ScenarioError(f"--vehicle: {message}" if "no such airframe" in message else message) from None
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot read: {error}") from None
-    return replace(parse_scenario(text, str(path), path.stem, duration), path=path)
+    return replace(parse_scenario(text, str(path), path.stem, duration, folder=path.parent, airframe=airframe),
+                   path=path)

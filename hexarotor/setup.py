@@ -7,7 +7,7 @@ from hexarotor.scenario import Scenario
 from hexarotor.schema import ScenarioError
 from hexarotor.simulation import InitialState, Simulation, SimulationSettings
 from hexarotor.vehicle import VehicleProperties, read_vehicle
-from hexarotor.vehicle.model import VehicleError, VehicleOverrides, build_model
+from hexarotor.vehicle.model import VehicleError, VehicleOverrides, apply_overrides, build_model
 from hexarotor.vehicle.model_error import believed_vehicle
 
 INTEGRATORS = {
@@ -17,13 +17,15 @@ INTEGRATORS = {
 }
 
 
-def checked_vehicle(model: mujoco.MjModel, overrides: VehicleOverrides) -> VehicleProperties:
+def checked_vehicle(model: mujoco.MjModel, overrides: VehicleOverrides, airframe: str = "") -> VehicleProperties:
     """The vehicle of `model`, if its allocation matrix allows full 6-DoF allocation; else VehicleError naming
-    the overridden geometry key that made it so (tilt, arm length or drag coefficient)."""
+    the overridden geometry key that made it so (tilt, arm length or drag coefficient), or the airframe."""
     vehicle = read_vehicle(model)
     problem = vehicle.actuation_problem()
     if problem:
         changed = [k for k in ("tilt_deg", "arm_length", "drag_coefficient") if getattr(overrides, k) is not None]
+        if not changed and airframe:
+            raise VehicleError("airframe", f"{airframe}: {problem} (the controllers shipped so far need rank 6)")
         raise VehicleError(changed[0] if len(changed) == 1 else "", problem)
     return vehicle
 
@@ -37,7 +39,7 @@ def _believed(model: mujoco.MjModel, scenario: Scenario) -> VehicleProperties:
     """The vehicle the plug-ins are built from, or a ScenarioError naming the [model_error] key that made it
     impossible (refused by the model, or not fully actuated)."""
     try:
-        vehicle = believed_vehicle(model, scenario.vehicle, scenario.model_error)
+        vehicle = believed_vehicle(model, apply_overrides(scenario.airframe, scenario.vehicle), scenario.model_error)
         problem = None if scenario.model_error.exact else vehicle.actuation_problem()
     except VehicleError as error:
         key, problem = MODEL_ERROR_KEYS.get(error.key, ""), error.reason
@@ -75,8 +77,8 @@ def build_model_for(scenario: Scenario) -> mujoco.MjModel:
     """The scenario's vehicle, compiled, with its timestep and integrator. Raises ScenarioError (naming the
     scenario and the vehicle key) for a vehicle MuJoCo refuses or that is not fully actuated."""
     try:
-        model = build_model(scenario.vehicle)
-        checked_vehicle(model, scenario.vehicle)
+        model = build_model(scenario.vehicle, scenario.airframe)
+        checked_vehicle(model, scenario.vehicle, scenario.airframe.source or scenario.airframe.name)
     except VehicleError as error:
         key = f"vehicle.{error.key}" if error.key else "vehicle"
         raise ScenarioError(f"{scenario.source}: {key}: {error.reason}") from None

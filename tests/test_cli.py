@@ -144,8 +144,13 @@ def test_model_json(capsys: pytest.CaptureFixture) -> None:
     assert "condition number" in capsys.readouterr().out
 
 
-def test_model_rejects_an_underactuated_geometry() -> None:
-    assert main(["model", "--tilt-deg", "0"]) == 2
+def test_model_reports_an_underactuated_geometry_with_its_rank(capsys: pytest.CaptureFixture) -> None:
+    assert main(["model", "--tilt-deg", "0", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rank"] == 4 and not report["fully_actuated"] and report["single_rotor_loss"] is None
+    assert "rank 4 < 6" in report["actuation_problem"]
+    assert main(["model", "--tilt-deg", "0.1"]) == 0
+    assert "badly conditioned" in capsys.readouterr().out
 
 
 def test_list_shows_every_shipped_scenario(capsys: pytest.CaptureFixture) -> None:
@@ -170,7 +175,6 @@ def test_commands_refuse_vehicles_and_durations_they_cannot_fly(tmp_path: Path,
     cases = {
         ("run", str(flat)): "flat.toml: vehicle.tilt_deg: the allocation matrix has rank 4 < 6",
         ("model", "--arm-length", "inf"): "--arm-length: must be a number in [0.01, 1000] m, got inf",
-        ("model", "--tilt-deg", "0.1"): "--tilt-deg: the allocation matrix is badly conditioned",
         ("bench", "--duration", "0.0001"): "--duration: 0.0001 s is shorter than one control period",
         ("run", "hover", "--allocation", ""): "--allocation: unknown allocation ''",
         ("run", "hover", "--duration", "0.0005"): "--duration: 0.0005 s is shorter than one control period",

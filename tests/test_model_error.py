@@ -10,6 +10,7 @@ from conftest import KeepLog, scenario_from
 from hexarotor.schema import ScenarioError
 from hexarotor.setup import build_simulation
 from hexarotor.vehicle import allocation_matrix_formula, read_vehicle
+from hexarotor.vehicle.airframe import load_airframe
 from hexarotor.vehicle.model import VehicleOverrides, build_model
 from hexarotor.vehicle.model_error import ModelError, believed_vehicle
 
@@ -18,14 +19,14 @@ TRUTH = read_vehicle(MODEL)
 
 
 def test_no_error_is_the_truth_bit_for_bit() -> None:
-    believed = believed_vehicle(MODEL, VehicleOverrides(), ModelError())
+    believed = believed_vehicle(MODEL, load_airframe(), ModelError())
     np.testing.assert_array_equal(believed.allocation_matrix, TRUTH.allocation_matrix)
     assert believed.mass == TRUTH.mass
 
 
 def test_the_believed_vehicle_has_the_stated_errors() -> None:
     error = ModelError(0.9, 1.2, 2.0, 0.01, (0.01, -0.02, 0.03))
-    believed = believed_vehicle(MODEL, VehicleOverrides(), error)
+    believed = believed_vehicle(MODEL, load_airframe(), error)
     assert believed.mass == pytest.approx(0.9 * TRUTH.mass, rel=1e-12)
     np.testing.assert_allclose(believed.inertia, 1.2 * TRUTH.inertia, rtol=1e-12)
     expected = allocation_matrix_formula(0.26, math.radians(49.0), 0.016)

@@ -1,9 +1,9 @@
 """Model mismatch: what the controller and the allocator believe about the vehicle, against what MuJoCo flies.
 
-The believed vehicle is the true one with its mass and inertia scaled, its rotor tilt and arm length off by an
-error, and its centre of mass believed elsewhere: m', J' and B' (built from a second compiled model with the
-believed geometry, then with moments taken about the believed centre of mass) go to every plug-in, while the
-physics keeps the truth. Thrust limits and motor lag are not part of the mismatch.
+The believed vehicle is the true rotor table with its mass and inertia scaled, its rotor tilts and arm lengths off
+by an error, and its centre of mass believed elsewhere: m', J' and B' (built from a second compiled model of the
+believed table, then with moments taken about the believed centre of mass) go to every plug-in, while the physics
+keeps the truth. Thrust limits and motor lag are not part of the mismatch.
 """
 
 import math
@@ -13,7 +13,16 @@ import mujoco
 import numpy as np
 
 from hexarotor.vehicle import VehicleProperties, read_vehicle
-from hexarotor.vehicle.model import VehicleOverrides, build_model
+from hexarotor.vehicle.airframe import Airframe, tilted_axis
+from hexarotor.vehicle.model import (
+    MAX_ARM_LENGTH,
+    MIN_ARM_LENGTH,
+    MIN_INERTIA,
+    MIN_MASS,
+    VehicleError,
+    VehicleOverrides,
+    build_model,
+)
 
 
 @dataclass(frozen=True)
@@ -33,21 +42,52 @@ class ModelError:
         return self == ModelError()
 
 
-def believed_vehicle(model: mujoco.MjModel, overrides: VehicleOverrides, error: ModelError) -> VehicleProperties:
-    """The vehicle as the plug-ins see it: the truth read from `model`, perturbed by `error` (the scenario's vehicle
-    `overrides` give the rest of the believed model)."""
+def believed_airframe(airframe: Airframe, error: ModelError) -> Airframe:
+    """The rotor table the controller believes in: `airframe` (as flown) with its mass and inertia scaled, every
+    rotor's tilt about its arm off by tilt_error_deg (away from zero: |t| + error, its sign kept) and every hub
+    arm_length_error further from the centre of mass along its own direction."""
+    rotors = []
+    for i, rotor in enumerate(airframe.rotors, start=1):
+        if error.tilt_error_deg:
+            if rotor.tilt_deg is None:
+                raise VehicleError("tilt_deg", f"rotor {i} of airframe {airframe.name!r} gives its axis, not a tilt "
+                                               "about its arm, so it has no tilt to be wrong about")
+            tilt = abs(rotor.tilt_deg) + error.tilt_error_deg
+            if abs(rotor.tilt_deg) < 90.0 and not 0.0 <= tilt < 90.0:
+                raise VehicleError("tilt_deg", f"must be a number in [0, 90) deg (rotor {i}'s tilt), got {tilt!r}")
+            rotor = replace(rotor, tilt_deg=math.copysign(tilt, rotor.tilt_deg))
+        if error.arm_length_error:
+            distance = math.sqrt(sum(x * x for x in rotor.position))
+            believed = distance + error.arm_length_error
+            if not MIN_ARM_LENGTH <= believed <= MAX_ARM_LENGTH:
+                raise VehicleError("arm_length", f"rotor {i}'s distance from the centre of mass must be a number in "
+                                                 f"[{MIN_ARM_LENGTH:g}, {MAX_ARM_LENGTH:g}] m, got {believed!r}")
+            rotor = replace(rotor, position=tuple(float(x) * believed / distance for x in rotor.position))
+        if rotor.tilt_deg is not None:
+            rotor = replace(rotor, axis=tilted_axis(rotor.position, rotor.tilt_deg))
+        rotors.append(rotor)
+    inertia = tuple(tuple(float(x) * error.inertia_scale for x in row) for row in airframe.inertia)
+    mass = airframe.mass * error.mass_scale
+    if not mass >= MIN_MASS:
+        raise VehicleError("mass", f"must be a number ≥ {MIN_MASS:g} kg, got {mass!r}")
+    moments = np.linalg.eigvalsh(np.array(inertia))
+    if not moments[0] >= MIN_INERTIA:
+        raise VehicleError("inertia", f"principal moments must be ≥ {MIN_INERTIA:g} kg·m², got {moments.tolist()}")
+    return replace(airframe, mass=mass, inertia=inertia, rotors=tuple(rotors))
+
+
+def believed_vehicle(model: mujoco.MjModel, airframe: Airframe, error: ModelError) -> VehicleProperties:
+    """The vehicle as the plug-ins see it: the truth read from `model` (compiled from `airframe`, the table with
+    the scenario's overrides applied), or, with a model error, read from the believed table's own model, its
+    moments taken about the believed centre of mass."""
     truth = read_vehicle(model)
     if error.exact:
         return truth
-    tilt = math.degrees(math.acos(float(np.clip(truth.rotor_axes[0, 2], -1.0, 1.0))))
-    believed = replace(overrides, tilt_deg=tilt + error.tilt_error_deg,
-                       arm_length=truth.arm_length() + error.arm_length_error,
-                       mass=truth.mass * error.mass_scale,
-                       inertia=tuple(float(x) for x in np.diag(truth.inertia) * error.inertia_scale))
-    vehicle = read_vehicle(build_model(believed))
+    vehicle = read_vehicle(build_model(VehicleOverrides(), believed_airframe(airframe, error)))
     matrix = vehicle.allocation_matrix.copy()
     offset = np.asarray(error.center_of_mass_offset, dtype=np.float64)
     matrix[3:] -= np.cross(offset, matrix[:3].T).T  # moments about the believed centre of mass
     return replace(vehicle, allocation_matrix=matrix, rotor_positions=vehicle.rotor_positions - offset,
                    thrust_min=truth.thrust_min, thrust_max=truth.thrust_max,
-                   motor_time_constant=truth.motor_time_constant, gravity=truth.gravity)
+                   motor_time_constant=truth.motor_time_constant, motor_time_constants=truth.motor_time_constants,
+                   gravity=truth.gravity)

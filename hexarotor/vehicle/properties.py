@@ -49,7 +49,10 @@ class VehicleProperties:
         """λ = B⁺ [0, 0, m g, 0, 0, 0] (N per rotor) at level hover (B⁻¹ for a square B)."""
         wrench = np.array([0.0, 0.0, self.mass * self.gravity, 0.0, 0.0, 0.0])
         if self.allocation_matrix.shape[0] == self.allocation_matrix.shape[1]:
-            return np.linalg.solve(self.allocation_matrix, wrench)
+            try:
+                return np.linalg.solve(self.allocation_matrix, wrench)
+            except np.linalg.LinAlgError:  # rank-deficient: the least-squares thrusts below
+                pass
         return np.linalg.pinv(self.allocation_matrix) @ wrench
 
     def arm_length(self) -> float:
