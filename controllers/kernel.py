@@ -4,20 +4,28 @@ flat float64 parameters (and, for an allocator, the initial state) it reads.
 Stage signatures (all arrays float64; p = the plug-in's parameter row, s = its state row):
 
     controller:  f(measured[12], rotation[3, 3], reference[33], p, wrench_out[6], xi_out[6], errors_out) -> V₀
-    allocation:  f(wrench[6], xi[6], dt, p, s, effectiveness[6], measured[12], thrust_out[6], estimate_out[6]) -> None
-                 energy(p, s, effectiveness[6]) -> (1/2δ) tr(Θ̃ᵀΛΘ̃) or 0, for the log's full Lyapunov function
+    allocation:  f(wrench[6], xi[6], dt, p, s, effectiveness[N], measured[12], thrust_out[N], estimate_out[N]) -> None
+                 energy(p, s, effectiveness[N]) -> (1/2δ) tr(Θ̃ᵀΛΘ̃) or 0, for the log's full Lyapunov function
     position reference:  f(t, p, out[9]) -> None       (value, rate, acceleration)
     attitude reference:  f(t, p, out[24]) -> None      (η, η̇, η̈, then R (9), Ω, Ω̇: hexarotor.attitude_references)
 
 `effectiveness` is the true Λ: only an allocator that `knows_effectiveness` may read it in `f`; `energy` is the
 testbed's diagnostic and may always. `measured` is the state the controller sees (position m, world velocity m/s,
-ZYX Euler angles rad, body rates rad/s), for allocators that estimate from it (RLS, fault detection).
+ZYX Euler angles rad, body rates rad/s), for allocators that estimate from it (RLS, fault detection). N is the
+vehicle's rotor count: a kernel reads it from the length of `thrust_out`.
+
+Parameter rows with sections (`RowLayout`): the row starts with a header of k + 1 numbers, the start of each of its
+k named sections and the end of the last; `section(p, i)` is section i's view. The rotor count and the wrench
+dimension then never share a stride, and a kernel that extends another's row (rls and fdi extend the constrained
+allocation's) appends sections instead of computing absolute offsets.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -34,3 +42,50 @@ class KernelSpec:
         """(module, name) of the kernel functions, for the engine's generated dispatch."""
         functions = [self.function] + ([self.energy] if self.energy is not None else [])
         return tuple((f.py_func.__module__, f.py_func.__name__) for f in functions)
+
+
+@njit(cache=True, inline="always")
+def section(p: np.ndarray, index: int) -> np.ndarray:
+    """Section `index` of a parameter row laid out by `RowLayout` (a view)."""
+    return p[int(p[index]):int(p[index + 1])]
+
+
+@dataclass(frozen=True)
+class RowLayout:
+    """The named sections of a flat float64 parameter row, in order; `pack` writes the header of section starts
+    that kernels read with `section(p, i)` (i = `index(name)`)."""
+
+    names: tuple[str, ...]
+
+    @classmethod
+    def of(cls, *names: str) -> "RowLayout":
+        return cls(tuple(names))
+
+    def then(self, *names: str) -> "RowLayout":
+        """This layout with more sections after its own (an allocator extending another's row)."""
+        return RowLayout(self.names + tuple(names))
+
+    def index(self, name: str) -> int:
+        """The section number of `name` (its start is p[index], its end p[index + 1])."""
+        return self.names.index(name)
+
+    def pack(self, values: dict[str, Sequence[float] | np.ndarray | float]) -> np.ndarray:
+        """The row: the header (k + 1 offsets), then every section's values in order (each flattened, row-major)."""
+        missing = [name for name in self.names if name not in values]
+        unknown = [name for name in values if name not in self.names]
+        if missing or unknown:
+            raise ValueError(f"row sections: missing {missing}, unknown {unknown}")
+        parts = [np.atleast_1d(np.asarray(values[name], dtype=np.float64)).ravel() for name in self.names]
+        header = [len(self.names) + 1]
+        for part in parts:
+            header.append(header[-1] + part.size)
+        return np.concatenate([np.asarray(header, dtype=np.float64), *parts])
+
+    def view(self, row: np.ndarray, name: str) -> np.ndarray:
+        """Section `name` of a packed row (a view)."""
+        i = self.index(name)
+        return row[int(row[i]):int(row[i + 1])]
+
+    def spans(self, row: np.ndarray) -> dict[str, tuple[int, int]]:
+        """(start, end) of every section of a packed row (a test checks that none overlaps another)."""
+        return {name: (int(row[i]), int(row[i + 1])) for i, name in enumerate(self.names)}

@@ -18,7 +18,7 @@ def apply_thrust(
         if not abs(thrust_command[i]) < ABSURD_THRUST:
             return -1
     mask = 0
-    for i in range(6):
+    for i in range(thrust_command.shape[0]):
         value = thrust_command[i]
         if value > thrust_max[i]:
             value = thrust_max[i]

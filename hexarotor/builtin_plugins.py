@@ -8,6 +8,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from hexarotor.attitude_references import (
     AxisRotation,
     EulerAttitude,
@@ -86,24 +88,35 @@ register(Plugin(
 
 # Allocators --------------------------------------------------------------------------------------------------
 
+def _nominal(v: Mapping[str, Any], context: BuildContext) -> NominalAllocator:
+    weights = v["rotor_weights"]
+    rotors = context.vehicle.rotor_count
+    if weights is not None and (len(weights) != rotors or min(weights) <= 0.0):
+        raise OptionError("rotor_weights", f"must be {rotors} numbers > 0 (one per rotor), got {list(weights)}")
+    return NominalAllocator(context.vehicle.allocation_matrix, None if weights is None else np.array(weights))
+
+
 register(Plugin(
-    "allocation", "nominal", "λ = B⁻¹ W_des: exact for a healthy vehicle, blind to faults",
-    lambda v, context: NominalAllocator(context.vehicle.allocation_matrix),
+    "allocation", "nominal", "λ = B⁺ W_des (B⁻¹ for six rotors): exact for a healthy vehicle, blind to faults",
+    _nominal,
+    {"rotor_weights": Field("numbers", default=None, low=0.0, low_open=True,
+                            doc="one weight per rotor for the weighted pseudo-inverse (least Σ wᵢλᵢ²: a larger "
+                                "weight spares that rotor); no effect with six rotors; default: all equal")},
 ))
 ADAPTATION_GAIN = Field("number", default=0.1, low=0.0, low_open=True,
                         doc="adaptation gain δ; 0.1 suits the realistic vehicle, 0.5–2 need ideal actuators")
 register(Plugin(
-    "allocation", "adaptive", "the thesis's λ = (B⁻¹ + Θ̂) W_des with Θ̂̇ = δ Bᵀ ξ W_desᵀ",
+    "allocation", "adaptive", "the thesis's λ = (B⁺ + Θ̂) W_des with Θ̂̇ = δ Bᵀ ξ W_desᵀ",
     lambda v, context: AdaptiveAllocator(context.vehicle.allocation_matrix, v["gain"]),
     {"gain": ADAPTATION_GAIN},
 ))
 register(Plugin(
-    "allocation", "oracle", "λ = (BΛ)⁻¹ W_des with the true Λ: the best any allocator can do",
+    "allocation", "oracle", "λ = (BΛ)⁺ W_des with the true Λ: the best any allocator can do without limits",
     lambda v, context: OracleAllocator(context.vehicle.allocation_matrix),
 ))
 
 register(Plugin(
-    "allocation", "diagonal", "λ = (1 + d̂) ⊙ B⁻¹W_des with d̂̇ = δ (B⁻¹W_des) ⊙ (Bᵀξ): 6 parameters, Λ̂ = 1/(1 + d̂)",
+    "allocation", "diagonal", "λ = (1 + d̂) ⊙ B⁺W_des with d̂̇ = δ (B⁺W_des) ⊙ (Bᵀξ): N parameters, Λ̂ = 1/(1 + d̂)",
     lambda v, context: DiagonalAdaptiveAllocator(context.vehicle.allocation_matrix, v["gain"]),
     {"gain": ADAPTATION_GAIN},
 ))
@@ -202,8 +215,9 @@ def _observed_vehicle(v: Mapping[str, Any], context: BuildContext) -> tuple:
     """What an allocator that observes the wrench needs of the vehicle: B, the priority weights, the thrust range,
     m, J, g and the motor lag."""
     vehicle = context.vehicle
+    lags = vehicle.motor_time_constants if vehicle.motor_time_constants is not None else vehicle.motor_time_constant
     return (vehicle.allocation_matrix, _weights(v), vehicle.thrust_min, vehicle.thrust_max, vehicle.mass,
-            vehicle.inertia, vehicle.gravity, vehicle.motor_time_constant)
+            vehicle.inertia, vehicle.gravity, lags)
 
 
 def _rls(v: Mapping[str, Any], context: BuildContext) -> RlsAllocator:
@@ -222,7 +236,7 @@ register(Plugin(
         "forgetting_time": Field("number", default=0.2, low=0.0, low_open=True, unit="s",
                                  doc="old equations weigh e^(−age / this)"),
         "initial_covariance": Field("number", default=0.01, low=0.0, low_open=True, high=1e3,
-                                    doc="P₀ = this · I; also caps the covariance's trace at 6 P₀"),
+                                    doc="P₀ = this · I; also caps the covariance's trace at N P₀"),
         "warm_up": WARM_UP,
     },
 ))
@@ -230,6 +244,9 @@ register(Plugin(
 
 def _fdi(v: Mapping[str, Any], context: BuildContext) -> FdiAllocator:
     _filters_resolved(v, context, ("filter_time",))
+    if v["max_failures"] > context.vehicle.rotor_count:
+        raise OptionError("max_failures", f"{v['max_failures']} is more than the vehicle's "
+                                          f"{context.vehicle.rotor_count} rotors")
     settings = DetectorSettings(v["threshold"], v["delay"], v["filter_time"], v["warm_up"], v["max_failures"])
     return FdiAllocator(*_observed_vehicle(v, context), settings)
 
@@ -246,7 +263,8 @@ register(Plugin(
         "delay": Field("number", default=0.1, low=0.0, unit="s", doc="how long the loss must persist"),
         "filter_time": FILTER_TIME,
         "warm_up": WARM_UP,
-        "max_failures": Field("integer", default=1, low=0, high=6, doc="rotors that may be declared failed"),
+        "max_failures": Field("integer", default=1, low=0, high=32,
+                              doc="rotors that may be declared failed (at most the airframe's N)"),
     },
 ))
 

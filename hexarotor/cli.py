@@ -313,7 +313,8 @@ MAX_REPEATS = 1000
 
 
 def cmd_model(args: argparse.Namespace) -> int:
-    from hexarotor.feasibility import rotor_loss_hover  # scipy: loaded only for this command
+    # scipy: loaded only for this command
+    from hexarotor.feasibility import level_hover_after_loss, rotor_loss_hover
 
     airframe = _airframe(args.vehicle)
     try:
@@ -345,8 +346,11 @@ def cmd_model(args: argparse.Namespace) -> int:
         "mass_kg": vehicle.mass,
         "max_thrust_n": vehicle.thrust_max.tolist(),
         "single_rotor_loss": [asdict(r) for r in rotor_loss_hover(
-            matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)] if problem is None
-        else None,
+            matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)]
+        if problem is None and vehicle.rotor_count == 6 else None,
+        "level_hover_after_loss": [asdict(r) for r in level_hover_after_loss(
+            matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)]
+        if problem is None else None,
     }
     if args.json:
         print(json_text(report))
@@ -368,6 +372,14 @@ def cmd_model(args: argparse.Namespace) -> int:
               "the floor above exceeds 1 and the table below is academic")
     if problem is not None:
         print("(the table of static hover after a rotor loss needs a fully actuated vehicle)")
+        return EXIT_OK
+    if vehicle.rotor_count != 6:
+        print("level hover (zero moment, yaw kept) after the total loss of one rotor, by the others alone:")
+        print("  lost  feasible  margin of the others [N]")
+        for r in report["level_hover_after_loss"]:
+            feasible = ("at 0 N" if abs(r["margin_n"]) <= 1e-6 else "yes") if r["feasible"] else "no"
+            print(f"  {r['rotor']:>4}  {feasible:>8}  {r['margin_n']:>24.3f}")
+        print("  (\"at 0 N\": only on the boundary, with another rotor idle: no margin to steer)")
         return EXIT_OK
     print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
     print("  lost  feasible  idle  roll [deg]  pitch [deg]  margin of the others [N]   level, yaw given up: "

@@ -103,8 +103,9 @@ class EpisodeDistribution:
 
 
 class HexarotorTask(base.Task):
-    """Track the scenario's references. Action "thrust": the six rotor thrusts (N). Action "correction": thrusts
-    added to those the scenario's controller and allocator command (so an agent can assist an allocator)."""
+    """Track the scenario's references. Action "thrust": the N rotor thrusts (N, newtons; N the airframe's rotor
+    count). Action "correction": thrusts added to those the scenario's controller and allocator command (so an
+    agent can assist an allocator)."""
 
     def __init__(self, scenario: Scenario, action: str, episodes: EpisodeDistribution, random=None) -> None:
         super().__init__(random=random)
@@ -129,7 +130,8 @@ class HexarotorTask(base.Task):
         self.reference = np.zeros(REFERENCE_SIZE)
         self.measured = np.zeros(STATE_SIZE)
         self.true_state = np.zeros(STATE_SIZE)  # sensed after each step (and at the start), read before the next
-        self.thrust_command = np.zeros(6)
+        self.rotors = vehicle.rotor_count
+        self.thrust_command = np.zeros(self.rotors)
         self.step_count = 0
 
     # -- episode ---------------------------------------------------------------------------------------------
@@ -139,12 +141,12 @@ class HexarotorTask(base.Task):
         if distribution is None:
             return self.scenario.faults
         rng = np.random.default_rng(self.random.randint(0, 2**63 - 1, dtype=np.int64))
-        fault = sample_fault(distribution, rng)
+        fault = sample_fault(distribution, rng, self.rotors)
         document = read_toml(self.scenario.text, self.scenario.source, "scenario")
         document["faults"] = [fault.entry()] if fault is not None else []
         if self.scenario.duration and "duration" not in document:
             document["duration"] = self.scenario.duration
-        return parse_scenario(dumps(document), self.scenario.source).faults
+        return parse_scenario(dumps(document), self.scenario.source, airframe=self.scenario.airframe).faults
 
     def initialize_episode(self, physics: HexarotorPhysics) -> None:
         """Initial state (the scenario's, offset by the spreads), motors at hover thrust, a fault for this
@@ -164,7 +166,7 @@ class HexarotorTask(base.Task):
         self._fault_row = self._fault.parameters.copy()
         self._rows = {name: spec.parameters.copy() for name, spec in self._kernels.items()}
         self._allocator_state = self._kernels["allocator"].state.copy()
-        self.effectiveness, self.offset = np.ones(6), np.zeros(6)
+        self.effectiveness, self.offset = np.ones(self.rotors), np.zeros(self.rotors)
         self.step_count = 0
         mujoco.mj_forward(model, data)
         self._sense(physics)
@@ -195,9 +197,9 @@ class HexarotorTask(base.Task):
         try:
             action = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError) as error:
-            raise ValueError(f"action: must be 6 finite numbers (N), got {action!r}") from error
-        if action.shape != (6,) or not np.all(np.isfinite(action)):
-            raise ValueError(f"action: must be 6 finite numbers (N), got {action!r}")
+            raise ValueError(f"action: must be {self.rotors} finite numbers (N), got {action!r}") from error
+        if action.shape != (self.rotors,) or not np.all(np.isfinite(action)):
+            raise ValueError(f"action: must be {self.rotors} finite numbers (N), got {action!r}")
         self._fault.function(t, self._fault_row, self.effectiveness, self.offset)
         model.actuator_gainprm[self.ids, 0] = self.effectiveness
         if self.faults.has_offsets:
@@ -212,7 +214,7 @@ class HexarotorTask(base.Task):
             command = self._allocated(self.measured) + action
         else:
             command = action.copy()
-        saturated = np.zeros(6)
+        saturated = np.zeros(self.rotors)
         if apply_thrust(command, self.thrust_min, self.thrust_max, self.ids, data.ctrl, saturated) < 0:
             data.ctrl[self.ids] = np.clip(np.nan_to_num(command), self.thrust_min, self.thrust_max)
         self.thrust_command = command
@@ -225,7 +227,7 @@ class HexarotorTask(base.Task):
         wrench, xi = np.empty(6), np.empty(6)
         errors = np.empty(sum(width for _, width in self.simulation.controller.error_fields))
         controller.function(measured, rotation, self.reference, self._rows["controller"], wrench, xi, errors)
-        thrust, estimate = np.empty(6), np.empty(6)
+        thrust, estimate = np.empty(self.rotors), np.empty(self.rotors)
         allocator.function(wrench, xi, self.dt, self._rows["allocator"], self._allocator_state, self.effectiveness,
                            measured, thrust, estimate)
         return thrust
@@ -239,9 +241,9 @@ class HexarotorTask(base.Task):
     def action_spec(self, physics: HexarotorPhysics) -> specs.BoundedArray:
         """Thrusts (N) within the rotors' range, or corrections spanning it both ways."""
         if self.action == "thrust":
-            return specs.BoundedArray((6,), np.float64, self.thrust_min, self.thrust_max, name="thrust")
+            return specs.BoundedArray((self.rotors,), np.float64, self.thrust_min, self.thrust_max, name="thrust")
         span = self.thrust_max - self.thrust_min
-        return specs.BoundedArray((6,), np.float64, -span, span, name="thrust_correction")
+        return specs.BoundedArray((self.rotors,), np.float64, -span, span, name="thrust_correction")
 
     def get_observation(self, physics: HexarotorPhysics) -> OrderedDict:
         """The measured state (the sensor model's), the references now, and the delivered thrusts."""
@@ -264,7 +266,7 @@ class HexarotorTask(base.Task):
             attitude=array(3, "attitude"),
             body_rates=array(3, "body_rates"),
             quaternion=specs.BoundedArray((4,), np.float64, -1.0, 1.0, name="quaternion"),
-            rotor_thrusts=array(6, "rotor_thrusts"),
+            rotor_thrusts=array(self.rotors, "rotor_thrusts"),
             reference=array(REFERENCE_SIZE, "reference"),
         )
 
@@ -300,8 +302,10 @@ def _fault_distribution(faults: Any) -> FaultDistribution | None:
 
 
 def load(scenario: str | Scenario, action: str = "thrust", seed: int | None = None, faults: Any = None,
-         position_spread: float = 0.0, attitude_spread_deg: float = 0.0, **overrides: Any) -> control.Environment:
-    """The environment of `scenario` (a shipped name, a file, or a Scenario). `faults`: None (the scenario's own),
+         position_spread: float = 0.0, attitude_spread_deg: float = 0.0, vehicle: str | None = None,
+         **overrides: Any) -> control.Environment:
+    """The environment of `scenario` (a shipped name, a file, or a Scenario), flown by `vehicle` (an airframe's
+    name or file) instead of the scenario's own when given. `faults`: None (the scenario's own),
     a campaign (name or file) whose [faults] distribution is sampled at every episode, or a FaultDistribution.
     `seed` seeds the task's random state (initial state, fault, sensor and wind draws). `overrides` replace
     Scenario fields (e.g. duration=2.0, allocation="robust"). Episode length: the scenario's duration; one
@@ -309,7 +313,9 @@ def load(scenario: str | Scenario, action: str = "thrust", seed: int | None = No
     if not isinstance(scenario, Scenario):
         if not isinstance(scenario, (str, os.PathLike)):
             raise ScenarioError(f"scenario: a shipped scenario's name, a file or a Scenario, got {scenario!r}")
-        scenario = load_scenario(str(scenario))
+        scenario = load_scenario(str(scenario), vehicle=vehicle)
+    elif vehicle is not None:
+        scenario = load_scenario(str(scenario.path) if scenario.path else scenario.name, vehicle=vehicle)
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
                              or not 0 <= seed < 2**32):
         raise ScenarioError(f"seed: must be None or an integer in [0, 2³²), got {seed!r}")

@@ -25,9 +25,6 @@ from numba import njit
 
 from hexarotor.controllers.kernel import KernelSpec
 
-ROTORS = 6
-
-
 MODES = ("scale", "oscillate", "stuck", "bias")
 SCALE, OSCILLATE, STUCK, BIAS = range(4)
 
@@ -49,8 +46,8 @@ class Fault:
     frequency: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.rotors or any(r < 1 or r > ROTORS for r in self.rotors):
-            raise ValueError(f"rotors must be numbers 1 to {ROTORS}, got {self.rotors}")
+        if not self.rotors or any(r < 1 for r in self.rotors):
+            raise ValueError(f"rotors must be rotor numbers from 1, got {self.rotors}")
         if len(self.effectiveness) != len(self.rotors):
             raise ValueError("effectiveness needs one value per rotor")
         if any(not 0.0 <= e <= 1.0 for e in self.effectiveness):
@@ -88,10 +85,10 @@ class Fault:
 @njit(cache=True)
 def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np.ndarray, times: np.ndarray,
                      shapes: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
-    """Λ(t) (6) and the thrust offsets (6, N) from the fault table: kinds (n), masks and targets (n×6), times (n×3:
-    start, ramp, end) and shapes (n×3: value, amplitude, frequency). A stuck rotor holds the value of the last
-    active `stuck` entry (stuck faults do not add up); biases add on top."""
-    for i in range(ROTORS):
+    """Λ(t) and the thrust offsets (N, newtons) of the R rotors (R = len(out)) from the fault table: kinds (n), masks
+    and targets (n×R), times (n×3: start, ramp, end) and shapes (n×3: value, amplitude, frequency). A stuck rotor
+    holds the value of the last active `stuck` entry (stuck faults do not add up); biases add on top."""
+    for i in range(out.shape[0]):
         effectiveness, bias, held, stuck = 1.0, 0.0, 0.0, False
         for k in range(kinds.shape[0]):
             start, ramp, end = times[k, 0], times[k, 1], times[k, 2]
@@ -114,26 +111,35 @@ def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np
 
 @njit(cache=True)
 def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
-    """Λ(t) and offsets (6 each) from a flat fault table p = [n, kinds (n), masks (6n), targets (6n), times (3n),
-    shapes (3n)], all row-major."""
+    """Λ(t) and offsets (R = len(out) each) from a flat fault table p = [n, kinds (n), masks (R n), targets (R n),
+    times (3n), shapes (3n)], all row-major."""
     n = int(p[0])
+    rotors = out.shape[0]
     at = 1 + n
-    effectiveness_at(t, p[1:at], p[at:at + 6 * n].reshape((n, ROTORS)),
-                     p[at + 6 * n:at + 12 * n].reshape((n, ROTORS)), p[at + 12 * n:at + 15 * n].reshape((n, 3)),
-                     p[at + 15 * n:at + 18 * n].reshape((n, 3)), out, offset)
+    width = rotors * n
+    effectiveness_at(t, p[1:at], p[at:at + width].reshape((n, rotors)),
+                     p[at + width:at + 2 * width].reshape((n, rotors)),
+                     p[at + 2 * width:at + 2 * width + 3 * n].reshape((n, 3)),
+                     p[at + 2 * width + 3 * n:at + 2 * width + 6 * n].reshape((n, 3)), out, offset)
 
 
 @dataclass(frozen=True)
 class FaultSchedule:
-    """An ordered list of faults, compiled to flat arrays for the per-step kernel."""
+    """An ordered list of faults of a vehicle with `rotor_count` rotors, compiled to flat arrays for the per-step
+    kernel."""
 
     faults: tuple[Fault, ...] = ()
+    rotor_count: int = 6
     _table: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = len(self.faults)
+        for fault in self.faults:
+            if max(fault.rotors) > self.rotor_count:
+                raise ValueError(f"rotor {max(fault.rotors)} does not exist: the vehicle has {self.rotor_count} "
+                                 "rotors")
         kinds = np.array([MODES.index(f.mode) for f in self.faults], dtype=np.float64)
-        masks, targets = np.zeros((n, ROTORS)), np.ones((n, ROTORS))
+        masks, targets = np.zeros((n, self.rotor_count)), np.ones((n, self.rotor_count))
         for k, fault in enumerate(self.faults):
             for rotor, value in zip(fault.rotors, fault.effectiveness, strict=True):
                 masks[k, rotor - 1] = 1.0
@@ -148,9 +154,9 @@ class FaultSchedule:
         return any(f.mode in ("stuck", "bias") for f in self.faults)
 
     @classmethod
-    def of(cls, faults: Sequence[Fault]) -> "FaultSchedule":
-        """Schedule from a sequence of faults."""
-        return cls(tuple(faults))
+    def of(cls, faults: Sequence[Fault], rotor_count: int = 6) -> "FaultSchedule":
+        """Schedule from a sequence of faults of a vehicle with `rotor_count` rotors."""
+        return cls(tuple(faults), rotor_count)
 
     @property
     def first_start(self) -> float | None:
@@ -162,16 +168,16 @@ class FaultSchedule:
         return np.concatenate([[len(self.faults)], *(a.ravel() for a in self._table)])
 
     def kernel(self) -> KernelSpec:
-        """The engine's fault-stage kernel, f(t, p, effectiveness_out[6], offset_out[6]), and its table."""
+        """The engine's fault-stage kernel, f(t, p, effectiveness_out[N], offset_out[N]), and its table."""
         return KernelSpec(fault_kernel, self.kernel_parameters())
 
     def effectiveness(self, t: float) -> np.ndarray:
-        """Λ(t), 6 values."""
+        """Λ(t), N values."""
         return self.effectiveness_and_offset(t)[0]
 
     def effectiveness_and_offset(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Λ(t) and the thrust offsets (N), 6 values each."""
-        out, offset = np.empty(ROTORS), np.empty(ROTORS)
+        """Λ(t) and the thrust offsets (newtons), N values each."""
+        out, offset = np.empty(self.rotor_count), np.empty(self.rotor_count)
         effectiveness_at(t, *self._table, out, offset)
         return out, offset
 
@@ -183,8 +189,8 @@ class FaultSchedule:
             events.append((fault.start, "fault_start", fault.describe()))
             for rotor in fault.lost_rotors():
                 events.append((fault.start + fault.ramp, "rotor_lost",
-                               f"rotor {rotor}: total loss; five rotors cannot produce every wrench "
-                               "(`hexarotor model` shows where hover stays feasible)"))
+                               f"rotor {rotor}: total loss; {self.rotor_count - 1} rotors are left "
+                               "(`hexarotor model` shows whether hover stays feasible)"))
             if fault.ramp > 0:
                 events.append((fault.start + fault.ramp, "fault_ramp_end", f"rotors {rotors}: ramp complete"))
             if math.isfinite(fault.end):

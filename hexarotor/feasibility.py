@@ -28,8 +28,9 @@ class Feasibility:
 def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectiveness: np.ndarray,
                   thrust_min: np.ndarray, thrust_max: np.ndarray) -> Feasibility:
     """The LP above for B (6 × n), W (6), Λ (n) and the commanded-thrust range [T_min, T_max] (n, N; ∓inf for
-    unlimited rotors). A lost rotor (Λ = 0) delivers exactly 0, limited or not; the margin is inf when no bound
-    applies (every rotor unlimited and working)."""
+    unlimited rotors). A lost rotor (Λ = 0) delivers exactly 0, limited or not, and the margin is that of the
+    others (a redundant vehicle may keep one); it is inf when no bound applies (every rotor unlimited and
+    working)."""
     b = np.asarray(allocation_matrix, dtype=np.float64)
     n = b.shape[1]
     effectiveness = np.asarray(effectiveness, dtype=np.float64)
@@ -40,7 +41,10 @@ def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectivene
     cost[-1] = -1.0  # maximise s
     a_eq = np.hstack([b, np.zeros((b.shape[0], 1))])
     rows, bounds = [], []
+    lost = effectiveness == 0.0  # delivers exactly 0: fixed by its variable's bounds, not part of the margin
     for i in range(n):
+        if lost[i]:
+            continue
         if np.isfinite(lower[i]):
             lower_row = np.zeros(n + 1)
             lower_row[i], lower_row[-1] = -1.0, 1.0  # s − uᵢ ≤ −lowerᵢ
@@ -53,7 +57,8 @@ def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectivene
             bounds.append(upper[i])
     # s is bounded above by the thrust range, so the program is bounded unless every rotor is unlimited.
     result = linprog(cost, A_ub=np.array(rows) if rows else None, b_ub=np.array(bounds) if rows else None,
-                     A_eq=a_eq, b_eq=np.asarray(wrench), bounds=[(None, None)] * n + [(None, UNBOUNDED)],
+                     A_eq=a_eq, b_eq=np.asarray(wrench),
+                     bounds=[(0.0, 0.0) if lost[i] else (None, None) for i in range(n)] + [(None, UNBOUNDED)],
                      method="highs")
     if result.status == 2:  # infeasible even with any margin: B u = W has no solution (rank-deficient B)
         return Feasibility(False, -np.inf)
@@ -126,4 +131,29 @@ def rotor_loss_hover(allocation_matrix: np.ndarray, weight_n: float, thrust_min:
             math.degrees(-math.asin(max(-1.0, min(1.0, up[0])))), float(margins[best]),
             tuple(kept[i] + 1 for i in np.flatnonzero(idle)), float(working[best]),
             float(_distances(level, low, high).min()), float(columns[5] @ level)))
+    return report
+
+
+@dataclass(frozen=True)
+class LevelHoverAfterLoss:
+    """Level hover (zero moment, yaw included) of the vehicle that has lost `rotor` (1-based) entirely: attainable
+    or not, with the others' thrust margin (N)."""
+
+    rotor: int
+    feasible: bool
+    margin_n: float
+
+
+def level_hover_after_loss(allocation_matrix: np.ndarray, weight_n: float, thrust_min: np.ndarray,
+                           thrust_max: np.ndarray) -> list[LevelHoverAfterLoss]:
+    """For each rotor, whether the others hold level hover [0, 0, m g, 0, 0, 0] alone: for a redundant vehicle
+    (N > 6), the question its redundancy answers."""
+    b = np.asarray(allocation_matrix, dtype=np.float64)
+    wrench = np.array([0.0, 0.0, weight_n, 0.0, 0.0, 0.0])
+    report = []
+    for lost in range(b.shape[1]):
+        effectiveness = np.ones(b.shape[1])
+        effectiveness[lost] = 0.0
+        result = thrust_margin(b, wrench, effectiveness, thrust_min, thrust_max)
+        report.append(LevelHoverAfterLoss(lost + 1, result.feasible, result.margin_n))
     return report

@@ -18,6 +18,11 @@ DEFAULT_ERROR_FIELDS: tuple[tuple[str, int], ...] = (
     ("angular_velocity_error", 3),  # e₂ = u₂ − ω
 )
 
+#: The width of the per-rotor fields below: N, the rotor count of the layout.
+ROTORS = -1
+#: The fields one column per rotor wide.
+ROTOR_FIELDS = ("thrust_command", "thrust_delivered", "effectiveness", "effectiveness_estimate", "saturated")
+
 #: (name, width) of every logged quantity, in row order (the controller's error fields stand where
 #: DEFAULT_ERROR_FIELDS are); `allocator_state` has the allocator's width.
 FIELDS: tuple[tuple[str, int], ...] = (
@@ -38,11 +43,11 @@ FIELDS: tuple[tuple[str, int], ...] = (
     *DEFAULT_ERROR_FIELDS,
     ("wrench_desired", 6),  # W_des = [F; M], N and N·m
     ("wrench_delivered", 6),  # B · delivered thrust
-    ("thrust_command", 6),  # allocator output before limits, N
-    ("thrust_delivered", 6),  # what MuJoCo applies (effectiveness and motor lag included), N
-    ("effectiveness", 6),  # true Λ
-    ("effectiveness_estimate", 6),  # Λ̂ (NaN when the allocator has none)
-    ("saturated", 6),  # 1 where the command was clipped to the thrust range
+    ("thrust_command", ROTORS),  # allocator output before limits, N (one column per rotor)
+    ("thrust_delivered", ROTORS),  # what MuJoCo applies (effectiveness and motor lag included), N
+    ("effectiveness", ROTORS),  # true Λ
+    ("effectiveness_estimate", ROTORS),  # Λ̂ (NaN when the allocator has none)
+    ("saturated", ROTORS),  # 1 where the command was clipped to the thrust range
     ("lyapunov_baseline", 1),  # V₀
     ("lyapunov", 1),  # V = V₀ + (1/2δ) tr(Θ̃ᵀΛΘ̃) with the true Λ (V₀ for non-adaptive allocators)
     ("adaptation_norm", 1),  # ‖Θ̂‖_F
@@ -55,11 +60,12 @@ REFERENCE_FIELDS = tuple(name for name, _ in FIELDS if name.startswith("referenc
 
 @dataclass(frozen=True)
 class LogLayout:
-    """Column slices of a log row; `allocator_state_size` extra columns hold the allocator's parameters and
-    `error_fields` are the controller's own tracking-error columns."""
+    """Column slices of a log row; `allocator_state_size` extra columns hold the allocator's parameters,
+    `error_fields` are the controller's own tracking-error columns and the per-rotor fields are `rotor_count` wide."""
 
     allocator_state_size: int = 0
     error_fields: tuple[tuple[str, int], ...] = DEFAULT_ERROR_FIELDS
+    rotor_count: int = 6
     columns: dict[str, slice] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -68,6 +74,7 @@ class LogLayout:
         after = [f for f in FIELDS if f[0] not in default][len(before):]
         columns, start = {}, 0
         for name, width in (*before, *self.error_fields, *after, ("allocator_state", self.allocator_state_size)):
+            width = self.rotor_count if width == ROTORS else width
             if name in columns:
                 raise ValueError(f"log column {name!r} is declared twice (a controller's error field?)")
             columns[name] = slice(start, start + width)

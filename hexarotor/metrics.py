@@ -53,13 +53,17 @@ class Metrics:
         return asdict(self)
 
 
-# Running sums of one run (MetricsAccumulator.sums), in this order; then the last row's Λ and Λ̂ (6 each).
+# Running sums of one run (MetricsAccumulator.sums), in this order; then the last row's Λ and Λ̂ (N each).
 STEPS, POSITION_SQ, POSITION_MAX_SQ, ATTITUDE_SQ, ATTITUDE_MAX_SQ, POST_STEPS, POST_X, POST_Y, POST_Z, \
     POST_MAX_SQ, MAX_THRUST, SATURATED_STEPS, FINAL_COUNT = range(13)
-LAST_TRUE, LAST_ESTIMATE = 13, 19
-LAST_ABOVE, LAST_SQ = 25, 26  # time (s) of the last row at or above the threshold from the fault on; last row's |e|²
-ANGLE_SQ, ANGLE_MAX_SQ = 27, 28  # the attitude angle's running sum of squares and largest square
-SUMS = 29
+LAST_ABOVE, LAST_SQ = 13, 14  # time (s) of the last row at or above the threshold from the fault on; last row's |e|²
+ANGLE_SQ, ANGLE_MAX_SQ = 15, 16  # the attitude angle's running sum of squares and largest square
+LAST_TRUE = 17  # the last row's Λ (N), then its Λ̂ (N)
+
+
+def sums_size(rotors: int) -> int:
+    """Floats of the running sums of a vehicle with N rotors."""
+    return LAST_TRUE + 2 * rotors
 #: Columns `_accumulate` reads, in the order of its `at` argument.
 READ = ("time", "position", "reference_position", "attitude", "reference_attitude", "thrust_command", "saturated",
         "effectiveness", "effectiveness_estimate", "reference_rotation")
@@ -86,6 +90,7 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
     time_at, position_at, reference_at, attitude_at, attitude_reference_at, command_at, saturated_at = (
         at[0], at[1], at[2], at[3], at[4], at[5], at[6])
     rotation_reference_at = at[9]
+    rotors = (sums.shape[0] - LAST_TRUE) // 2
     if rows == 0:
         return
     rotation = np.empty((3, 3))
@@ -117,7 +122,7 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
             sums[POST_Z] += ez * ez
             sums[POST_MAX_SQ] = max(sums[POST_MAX_SQ], position_sq)
         saturated = False
-        for j in range(6):
+        for j in range(rotors):
             sums[MAX_THRUST] = max(sums[MAX_THRUST], row[command_at + j])
             saturated = saturated or row[saturated_at + j] != 0.0
         if saturated:
@@ -127,16 +132,16 @@ def _accumulate(data: np.ndarray, rows: int, at: np.ndarray, fault_start: float,
     sums[STEPS] += rows
     sums[FINAL_COUNT] = count
     sums[LAST_SQ] = final[(count - 1) % size]
-    for j in range(6):
+    for j in range(rotors):
         sums[LAST_TRUE + j] = data[rows - 1, at[7] + j]
-        sums[LAST_ESTIMATE + j] = data[rows - 1, at[8] + j]
+        sums[LAST_TRUE + rotors + j] = data[rows - 1, at[8] + j]
 
 
 @njit(cache=True)
 def accumulate_batch(chunk: np.ndarray, rows: np.ndarray, at: np.ndarray, fault_start: np.ndarray,
                      sums: np.ndarray, final: np.ndarray) -> None:
     """`_accumulate` for every vehicle of a batch in one call: chunk (vehicles, rows, columns), rows[v] rows of
-    vehicle v (0: none), sums (vehicles, SUMS), final (vehicles, window)."""
+    vehicle v (0: none), sums (vehicles, sums_size(N)), final (vehicles, window)."""
     for v in range(chunk.shape[0]):
         _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
 
@@ -156,14 +161,15 @@ class MetricsAccumulator:
     row of shared arrays (`sums`, `final`) and adds whole batches of chunks at once with `accumulate_batch`."""
 
     def __init__(self, control_rate: float, fault_start: float | None, sums: np.ndarray | None = None,
-                 final: np.ndarray | None = None) -> None:
+                 final: np.ndarray | None = None, rotors: int = 6) -> None:
         self.fault_start = fault_start
         self.final = np.zeros(final_window(control_rate)) if final is None else final
-        self.sums = np.zeros(SUMS) if sums is None else sums
+        self.sums = np.zeros(sums_size(rotors)) if sums is None else sums
+        self.rotors = (self.sums.size - LAST_TRUE) // 2
         self.sums[:] = 0.0
         self.sums[MAX_THRUST] = -math.inf
-        self.sums[LAST_TRUE:LAST_TRUE + 6] = 1.0
-        self.sums[LAST_ESTIMATE:LAST_ESTIMATE + 6] = np.nan
+        self.sums[LAST_TRUE:LAST_TRUE + self.rotors] = 1.0
+        self.sums[LAST_TRUE + self.rotors:] = np.nan
         self.sums[LAST_ABOVE] = -math.inf
         self.control_period = 1.0 / control_rate
         self._at: np.ndarray | None = None
@@ -205,9 +211,9 @@ class MetricsAccumulator:
             final_position_rms_m=math.sqrt(self.final[:final_rows].mean()) if final_rows else None,
             max_thrust_n=float(sums[MAX_THRUST]) if steps else None,
             saturated_fraction=int(sums[SATURATED_STEPS]) / steps if steps else None,
-            effectiveness_true=sums[LAST_TRUE:LAST_TRUE + 6].tolist(),
+            effectiveness_true=sums[LAST_TRUE:LAST_TRUE + self.rotors].tolist(),
             effectiveness_estimate=[None if not math.isfinite(v) else float(v)
-                                    for v in sums[LAST_ESTIMATE:LAST_ESTIMATE + 6]],
+                                    for v in sums[LAST_TRUE + self.rotors:]],
             recovery_time_s=recovery,
             attitude_angle_rms_deg=math.degrees(math.sqrt(sums[ANGLE_SQ] / steps)) if steps else None,
             attitude_angle_max_deg=math.degrees(math.sqrt(sums[ANGLE_MAX_SQ])) if steps else None,

@@ -10,7 +10,7 @@ Entity layout (users query recordings by these paths; all time-varying data is o
     /runs/<allocation>/vehicle/thrust    Arrows3D: one per rotor, length ∝ delivered thrust, green → red as the
                                          effectiveness falls to 0 (≈50 Hz, body frame)
     /runs/<allocation>/flown_path/<k>    LineStrips3D: the flown path, one strip per log chunk (≈50 Hz points)
-    /runs/<allocation>/plots/<name>      Scalars, one row per control step (see PLOTS for names and series)
+    /runs/<allocation>/plots/<name>      Scalars, one row per control step (see `plots` for names and series)
     /runs/<allocation>/events            TextLog: run start/end, faults, saturation, singularity, divergence
     /runs/<allocation>/summary           TextDocument: the JSON summary (static, written when the run ends)
 """
@@ -40,7 +40,6 @@ TIMELINE = "sim_time"
 POSE_RATE = 50.0  # Hz: the 3D stream's rate (time series keep the control rate)
 THRUST_ARROW_SCALE = 0.05  # m per N
 REFERENCE_PATH_POINTS = 20_000
-ROTORS = [f"rotor_{i}" for i in range(1, 7)]
 XYZ = ["x", "y", "z"]
 WRENCH = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"]
 
@@ -59,28 +58,35 @@ class Plot:
     values: Callable[[LogChunk], np.ndarray]
 
 
-# Each entity costs ≈0.3 µs per row to send whatever its width, so related signals share one entity.
-PLOTS: tuple[Plot, ...] = (
-    Plot("position", (*XYZ, "x_ref", "y_ref", "z_ref"), lambda c: np.hstack([c.position, c.reference_position])),
-    Plot("velocity", ("vx", "vy", "vz", "vx_ref", "vy_ref", "vz_ref"),
-         lambda c: np.hstack([c.velocity, c.reference_velocity])),
-    Plot("attitude_deg", ("roll", "pitch", "yaw", "roll_ref", "pitch_ref", "yaw_ref"),
-         lambda c: np.degrees(np.hstack([c.attitude, c.reference_attitude]))),
-    Plot("angular_velocity", ("p", "q", "r"), lambda c: c.angular_velocity),
-    Plot("position_error", ("position_error_m",),
-         lambda c: np.linalg.norm(c.reference_position - c.position, axis=1)[:, None]),
-    Plot("attitude_error", ("attitude_error_deg",),
-         lambda c: np.degrees(np.linalg.norm(wrap_angle(c.reference_attitude - c.attitude), axis=1))[:, None]),
-    Plot("wrench", tuple(f"{w}_desired" for w in WRENCH) + tuple(f"{w}_delivered" for w in WRENCH),
-         lambda c: np.hstack([c.wrench_desired, c.wrench_delivered])),
-    Plot("thrust", tuple(f"{r}_command" for r in ROTORS) + tuple(f"{r}_delivered" for r in ROTORS),
-         lambda c: np.hstack([c.thrust_command, c.thrust_delivered])),
-    Plot("effectiveness", tuple(f"{r}_true" for r in ROTORS) + tuple(f"{r}_estimate" for r in ROTORS),
-         lambda c: np.hstack([c.effectiveness, c.effectiveness_estimate])),
-    Plot("adaptation_norm", ("theta_hat_norm",), lambda c: c.adaptation_norm[:, None]),
-    Plot("lyapunov", ("V0", "V"), lambda c: np.column_stack([c.lyapunov_baseline, c.lyapunov])),
-    Plot("saturated", tuple(f"{r}_saturated" for r in ROTORS), lambda c: c.saturated),
-)
+def plots(rotors: int = 6) -> tuple[Plot, ...]:
+    """The time-series entities of a vehicle with N rotors (one series per rotor where the quantity is per rotor).
+    Each entity costs ≈0.3 µs per row to send whatever its width, so related signals share one entity."""
+    names = [f"rotor_{i}" for i in range(1, rotors + 1)]
+    return (
+        Plot("position", (*XYZ, "x_ref", "y_ref", "z_ref"), lambda c: np.hstack([c.position, c.reference_position])),
+        Plot("velocity", ("vx", "vy", "vz", "vx_ref", "vy_ref", "vz_ref"),
+             lambda c: np.hstack([c.velocity, c.reference_velocity])),
+        Plot("attitude_deg", ("roll", "pitch", "yaw", "roll_ref", "pitch_ref", "yaw_ref"),
+             lambda c: np.degrees(np.hstack([c.attitude, c.reference_attitude]))),
+        Plot("angular_velocity", ("p", "q", "r"), lambda c: c.angular_velocity),
+        Plot("position_error", ("position_error_m",),
+             lambda c: np.linalg.norm(c.reference_position - c.position, axis=1)[:, None]),
+        Plot("attitude_error", ("attitude_error_deg",),
+             lambda c: np.degrees(np.linalg.norm(wrap_angle(c.reference_attitude - c.attitude), axis=1))[:, None]),
+        Plot("wrench", tuple(f"{w}_desired" for w in WRENCH) + tuple(f"{w}_delivered" for w in WRENCH),
+             lambda c: np.hstack([c.wrench_desired, c.wrench_delivered])),
+        Plot("thrust", tuple(f"{r}_command" for r in names) + tuple(f"{r}_delivered" for r in names),
+             lambda c: np.hstack([c.thrust_command, c.thrust_delivered])),
+        Plot("effectiveness", tuple(f"{r}_true" for r in names) + tuple(f"{r}_estimate" for r in names),
+             lambda c: np.hstack([c.effectiveness, c.effectiveness_estimate])),
+        Plot("adaptation_norm", ("theta_hat_norm",), lambda c: c.adaptation_norm[:, None]),
+        Plot("lyapunov", ("V0", "V"), lambda c: np.column_stack([c.lyapunov_baseline, c.lyapunov])),
+        Plot("saturated", tuple(f"{r}_saturated" for r in names), lambda c: c.saturated),
+    )
+
+
+#: The entities of the six-rotor vehicles.
+PLOTS = plots(6)
 
 RUN_COLORS = {"nominal": (230, 80, 60), "adaptive": (60, 140, 230), "oracle": (70, 190, 90)}
 EVENT_LEVELS = {
@@ -227,6 +233,7 @@ class RunRecorder:
         self._last_point: np.ndarray | None = None
         self._last_time = 0.0
         self._rotor_positions, self._rotor_axes = rotor_frames(model)
+        self.plots = plots(len(self._rotor_positions))
         self._static(model)
 
     def _static(self, model: mujoco.MjModel) -> None:
@@ -255,7 +262,7 @@ class RunRecorder:
             else:
                 continue
             log(path, archetype, static=True)
-        for plot in PLOTS:
+        for plot in self.plots:
             names = [f"{self.label}: {s}" if self.label else s for s in plot.series]
             log(f"{self.root}/plots/{plot.name}", rr.SeriesLines(names=names), static=True)
 
@@ -266,7 +273,7 @@ class RunRecorder:
             return
         send = self.stream.send_columns
         times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time))
-        for plot in PLOTS:
+        for plot in self.plots:
             values = np.ascontiguousarray(plot.values(chunk), dtype=np.float64)
             send(f"{self.root}/plots/{plot.name}", indexes=[times], columns=rr.Scalars.columns(scalars=values))
         first = (-self._rows_seen) % self.stride
@@ -278,14 +285,15 @@ class RunRecorder:
         position = chunk.position[picked]
         send(f"{self.root}/vehicle", indexes=[pose_times],
              columns=rr.Transform3D.columns(translation=position, quaternion=quaternion_xyzw(chunk.attitude[picked])))
-        thrust = chunk.thrust_delivered[picked]  # n × 6
+        thrust = chunk.thrust_delivered[picked]  # n × N
+        rotors = thrust.shape[1]
         vectors = (thrust[:, :, None] * THRUST_ARROW_SCALE * self._rotor_axes[None]).reshape(-1, 3)
-        origins = np.broadcast_to(self._rotor_positions, (picked.size, 6, 3)).reshape(-1, 3)
+        origins = np.broadcast_to(self._rotor_positions, (picked.size, rotors, 3)).reshape(-1, 3)
         health = np.clip(chunk.effectiveness[picked], 0.0, 1.0).reshape(-1, 1)
         colors = np.hstack([255 * (1 - health), 200 * health, np.full_like(health, 40), np.full_like(health, 255)])
         send(f"{self.root}/vehicle/thrust", indexes=[pose_times],
              columns=rr.Arrows3D.columns(vectors=vectors, origins=origins, colors=colors.astype(np.uint8))
-             .partition(np.full(picked.size, 6)))
+             .partition(np.full(picked.size, rotors)))
         strip = position if self._last_point is None else np.vstack([self._last_point, position])
         self._last_point = position[-1].copy()
         self.stream.set_time(TIMELINE, duration=sim_time(chunk.time[picked[0]]))

@@ -209,7 +209,7 @@ def _faults(check: Validator, entries: object, last_step: float | None) -> Fault
             check.fail(f"{key}.start", f"{faults[-1].start!r} s is after the flight's last control step "
                                        f"({last_step:.9g} s; duration, simulation.control_rate)")
     try:
-        return FaultSchedule.of(faults)
+        return FaultSchedule.of(faults, check.rotor_count)
     except ValueError as error:
         check.fail("faults", str(error))
 
@@ -260,7 +260,8 @@ def parse_scenario(
     if too_short:
         check.fail("duration" if duration is None else "--duration", too_short)
     veh = check.section(check.table(document.get("vehicle"), "vehicle"), "vehicle.", VEHICLE)
-    airframe = _airframe(check, veh.pop("airframe"), folder) if airframe is None else airframe
+    named = veh.pop("airframe")
+    airframe = _airframe(check, named, folder) if airframe is None else airframe
     check.rotor_count = airframe.rotor_count
     try:
         vehicle = VehicleOverrides(**veh)

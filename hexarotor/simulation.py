@@ -125,7 +125,10 @@ class Simulation:
             )
         # The log's columns: the controller names its own error fields; the allocator's state follows the row.
         error_fields = getattr(self.controller, "error_fields", DEFAULT_ERROR_FIELDS)
-        self.layout = LogLayout(self.allocator.internal_state().size, error_fields)
+        self.layout = LogLayout(self.allocator.internal_state().size, error_fields, self.vehicle.rotor_count)
+        if self.faults.rotor_count != self.vehicle.rotor_count:
+            raise ValueError(f"the fault schedule is for {self.faults.rotor_count} rotors, the vehicle has "
+                             f"{self.vehicle.rotor_count}")
         # NaNs propagate to our divergence check instead of MuJoCo silently resetting the state.
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 

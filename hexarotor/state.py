@@ -61,8 +61,9 @@ def write_initial_state(model: mujoco.MjModel, vehicle: "Vehicle", qpos: np.ndar
     gain[vehicle.actuator_ids, 0] = 1.0
     bias[vehicle.actuator_ids, 0] = 0.0
     if act is not None:
-        act[model.actuator_actadr[vehicle.actuator_ids]] = np.clip(vehicle.hover_thrust(), vehicle.thrust_min,
-                                                                   vehicle.thrust_max)
+        lagged = model.actuator_actadr[vehicle.actuator_ids] >= 0  # rotors with a motor lag have a motor state
+        act[model.actuator_actadr[vehicle.actuator_ids][lagged]] = np.clip(
+            vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)[lagged]
 
 
 @njit(cache=True)

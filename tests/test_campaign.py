@@ -272,7 +272,7 @@ def test_statistics_recompute_from_the_parquet_rows(tmp_path: Path) -> None:
     ("", "small.toml: run 1 (allocation.gain = -1.0, nominal): allocation.gain: -1.0 is out of range"),
     ("", "small.toml: allocations[1]: unknown allocation 'magic'"),
     ("", "small.toml: run 1 (model_error.tilt_error_deg = 43.0, nominal): model_error.tilt_error_deg: the believed "
-         "vehicle: the allocation matrix has rank 5 < 6"),
+         "vehicle: must be a number in [0, 90) deg (rotor 1's tilt), got 90.0"),
     ("", "small.toml: sweep[1].values: mixes single values and lists; write every value the same way"),
     ("", "small.toml: sweep[1].key: the campaign seeds every sample from its own `seed`; change that instead"),
     ("", "small.toml: faults.start: 1.0 s is after the flights' last control step (0.999 s): such a run would fly "

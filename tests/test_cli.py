@@ -123,7 +123,8 @@ def test_every_shipped_scenario_flies_with_the_other_controllers() -> None:
     for name in shipped_scenarios():
         for controller in ("geometric", "impedance"):
             scenario = load_scenario(name).with_controller(controller).with_duration(0.3)
-            groups.setdefault((scenario.vehicle, scenario.timestep, scenario.integrator), []).append(scenario)
+            groups.setdefault((scenario.airframe, scenario.vehicle, scenario.timestep, scenario.integrator),
+                              []).append(scenario)
     flown = 0
     for scenarios in groups.values():
         model = build_model_for(scenarios[0])

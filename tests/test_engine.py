@@ -99,7 +99,7 @@ def test_a_batch_refuses_vehicles_of_different_physics() -> None:
 def test_numba_stepping_a_batch_of_one_is_the_python_loop(monkeypatch: pytest.MonkeyPatch) -> None:
     # A batch of one calls MuJoCo's mj_step by its C symbol from numba (hexarotor.engine.run_steps). That relies on
     # libmujoco's symbols being loadable, which the bindings do not promise: if this fails, the fast path is gone.
-    from hexarotor import engine
+    from hexarotor.engine import codegen as engine
 
     noisy = replace(variant(1), duration=12.0)  # noise, a fault, saturation: every reason to return to Python
     fast = fly([noisy])[1][0]

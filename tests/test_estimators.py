@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
 
-from hexarotor.controllers.allocation.wrench_observer import MOTOR_FILTERED, observe_wrench, observer_parameters
+from hexarotor.controllers.allocation.wrench_observer import (
+    command_at,
+    motor_filtered_at,
+    observe_wrench,
+    observer_parameters,
+    observer_state_size,
+)
 from hexarotor.setup import build_simulation
 
 NOISE = """
@@ -52,14 +58,16 @@ def test_the_observed_wrench_is_the_wrench_mujoco_applied() -> None:
     simulation, _, keep = fly(text)
     log = keep.log
     vehicle = simulation.vehicle
-    p = observer_parameters(vehicle.mass, vehicle.inertia, vehicle.gravity, 0.005, 0.0)
-    s = np.zeros(25)
+    p = observer_parameters(vehicle.mass, vehicle.inertia, vehicle.gravity, 0.005, np.zeros(6))
+    s = np.zeros(observer_state_size(6))
     worst = 0.0
     for k in range(log.time.size - 1):
-        s[18:24] = log.thrust_command[k - 1] if k else 0.0  # the command the rotors flew during the last step
+        # the command the rotors flew during the last step
+        s[command_at(6):command_at(6) + 6] = log.thrust_command[k - 1] if k else 0.0
         measured = np.concatenate([log.position[k], log.velocity[k], log.attitude[k], log.angular_velocity[k]])
-        produced = np.array(observe_wrench(simulation.control_period, p, s, measured))
-        predicted = vehicle.allocation_matrix @ (s[MOTOR_FILTERED:MOTOR_FILTERED + 6] * log.effectiveness[k])
+        produced = np.array(observe_wrench(simulation.control_period, p, s, measured, 6))
+        filtered = s[motor_filtered_at(6):motor_filtered_at(6) + 6]
+        predicted = vehicle.allocation_matrix @ (filtered * log.effectiveness[k])
         if log.time[k] > 2.1 or 0.1 < log.time[k] < 1.9:
             worst = max(worst, np.abs(produced - predicted).max() / np.abs(predicted).max())
     assert worst < 0.02, worst

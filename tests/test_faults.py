@@ -80,8 +80,11 @@ def test_effectiveness_scales_drag_torque_and_caps_a_weak_rotor() -> None:
 
 
 def test_fault_validation() -> None:
+    with pytest.raises(ValueError, match="rotor 7 does not exist: the vehicle has 6 rotors"):
+        FaultSchedule.of([Fault((7,), (0.5,), 1.0)])
+    FaultSchedule.of([Fault((7,), (0.5,), 1.0)], rotor_count=8)  # an octorotor has a rotor 7
     with pytest.raises(ValueError):
-        Fault((7,), (0.5,), 1.0)
+        Fault((0,), (0.5,), 1.0)
     with pytest.raises(ValueError):
         Fault((1,), (1.5,), 1.0)
     with pytest.raises(ValueError):

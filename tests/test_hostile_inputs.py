@@ -143,7 +143,7 @@ def test_mujoco_warnings_become_events_not_stderr(capfd: pytest.CaptureFixture,
     # the physics step itself is made to meet a NaN velocity at t = 0.2 s.
     import mujoco
 
-    from hexarotor import engine
+    from hexarotor.engine import codegen as engine
     from hexarotor.scenario import load_scenario
     from hexarotor.setup import build_simulation
 

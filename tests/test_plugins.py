@@ -33,7 +33,7 @@ type = "nominal"
 
 @njit(cache=True)
 def scaled_kernel(wrench, xi, dt, p, state, effectiveness, measured, thrust_out, estimate_out) -> None:
-    """The allocation stage kernel of ScaledNominal: p = [factor, B⁻¹ (36)]."""
+    """The allocation stage kernel of ScaledNominal: p = [factor, the nominal allocation's own row]."""
     nominal_kernel(wrench, xi, dt, p[1:], state, effectiveness, measured, thrust_out, estimate_out)
     for i in range(thrust_out.shape[0]):
         thrust_out[i] *= p[0]
@@ -53,7 +53,7 @@ class ScaledNominal(NominalAllocator):
         thrust_out *= self.factor
 
     def kernel(self) -> KernelSpec:
-        parameters = np.concatenate([[self.factor], self.allocation_inverse.ravel()])
+        parameters = np.concatenate([[self.factor], super().kernel().parameters])
         return KernelSpec(scaled_kernel, parameters, energy=no_energy)
 
 

@@ -1,11 +1,52 @@
-"""The allocator interface shared by every allocation strategy."""
+"""The allocator interface shared by every allocation strategy, and the pseudo-inverse they start from.
+
+B is 6×N (rows Fx Fy Fz Mx My Mz, one column per rotor); B⁺ is N×6. For a square B of full rank B⁺ = B⁻¹ (computed
+as the inverse, bit for bit the thesis's); for N > 6 the Moore–Penrose pseudo-inverse (or the weighted one), so
+that BB⁺ = I and the thesis's Lyapunov argument carries over to the adaptive laws.
+"""
 
 from typing import Any, Protocol
 
 import numpy as np
 from numba import njit
 
-from ..kernel import KernelSpec
+from ..kernel import KernelSpec, RowLayout
+
+
+class RankError(ValueError):
+    """B cannot be inverted from the right: its rank is below 6 (the vehicle is not fully actuated)."""
+
+
+def pseudo_inverse(allocation_matrix: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """B⁺ (N×6) with B B⁺ = I: B⁻¹ for a square B; for N > 6 the Moore–Penrose pseudo-inverse Bᵀ(BBᵀ)⁻¹, which gives
+    the thrusts of least Σλᵢ² among those that produce the wrench, or with per-rotor `weights` wᵢ > 0 the weighted
+    one W⁻¹Bᵀ(BW⁻¹Bᵀ)⁻¹ (least Σ wᵢλᵢ²: a larger weight spares that rotor). RankError when rank B < 6."""
+    matrix = np.asarray(allocation_matrix, dtype=np.float64)
+    if matrix.ndim != 2 or matrix.shape[0] != 6 or matrix.shape[1] < 1:
+        raise ValueError(f"the allocation matrix must be 6×N, got shape {matrix.shape}")
+    rank = int(np.linalg.matrix_rank(matrix))
+    if rank < 6:
+        raise RankError(f"the allocation matrix has rank {rank} < 6: the vehicle is not fully actuated (this "
+                        "allocation needs every wrench axis)")
+    rotors = matrix.shape[1]
+    if weights is not None:
+        weights = np.asarray(weights, dtype=np.float64)
+        if weights.shape != (rotors,) or not (np.isfinite(weights).all() and (weights > 0).all()):
+            raise ValueError(f"rotor weights must be {rotors} finite numbers > 0, got {weights.tolist()}")
+    if rotors == 6:
+        return np.linalg.inv(matrix)  # the unique inverse; weights do not change it
+    if weights is None:
+        return matrix.T @ np.linalg.inv(matrix @ matrix.T)
+    inverse_weights = 1.0 / weights
+    return (inverse_weights[:, None] * matrix.T) @ np.linalg.inv((matrix * inverse_weights) @ matrix.T)
+
+
+def leverage(allocation_matrix: np.ndarray, inverse: np.ndarray) -> np.ndarray:
+    """diag(B⁺B) (N): 1 for a square B (exactly), below 1 for a redundant one. The adaptive laws read their
+    effectiveness estimate as Λ̂ᵢ = (B⁺B)ᵢᵢ / ((B⁺ + Θ̂)B)ᵢᵢ, which is Λᵢ at Θ̂ = Θ* = (Λ⁻¹ − I)B⁺."""
+    if inverse.shape[0] == inverse.shape[1]:
+        return np.ones(inverse.shape[0])
+    return np.einsum("ij,ji->i", inverse, allocation_matrix)
 
 
 @njit(cache=True)
@@ -40,7 +81,7 @@ class Allocator(Protocol):
         thrust_out: np.ndarray,
         estimate_out: np.ndarray,
     ) -> None:
-        """Write λ (6, N) for this control period and Λ̂ (6), then advance the internal state by dt (s)."""
+        """Write λ (N, newtons) for this control period and Λ̂ (N), then advance the internal state by dt (s)."""
 
     def internal_state(self) -> np.ndarray:
         """A read-only view of the adaptive parameters (flattened; empty when there are none)."""
@@ -52,7 +93,8 @@ UNMEASURED.flags.writeable = False
 
 
 class StatelessAllocator:
-    """Shared part of allocators without adaptive parameters: B, B⁻¹, a no-op reset and an empty state."""
+    """Shared part of allocators without adaptive parameters: B, B⁺ (`allocation_inverse`), a no-op reset and an
+    empty state."""
 
     name = "stateless"
     has_estimate = False
@@ -60,9 +102,14 @@ class StatelessAllocator:
     _EMPTY = np.empty(0)
     _EMPTY.flags.writeable = False
 
-    def __init__(self, allocation_matrix: np.ndarray) -> None:
+    def __init__(self, allocation_matrix: np.ndarray, weights: np.ndarray | None = None) -> None:
         self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
-        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+        self.allocation_inverse = pseudo_inverse(self.allocation_matrix, weights)
+
+    @property
+    def rotor_count(self) -> int:
+        """N."""
+        return self.allocation_matrix.shape[1]
 
     def reset(self) -> None:
         """Nothing to reset."""
@@ -72,23 +119,39 @@ class StatelessAllocator:
         return self._EMPTY
 
 
+#: The parameter row of the adaptive laws: B (6×N, row-major), B⁺ (N×6), diag(B⁺B) (N), δ.
+GAIN_ROW = RowLayout.of("matrix", "inverse", "leverage", "gain")
+MATRIX, INVERSE, LEVERAGE, GAIN = range(4)
+
+
 class GainAdaptiveAllocator:
-    """Shared part of the adaptive laws: B, B⁻¹ and the gain δ > 0, and the kernel parameter row [B, B⁻¹, δ]
-    (row-major) they all read; each law adds its own state, update and energy."""
+    """Shared part of the adaptive laws: B, B⁺ and the gain δ > 0, and the kernel parameter row `GAIN_ROW` they
+    all read; each law adds its own state, update and energy."""
 
     has_estimate = True
     knows_effectiveness = False
+    row = GAIN_ROW
 
-    def __init__(self, allocation_matrix: np.ndarray, gain: float) -> None:
+    def __init__(self, allocation_matrix: np.ndarray, gain: float, weights: np.ndarray | None = None) -> None:
         if not (np.isfinite(gain) and gain > 0.0):
             raise ValueError(f"adaptation gain must be positive, got {gain!r}")
         self.allocation_matrix = np.array(allocation_matrix, dtype=np.float64)
-        self.allocation_inverse = np.linalg.inv(self.allocation_matrix)
+        self.allocation_inverse = pseudo_inverse(self.allocation_matrix, weights)
         self.gain = float(gain)
 
+    @property
+    def rotor_count(self) -> int:
+        """N."""
+        return self.allocation_matrix.shape[1]
+
+    def row_values(self) -> dict[str, object]:
+        """The sections of `GAIN_ROW`."""
+        return {"matrix": self.allocation_matrix, "inverse": self.allocation_inverse,
+                "leverage": leverage(self.allocation_matrix, self.allocation_inverse), "gain": self.gain}
+
     def kernel_parameters(self) -> np.ndarray:
-        """[B (36), B⁻¹ (36), δ]."""
-        return np.concatenate([self.allocation_matrix.ravel(), self.allocation_inverse.ravel(), [self.gain]])
+        """The packed row: [B (6N), B⁺ (6N), diag(B⁺B) (N), δ] after its header."""
+        return self.row.pack(self.row_values())
 
 
 class ObservesEffectiveness:
@@ -97,9 +160,10 @@ class ObservesEffectiveness:
     knows_effectiveness = True
 
     def observe_effectiveness(self, effectiveness: np.ndarray) -> None:
-        """Read Λ from `effectiveness` (a float64 array of 6, updated in place by whoever injects the faults)."""
-        if effectiveness.shape != (6,) or effectiveness.dtype != np.float64:
-            raise ValueError("effectiveness must be a float64 array of 6 values")
+        """Read Λ from `effectiveness` (a float64 array of N, updated in place by whoever injects the faults)."""
+        rotors = self.allocation_matrix.shape[1]
+        if effectiveness.shape != (rotors,) or effectiveness.dtype != np.float64:
+            raise ValueError(f"effectiveness must be a float64 array of {rotors} values")
         self.effectiveness = effectiveness
 
 
@@ -117,7 +181,8 @@ class KernelAllocator:
         self._pristine = self._parameters.copy()
         self._initial = np.asarray(initial_state, dtype=np.float64)
         self.state = self._initial.copy()
-        self.effectiveness = np.ones(6)  # the true Λ, read only by allocators that know it
+        # the true Λ, read only by allocators that know it
+        self.effectiveness = np.ones(np.asarray(self.allocation_matrix).shape[1])
 
     def reset(self) -> None:
         """Back to the initial state (and the parameter row as built: a kernel may keep state in its tail)."""

@@ -15,28 +15,32 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..kernel import section
 from .base import KernelAllocator, StatelessAllocator
-from .constrained import MATRIX, THRUST_MAX, THRUST_MIN, constrained_thrust
+from .constrained import MATRIX, PROBLEM, THRUST_MAX, THRUST_MIN, constrained_thrust
 from .wrench_observer import (
-    CLOCK,
-    MOTOR_FILTERED,
     OBSERVER,
-    OBSERVER_PARAMETERS,
-    OBSERVER_STATE,
-    OWN,
+    clock_at,
+    motor_filtered_at,
     observe_wrench,
-    observing_row,
+    observer_state_size,
+    observing_values,
     remember_command,
 )
+from .wrench_observer import ROW as OBSERVING_ROW
 
-THRESHOLD = OWN
-DELAY, WARM_UP, MAX_FAILURES = THRESHOLD + 1, THRESHOLD + 2, THRESHOLD + 3
-PARAMETERS = THRESHOLD + 4
-TIMERS = OBSERVER_STATE
-DECLARED = TIMERS + 6
-STATE = DECLARED + 6
+#: The parameter row: the observing allocators' sections, then the detector's: threshold, delay (s), warm-up (s),
+#: the most rotors it may declare failed.
+ROW = OBSERVING_ROW.then("detector")
+DETECTOR = ROW.index("detector")
+THRESHOLD, DELAY, WARM_UP, MAX_FAILURES = range(4)
 #: Rotors whose filtered thrust is below this (N) cannot be judged: their column explains nothing.
 JUDGED_THRUST = 0.2
+
+
+def state_size(rotors: int) -> int:
+    """The state row: the observer's block, then the detection timers (N, s) and the declared flags (N)."""
+    return observer_state_size(rotors) + 2 * rotors
 
 
 @dataclass(frozen=True)
@@ -58,8 +62,9 @@ class DetectorSettings:
                 raise ValueError(f"{name} must be a finite number ≥ 0, got {getattr(self, name)!r}")
         if not (math.isfinite(self.filter_time) and self.filter_time > 0.0):
             raise ValueError(f"filter_time must be a finite number > 0, got {self.filter_time!r}")
-        if not 0 <= self.max_failures <= 6:
-            raise ValueError(f"max_failures must be in [0, 6], got {self.max_failures!r}")
+        if not 0 <= self.max_failures <= 32:
+            raise ValueError(f"max_failures must be in [0, 32] (and at most the vehicle's rotors), got "
+                             f"{self.max_failures!r}")
 
 
 @njit(cache=True)
@@ -69,60 +74,69 @@ def fdi_kernel(
 ) -> None:
     """The allocation stage kernel: the residual test on the observed wrench, then the constrained allocation
     without the declared rotors."""
-    produced = observe_wrench(dt, p[OBSERVER:OBSERVER + OBSERVER_PARAMETERS], state, measured)
+    rotors = thrust_out.shape[0]
+    own = section(p, DETECTOR)
+    timers = clock_at(rotors) + 1
+    declared_at = timers + rotors
+    produced = observe_wrench(dt, section(p, OBSERVER), state, measured, rotors)
     declared = 0
-    for i in range(6):
-        declared += 1 if state[DECLARED + i] > 0.0 else 0
-    if state[CLOCK] > p[WARM_UP] and declared < p[MAX_FAILURES]:
-        thrust = state[MOTOR_FILTERED:MOTOR_FILTERED + 6]
-        residual = p[MATRIX:MATRIX + 6]  # e = y − B H[u], in the constrained allocation's scratch (free until it runs)
+    for i in range(rotors):
+        declared += 1 if state[declared_at + i] > 0.0 else 0
+    if state[clock_at(rotors)] > own[WARM_UP] and declared < own[MAX_FAILURES]:
+        thrust = state[motor_filtered_at(rotors):motor_filtered_at(rotors) + rotors]
+        matrix = section(p, MATRIX)
+        residual = section(p, PROBLEM)  # e = y − B H[u], in the constrained allocation's scratch (free until it runs)
         for r in range(6):
             predicted = 0.0
-            for c in range(6):
-                predicted += p[6 * r + c] * thrust[c]
+            for c in range(rotors):
+                predicted += matrix[rotors * r + c] * thrust[c]
             residual[r] = produced[r] - predicted
         best, best_fit, best_loss = -1, np.inf, 0.0
-        for i in range(6):
-            if state[DECLARED + i] > 0.0 or thrust[i] < JUDGED_THRUST:
+        for i in range(rotors):
+            if state[declared_at + i] > 0.0 or thrust[i] < JUDGED_THRUST:
                 continue
             column_norm, projection = 0.0, 0.0
             for r in range(6):
-                column = p[6 * r + i] * thrust[i]
+                column = matrix[rotors * r + i] * thrust[i]
                 column_norm += column * column
                 projection += column * residual[r]
             loss = -projection / column_norm
             fit = 0.0
             for r in range(6):
-                misfit = residual[r] + loss * p[6 * r + i] * thrust[i]
+                misfit = residual[r] + loss * matrix[rotors * r + i] * thrust[i]
                 fit += misfit * misfit
             if fit < best_fit:
                 best, best_fit, best_loss = i, fit, loss
-        for i in range(6):
-            if i == best and best_loss > p[THRESHOLD]:
-                state[TIMERS + i] += dt
-                if state[TIMERS + i] >= p[DELAY] - 1e-12:
-                    state[DECLARED + i] = 1.0
+        for i in range(rotors):
+            if i == best and best_loss > own[THRESHOLD]:
+                state[timers + i] += dt
+                if state[timers + i] >= own[DELAY] - 1e-12:
+                    state[declared_at + i] = 1.0
             else:
-                state[TIMERS + i] = 0.0
-    for i in range(6):
-        estimate_out[i] = 0.0 if state[DECLARED + i] > 0.0 else 1.0
+                state[timers + i] = 0.0
+    for i in range(rotors):
+        estimate_out[i] = 0.0 if state[declared_at + i] > 0.0 else 1.0
     constrained_thrust(p, estimate_out, wrench_desired, thrust_out)
-    remember_command(p[THRUST_MIN:THRUST_MIN + 6], p[THRUST_MAX:THRUST_MAX + 6], state, thrust_out)
+    remember_command(section(p, THRUST_MIN), section(p, THRUST_MAX), state, thrust_out)
 
 
 class FdiAllocator(KernelAllocator, StatelessAllocator):
     """Residual-based detection and isolation of a failed rotor, then constrained allocation without it. Its state
-    row: the observer's filters and last command, the detection timers (6, s) and the declared flags (6)."""
+    row: the observer's filters and last command, the detection timers (N, s) and the declared flags (N)."""
 
     name = "fdi"
     function = fdi_kernel
 
     def __init__(self, allocation_matrix: np.ndarray, weights: np.ndarray, thrust_min: np.ndarray,
                  thrust_max: np.ndarray, mass: float, inertia: np.ndarray, gravity: float,
-                 motor_time_constant: float, settings: DetectorSettings) -> None:
+                 motor_time_constants: np.ndarray, settings: DetectorSettings) -> None:
         StatelessAllocator.__init__(self, allocation_matrix)
         self.settings = settings
-        own = [settings.threshold, settings.delay, settings.warm_up, float(settings.max_failures)]
-        self._use(observing_row(allocation_matrix, weights, thrust_min, thrust_max, mass, inertia, gravity,
-                                settings.filter_time, motor_time_constant, own), np.zeros(STATE))
-        assert self._parameters.size == PARAMETERS
+        rotors = self.rotor_count
+        if settings.max_failures > rotors:
+            raise ValueError(f"max_failures must be at most the vehicle's {rotors} rotors, got {settings.max_failures}")
+        values = observing_values(allocation_matrix, self.allocation_inverse, weights, thrust_min, thrust_max, mass,
+                                  inertia, gravity, settings.filter_time,
+                                  np.broadcast_to(motor_time_constants, (rotors,)))
+        values["detector"] = [settings.threshold, settings.delay, settings.warm_up, float(settings.max_failures)]
+        self._use(ROW.pack(values), np.zeros(state_size(rotors)))

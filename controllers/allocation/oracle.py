@@ -1,24 +1,32 @@
-"""Oracle allocation λ = (BΛ)⁻¹ W_des with the true effectiveness Λ: the best any allocator can do."""
+"""Oracle allocation with the true effectiveness Λ: the best any allocator can do without limits.
+
+With six rotors λ = (BΛ)⁻¹ W_des = Λ⁻¹B⁻¹W_des; with more, the exact thrusts of least Σλᵢ², λ = (BΛ)⁺W_des, which
+stays exact after a rotor is lost as long as the others keep rank 6 (a redundant vehicle's point).
+"""
 
 import numpy as np
 from numba import njit
 
-from ..kernel import KernelSpec
+from ..kernel import KernelSpec, RowLayout, section
 from .base import ObservesEffectiveness, StatelessAllocator, no_energy
+from .linear import minimum_norm_thrust
 
 #: The smallest effectiveness the oracle divides by (a lost rotor cannot be inverted; its command becomes large).
 SMALLEST_DIVISOR = 1e-6
+#: The parameter row: B (6×N), B⁺ (N×6), scratch for the redundant case's solve (42).
+ROW = RowLayout.of("matrix", "inverse", "scratch")
+MATRIX, INVERSE, SCRATCH = range(3)
 
 
 @njit(cache=True)
 def oracle_thrust(
     allocation_inverse: np.ndarray, effectiveness: np.ndarray, wrench_desired: np.ndarray, thrust_out: np.ndarray
 ) -> None:
-    """λᵢ = (B⁻¹ W_des)ᵢ / Λᵢ."""
-    for i in range(6):
+    """λᵢ = (B⁺ W_des)ᵢ / Λᵢ (B⁺ flat row-major N×6)."""
+    for i in range(thrust_out.shape[0]):
         acc = 0.0
         for j in range(6):
-            acc += allocation_inverse[i, j] * wrench_desired[j]
+            acc += allocation_inverse[6 * i + j] * wrench_desired[j]
         thrust_out[i] = acc / max(effectiveness[i], SMALLEST_DIVISOR)
 
 
@@ -27,14 +35,17 @@ def oracle_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
-    """The allocation stage kernel: λ = Λ⁻¹B⁻¹W_des with the true Λ. p = B⁻¹ (36, row-major)."""
-    oracle_thrust(p[0:36].reshape((6, 6)), effectiveness, wrench_desired, thrust_out)
-    for i in range(6):
+    """The allocation stage kernel: λ = (BΛ)⁺W_des with the true Λ. p: `ROW`."""
+    n = thrust_out.shape[0]
+    if n == 6 or not minimum_norm_thrust(section(p, MATRIX), effectiveness, wrench_desired, thrust_out,
+                                         section(p, SCRATCH)):
+        oracle_thrust(section(p, INVERSE), effectiveness, wrench_desired, thrust_out)
+    for i in range(n):
         estimate_out[i] = effectiveness[i]
 
 
 class OracleAllocator(ObservesEffectiveness, StatelessAllocator):
-    """Knows the true effectiveness: reads the live array of Λ (6) that the simulation injects into the physics,
+    """Knows the true effectiveness: reads the live array of Λ (N) that the simulation injects into the physics,
     handed to it with `observe_effectiveness` (every simulation does so for an allocator that `knows_effectiveness`);
     until then Λ = 1."""
 
@@ -43,9 +54,14 @@ class OracleAllocator(ObservesEffectiveness, StatelessAllocator):
 
     def __init__(self, allocation_matrix: np.ndarray, effectiveness: np.ndarray | None = None) -> None:
         super().__init__(allocation_matrix)
-        self.effectiveness = np.ones(6)
+        self.effectiveness = np.ones(self.rotor_count)
+        self._row = self._pack()
         if effectiveness is not None:
             self.observe_effectiveness(effectiveness)
+
+    def _pack(self) -> np.ndarray:
+        return ROW.pack({"matrix": self.allocation_matrix, "inverse": self.allocation_inverse,
+                         "scratch": np.zeros(42)})
 
     def allocate(
         self,
@@ -55,10 +71,10 @@ class OracleAllocator(ObservesEffectiveness, StatelessAllocator):
         thrust_out: np.ndarray,
         estimate_out: np.ndarray,
     ) -> None:
-        """λ = Λ⁻¹ B⁻¹ W_des; the estimate is the truth."""
-        oracle_thrust(self.allocation_inverse, self.effectiveness, wrench_desired, thrust_out)
-        estimate_out[:] = self.effectiveness
+        """λ = (BΛ)⁺ W_des; the estimate is the truth."""
+        oracle_kernel(wrench_desired, adaptation_signal, dt, self._row, np.empty(0), self.effectiveness,
+                      np.zeros(12), thrust_out, estimate_out)
 
     def kernel(self) -> KernelSpec:
-        """The batched engine's kernel and parameters (B⁻¹); the engine hands it the true Λ."""
-        return KernelSpec(oracle_kernel, self.allocation_inverse.ravel().copy(), energy=no_energy)
+        """The batched engine's kernel and parameters; the engine hands it the true Λ."""
+        return KernelSpec(oracle_kernel, self._pack(), energy=no_energy)

@@ -13,28 +13,30 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..kernel import section
 from .base import KernelAllocator, StatelessAllocator
-from .constrained import MATRIX, THRUST_MAX, THRUST_MIN, constrained_thrust
+from .constrained import MATRIX, PROBLEM, THRUST_MAX, THRUST_MIN, constrained_thrust
 from .wrench_observer import (
-    CLOCK,
-    MOTOR_FILTERED,
     OBSERVER,
-    OBSERVER_PARAMETERS,
-    OBSERVER_STATE,
-    OWN,
+    clock_at,
+    motor_filtered_at,
     observe_wrench,
-    observing_row,
+    observer_state_size,
+    observing_values,
     remember_command,
 )
+from .wrench_observer import ROW as OBSERVING_ROW
 
-# The parameter row: the constrained allocation's, the observer's, then these.
-GROWTH = OWN
-INITIAL_COVARIANCE, MAX_TRACE, WARM_UP = GROWTH + 1, GROWTH + 2, GROWTH + 3
-PARAMETERS = GROWTH + 4
-# The state row: the observer's, then Λ̂ and P.
-ESTIMATE = OBSERVER_STATE
-COVARIANCE = ESTIMATE + 6
-STATE = COVARIANCE + 36
+#: The parameter row: the observing allocators' sections, then the estimator's: the covariance's growth per step
+#: e^(dt/T_f), P₀, the trace cap and the warm-up (s).
+ROW = OBSERVING_ROW.then("estimator")
+ESTIMATOR = ROW.index("estimator")
+GROWTH, INITIAL_COVARIANCE, MAX_TRACE, WARM_UP = range(4)
+
+
+def state_size(rotors: int) -> int:
+    """The state row: the observer's block, then Λ̂ (N) and P (N×N)."""
+    return observer_state_size(rotors) + rotors + rotors * rotors
 
 
 @dataclass(frozen=True)
@@ -57,44 +59,48 @@ class EstimatorSettings:
 
 
 @njit(cache=True)
-def rls_estimate(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray) -> None:
-    """Advance Λ̂ = s[ESTIMATE:ESTIMATE + 6] by one control step from the measured state (12)."""
-    if s[CLOCK] == 0.0:
-        for i in range(6):
-            s[ESTIMATE + i] = 1.0
-            for j in range(6):
-                s[COVARIANCE + 6 * i + j] = p[INITIAL_COVARIANCE] if i == j else 0.0
-    produced = observe_wrench(dt, p[OBSERVER:OBSERVER + OBSERVER_PARAMETERS], s, measured)
-    if s[CLOCK] <= p[WARM_UP]:
+def rls_estimate(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray, rotors: int) -> None:
+    """Advance Λ̂ (N, after the observer's state block) by one control step from the measured state (12)."""
+    own = section(p, ESTIMATOR)
+    estimate = clock_at(rotors) + 1
+    covariance_at = estimate + rotors
+    if s[clock_at(rotors)] == 0.0:
+        for i in range(rotors):
+            s[estimate + i] = 1.0
+            for j in range(rotors):
+                s[covariance_at + rotors * i + j] = own[INITIAL_COVARIANCE] if i == j else 0.0
+    produced = observe_wrench(dt, section(p, OBSERVER), s, measured, rotors)
+    if s[clock_at(rotors)] <= own[WARM_UP]:
         return
-    covariance = s[COVARIANCE:COVARIANCE + 36]
-    thrust = s[MOTOR_FILTERED:MOTOR_FILTERED + 6]
-    gain = p[MATRIX:MATRIX + 6]  # Pφ, in the constrained allocation's scratch (free until it runs)
+    covariance = s[covariance_at:covariance_at + rotors * rotors]
+    thrust = s[motor_filtered_at(rotors):motor_filtered_at(rotors) + rotors]
+    matrix = section(p, MATRIX)
+    gain = section(p, PROBLEM)  # Pφ, in the constrained allocation's scratch (free until it runs)
     for row in range(6):
         # φ = row `row` of B diag(H[u]); K = Pφ / (1 + φᵀPφ); Λ̂ += K (y − φᵀΛ̂); P −= K (Pφ)ᵀ.
         predicted = 0.0
         quadratic = 0.0
-        for a in range(6):
+        for a in range(rotors):
             acc = 0.0
-            for b in range(6):
-                acc += covariance[6 * a + b] * p[6 * row + b] * thrust[b]
+            for b in range(rotors):
+                acc += covariance[rotors * a + b] * matrix[rotors * row + b] * thrust[b]
             gain[a] = acc
-            phi_a = p[6 * row + a] * thrust[a]
+            phi_a = matrix[rotors * row + a] * thrust[a]
             quadratic += phi_a * acc
-            predicted += phi_a * s[ESTIMATE + a]
+            predicted += phi_a * s[estimate + a]
         denominator = 1.0 + quadratic
         error = produced[row] - predicted
-        for a in range(6):
-            s[ESTIMATE + a] += gain[a] * error / denominator
-            for b in range(6):
-                covariance[6 * a + b] -= gain[a] * gain[b] / denominator
+        for a in range(rotors):
+            s[estimate + a] += gain[a] * error / denominator
+            for b in range(rotors):
+                covariance[rotors * a + b] -= gain[a] * gain[b] / denominator
     trace = 0.0
-    for a in range(6):
-        trace += covariance[7 * a]
-    scale = p[GROWTH]
-    if trace * scale > p[MAX_TRACE]:
-        scale = p[MAX_TRACE] / trace
-    for a in range(36):
+    for a in range(rotors):
+        trace += covariance[(rotors + 1) * a]
+    scale = own[GROWTH]
+    if trace * scale > own[MAX_TRACE]:
+        scale = own[MAX_TRACE] / trace
+    for a in range(rotors * rotors):
         covariance[a] *= scale
 
 
@@ -104,29 +110,33 @@ def rls_kernel(
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
     """The allocation stage kernel: update Λ̂ from the measured state, then the constrained allocation for Λ̂
-    (clipped to [0, 1]); p: `RlsAllocator.kernel_parameters`, state: Λ̂, P, the filters and the last command."""
-    rls_estimate(dt, p, state, measured)
-    for i in range(6):
-        estimate_out[i] = min(max(state[ESTIMATE + i], 0.0), 1.0)
+    (clipped to [0, 1]); p: `ROW`, state: the filters and the last command, then Λ̂ and P."""
+    rotors = thrust_out.shape[0]
+    rls_estimate(dt, p, state, measured, rotors)
+    estimate = clock_at(rotors) + 1
+    for i in range(rotors):
+        estimate_out[i] = min(max(state[estimate + i], 0.0), 1.0)
     constrained_thrust(p, estimate_out, wrench_desired, thrust_out)
-    remember_command(p[THRUST_MIN:THRUST_MIN + 6], p[THRUST_MAX:THRUST_MAX + 6], state, thrust_out)
+    remember_command(section(p, THRUST_MIN), section(p, THRUST_MAX), state, thrust_out)
 
 
 class RlsAllocator(KernelAllocator, StatelessAllocator):
     """Recursive least-squares estimate of Λ from the measured state, then constrained allocation for Λ̂. Its state
-    row: the observer's filters and last command, then Λ̂ (6) and P (36)."""
+    row: the observer's filters and last command, then Λ̂ (N) and P (N×N)."""
 
     name = "rls"
     function = rls_kernel
 
     def __init__(self, allocation_matrix: np.ndarray, weights: np.ndarray, thrust_min: np.ndarray,
                  thrust_max: np.ndarray, mass: float, inertia: np.ndarray, gravity: float,
-                 motor_time_constant: float, settings: EstimatorSettings, dt: float) -> None:
+                 motor_time_constants: np.ndarray, settings: EstimatorSettings, dt: float) -> None:
         StatelessAllocator.__init__(self, allocation_matrix)
         self.settings = settings
-        # own parameters: e^(dt/T_f) (P grows by it: forgetting), P₀, trace cap 6P₀, warm-up (s)
-        own = [math.exp(dt / settings.forgetting_time), settings.initial_covariance, 6.0 * settings.initial_covariance,
-               settings.warm_up]
-        self._use(observing_row(allocation_matrix, weights, thrust_min, thrust_max, mass, inertia, gravity,
-                                settings.filter_time, motor_time_constant, own), np.zeros(STATE))
-        assert self._parameters.size == PARAMETERS
+        rotors = self.rotor_count
+        values = observing_values(allocation_matrix, self.allocation_inverse, weights, thrust_min, thrust_max, mass,
+                                  inertia, gravity, settings.filter_time,
+                                  np.broadcast_to(motor_time_constants, (rotors,)))
+        # own parameters: e^(dt/T_f) (P grows by it: forgetting), P₀, trace cap N·P₀, warm-up (s)
+        values["estimator"] = [math.exp(dt / settings.forgetting_time), settings.initial_covariance,
+                               float(rotors) * settings.initial_covariance, settings.warm_up]
+        self._use(ROW.pack(values), np.zeros(state_size(rotors)))

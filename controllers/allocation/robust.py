@@ -33,18 +33,21 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..kernel import section
 from .adaptive import adaptive_energy
-from .base import GainAdaptiveAllocator, KernelAllocator
+from .base import GAIN, GAIN_ROW, INVERSE, MATRIX, GainAdaptiveAllocator, KernelAllocator
 
 #: The projection operator's tolerance ε: the operator starts acting at 1/√(1+ε) of the ball's radius.
 PROJECTION_TOLERANCE = 0.1
-# Offsets in the parameter row after [B (36), B⁻¹ (36), δ].
-LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN = 73, 74, 75, 76, 77
-THRUST_MIN, THRUST_MAX, RADIUS = 78, 84, 90
-FALLBACK_FRACTION, FALLBACK_TIME = 96, 97
-# Kept in the row's tail (the engine rewrites it at every start): a recent saturated fraction per rotor, the latch.
-SATURATED, FALLEN_BACK, RESUME_FRACTION, FALLBACK_ACTION, KEEP_BELOW = 98, 104, 105, 106, 107
-PARAMETERS = 108
+#: The parameter row: the adaptive laws' (B, B⁺, diag(B⁺B), δ), then the settings, the thrust limits (N each), the
+#: projection radius per rotor (N) and, kept in the row's tail (the engine rewrites it at every start), a recent
+#: saturated fraction per rotor (N).
+ROW = GAIN_ROW.then("settings", "thrust_min", "thrust_max", "radius", "saturated")
+SETTINGS, THRUST_MIN, THRUST_MAX, RADIUS, SATURATED = (ROW.index(name) for name in
+                                                       ("settings", "thrust_min", "thrust_max", "radius", "saturated"))
+# Entries of the settings section; FALLEN_BACK is the fallback's latch (state, rewritten at every start).
+(LEAKAGE, E_MODIFICATION, DEAD_ZONE, SATURATION_AWARE, PROJECTION_SPAN, FALLBACK_FRACTION, FALLBACK_TIME,
+ FALLEN_BACK, RESUME_FRACTION, FALLBACK_ACTION, KEEP_BELOW) = range(11)
 # `fallback_action` codes in the parameter row, and the names that select them.
 ZERO, FREEZE, KEEP_WEAK = 0.0, 1.0, 2.0
 FALLBACK_ACTIONS = {"zero": ZERO, "freeze": FREEZE, "keep_weak": KEEP_WEAK}
@@ -89,63 +92,68 @@ def robust_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
 ) -> None:
-    """The allocation stage kernel. p: see `RobustAdaptiveAllocator.kernel_parameters`; state = Θ̂ (36, row-major).
-    Writes λ and Λ̂ of the current Θ̂, then advances Θ̂ by dt (explicit Euler, then the projection's hard bound)."""
-    rate = p[72] * dt
+    """The allocation stage kernel. p: `ROW`; state = Θ̂ (N×6, row-major). Writes λ and Λ̂ of the current Θ̂, then
+    advances Θ̂ by dt (explicit Euler, then the projection's hard bound)."""
+    n = thrust_out.shape[0]
+    matrix, inverse, leverage = section(p, MATRIX), section(p, INVERSE), section(p, 2)
+    q = section(p, SETTINGS)
+    low, high, radii, saturated = section(p, THRUST_MIN), section(p, THRUST_MAX), section(p, RADIUS), \
+        section(p, SATURATED)
+    rate = section(p, GAIN)[0] * dt
     xi_norm = 0.0
     for j in range(6):
         xi_norm += adaptation_signal[j] * adaptation_signal[j]
     xi_norm = math.sqrt(xi_norm)
-    for i in range(6):
+    for i in range(n):
         acc = 0.0
         diagonal = 0.0
         for j in range(6):
-            acc += (p[36 + 6 * i + j] + state[6 * i + j]) * wrench_desired[j]
-            diagonal += (p[36 + 6 * i + j] + state[6 * i + j]) * p[6 * j + i]
+            acc += (inverse[6 * i + j] + state[6 * i + j]) * wrench_desired[j]
+            diagonal += (inverse[6 * i + j] + state[6 * i + j]) * matrix[n * j + i]
         thrust_out[i] = acc
-        estimate_out[i] = 1.0 / diagonal
-    if p[FALLBACK_FRACTION] > 0.0:
+        estimate_out[i] = leverage[i] / diagonal
+    if q[FALLBACK_FRACTION] > 0.0:
         quiet = True
         held = False
-        for i in range(6):
-            at_limit = 0.0 if p[THRUST_MIN + i] < thrust_out[i] < p[THRUST_MAX + i] else 1.0
-            p[SATURATED + i] += min(dt / p[FALLBACK_TIME], 1.0) * (at_limit - p[SATURATED + i])
-            if p[SATURATED + i] > p[FALLBACK_FRACTION]:
+        for i in range(n):
+            at_limit = 0.0 if low[i] < thrust_out[i] < high[i] else 1.0
+            saturated[i] += min(dt / q[FALLBACK_TIME], 1.0) * (at_limit - saturated[i])
+            if saturated[i] > q[FALLBACK_FRACTION]:
                 held = True
-            if p[SATURATED + i] > p[RESUME_FRACTION]:
+            if saturated[i] > q[RESUME_FRACTION]:
                 quiet = False
-        if held and p[FALLEN_BACK] == 0.0:
-            p[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
-            if p[FALLBACK_ACTION] != FREEZE:
-                for i in range(6):
-                    keep = (p[FALLBACK_ACTION] == KEEP_WEAK and p[SATURATED + i] <= p[FALLBACK_FRACTION]
-                            and estimate_out[i] < p[KEEP_BELOW])
+        if held and q[FALLEN_BACK] == 0.0:
+            q[FALLEN_BACK] = 1.0  # one rotor held at its limit: the fault asks for more than it has
+            if q[FALLBACK_ACTION] != FREEZE:
+                for i in range(n):
+                    keep = (q[FALLBACK_ACTION] == KEEP_WEAK and saturated[i] <= q[FALLBACK_FRACTION]
+                            and estimate_out[i] < q[KEEP_BELOW])
                     if not keep:
                         for k in range(6):
                             state[6 * i + k] = 0.0
-        if quiet and p[FALLEN_BACK] > 0.0:
-            p[FALLEN_BACK] = 0.0  # every rotor has long been within its limits: adapt again
-    if p[FALLEN_BACK] > 0.0 or xi_norm < p[DEAD_ZONE]:
+        if quiet and q[FALLEN_BACK] > 0.0:
+            q[FALLEN_BACK] = 0.0  # every rotor has long been within its limits: adapt again
+    if q[FALLEN_BACK] > 0.0 or xi_norm < q[DEAD_ZONE]:
         return
-    leak = p[LEAKAGE] * dt + rate * p[E_MODIFICATION] * xi_norm
-    span = p[PROJECTION_SPAN]
-    for i in range(6):
+    leak = q[LEAKAGE] * dt + rate * q[E_MODIFICATION] * xi_norm
+    span = q[PROJECTION_SPAN]
+    for i in range(n):
         b_xi = 0.0
         for j in range(6):
-            b_xi += p[6 * j + i] * adaptation_signal[j]
-        if p[SATURATION_AWARE] > 0.0 and (
-                (thrust_out[i] >= p[THRUST_MAX + i] and b_xi > 0.0)
-                or (thrust_out[i] <= p[THRUST_MIN + i] and b_xi < 0.0)):
+            b_xi += matrix[n * j + i] * adaptation_signal[j]
+        if q[SATURATION_AWARE] > 0.0 and (
+                (thrust_out[i] >= high[i] and b_xi > 0.0)
+                or (thrust_out[i] <= low[i] and b_xi < 0.0)):
             continue
         # The step y = rate (Bᵀξ)ᵢ W_desᵀ − leak θ̂ᵢ; with d = θ̂ᵢ − centre, the projection removes f (y·d) d/|d|²
         # when f = ((1+ε)|d|² − r²)/(ε r²) > 0 and y points outwards.
         radial = 0.0
         if span > 0.0:
-            radius = p[RADIUS + i]
+            radius = radii[i]
             distance2 = 0.0
             outward = 0.0
             for j in range(6):
-                d = state[6 * i + j] - 0.5 * span * p[36 + 6 * i + j]
+                d = state[6 * i + j] - 0.5 * span * inverse[6 * i + j]
                 y = rate * b_xi * wrench_desired[j] - leak * state[6 * i + j]
                 distance2 += d * d
                 outward += y * d
@@ -153,23 +161,23 @@ def robust_kernel(
             if f > 0.0 and outward > 0.0 and distance2 > 0.0:
                 radial = min(f, 1.0) * outward / distance2
         for j in range(6):
-            d = state[6 * i + j] - 0.5 * span * p[36 + 6 * i + j]
+            d = state[6 * i + j] - 0.5 * span * inverse[6 * i + j]
             state[6 * i + j] += (rate * b_xi * wrench_desired[j] - leak * state[6 * i + j]) - radial * d
         if span > 0.0:  # discrete time can step past the boundary: the hard bound |θ̂ᵢ − centre| ≤ r
-            radius = p[RADIUS + i]
+            radius = radii[i]
             distance2 = 0.0
             for j in range(6):
-                d = state[6 * i + j] - 0.5 * span * p[36 + 6 * i + j]
+                d = state[6 * i + j] - 0.5 * span * inverse[6 * i + j]
                 distance2 += d * d
             if distance2 > radius * radius:
                 shrink = radius / math.sqrt(distance2)
                 for j in range(6):
-                    centre = 0.5 * span * p[36 + 6 * i + j]
+                    centre = 0.5 * span * inverse[6 * i + j]
                     state[6 * i + j] = centre + shrink * (state[6 * i + j] - centre)
 
 
 class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
-    """The direct adaptive law with `RobustModifications`; its state is Θ̂ (36), its energy the thesis law's."""
+    """The direct adaptive law with `RobustModifications`; its state is Θ̂ (6N), its energy the thesis law's."""
 
     name = "robust"
     function = robust_kernel
@@ -181,7 +189,7 @@ class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
         self.modifications = modifications
         self.thrust_min = np.array(thrust_min, dtype=np.float64)
         self.thrust_max = np.array(thrust_max, dtype=np.float64)
-        self._use(self.kernel_parameters(), np.zeros(36))
+        self._use(self.kernel_parameters(), np.zeros(6 * self.rotor_count))
         self.theta = self.state  # Θ̂, row-major
 
     def projection_span(self) -> float:
@@ -190,21 +198,21 @@ class RobustAdaptiveAllocator(KernelAllocator, GainAdaptiveAllocator):
         return 1.0 / low - 1.0 if low > 0.0 else 0.0
 
     def projection_radius(self) -> np.ndarray:
-        """The ball's radius per row (6), in Θ̂'s units (1/N or 1/m)."""
+        """The ball's radius per row (N), in Θ̂'s units (1/N or 1/m)."""
         row_norms = np.linalg.norm(self.allocation_inverse, axis=1)
         return 0.5 * self.projection_span() * row_norms * math.sqrt(1.0 + PROJECTION_TOLERANCE)
 
     def kernel_parameters(self) -> np.ndarray:
-        """[B (36), B⁻¹ (36), δ, σ, μ, ε_ξ, saturation_aware, c, T_min (6), T_max (6), radius (6), fallback fraction,
-        its time constant (s), then the fallback's state: six recent saturated fractions and the latch; then the
-        resume fraction, the fallback's action (`FALLBACK_ACTIONS`) and keep_weak's bound on Λ̂]."""
+        """The packed `ROW`: the adaptive laws' sections; the settings [σ, μ, ε_ξ, saturation_aware, c, fallback
+        fraction, its time constant (s), the fallback's latch, the resume fraction, the fallback's action
+        (`FALLBACK_ACTIONS`), keep_weak's bound on Λ̂]; T_min, T_max, the projection radius (N each); the recent
+        saturated fraction of each rotor (N, the fallback's state)."""
         m = self.modifications
-        row = np.concatenate([
-            super().kernel_parameters(),
-            [m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span()],
-            self.thrust_min, self.thrust_max, self.projection_radius(),
-            [m.fallback_fraction, m.fallback_time], np.zeros(7),
-            [m.resume_fraction, FALLBACK_ACTIONS[m.fallback_action], m.fallback_keep_below],
-        ])
-        assert row.size == PARAMETERS
-        return row
+        values = self.row_values()
+        values.update(
+            settings=[m.leakage, m.e_modification, m.dead_zone, float(m.saturation_aware), self.projection_span(),
+                      m.fallback_fraction, m.fallback_time, 0.0, m.resume_fraction,
+                      FALLBACK_ACTIONS[m.fallback_action], m.fallback_keep_below],
+            thrust_min=self.thrust_min, thrust_max=self.thrust_max, radius=self.projection_radius(),
+            saturated=np.zeros(self.rotor_count))
+        return ROW.pack(values)

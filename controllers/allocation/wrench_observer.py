@@ -9,57 +9,84 @@ v_f = H[v]), so that
 where u is the thrust the rotors deliver before a fault scales it: the clipped commands through the motor lag τ_m
 (the model's actuator dynamics). Both sides pass through the same filter, so y and B diag(H[u]) Λ match in time.
 
-Parameter block (OBSERVER_PARAMETERS at `at`): m, J (9, row-major), g, τ, τ_m.
-State block (OBSERVER_STATE at 0): H[v] (3), H[ω] (3), u (6), H[u] (6), the last command (6), the clock (s).
+Parameter section `observer` (after the constrained allocation's row, constrained.ROW): m, J (9, row-major), g, τ,
+then τ_m of each rotor (N). State block (from 0): H[v] (3), H[ω] (3), u (N), H[u] (N), the last command (N), the
+clock (s): `observer_state_size(N)` floats, offsets from `motor_at` and the functions beside it.
 """
 
 import numpy as np
 from numba import njit
 
 from ..kinematics import rotation_entries
-from .constrained import ALLOCATION_PARAMETERS, allocation_parameters
+from .constrained import ROW as CONSTRAINED_ROW
+from .constrained import allocation_values
 
-OBSERVER_PARAMETERS = 13
 MASS, INERTIA, GRAVITY, FILTER_TIME, MOTOR_TIME = 0, 1, 10, 11, 12
-VELOCITY_FILTERED, RATE_FILTERED, MOTOR, MOTOR_FILTERED, COMMAND, CLOCK = 0, 3, 6, 12, 18, 24
-OBSERVER_STATE = 25
-#: An observing allocator's parameter row: the constrained allocation's, the observer block at OBSERVER, then its
-#: own parameters from OWN.
-OBSERVER = ALLOCATION_PARAMETERS
-OWN = OBSERVER + OBSERVER_PARAMETERS
-
-
-def observer_parameters(mass: float, inertia: np.ndarray, gravity: float, filter_time: float,
-                        motor_time_constant: float) -> np.ndarray:
-    """The observer's parameter block: [m (kg), J (9, kg·m²), g (m/s²), τ (s), τ_m (s)]."""
-    return np.array([mass, *np.asarray(inertia, dtype=np.float64).ravel(), gravity, filter_time,
-                     motor_time_constant])
-
-
-def observing_row(allocation_matrix: np.ndarray, weights: np.ndarray, thrust_min: np.ndarray,
-                  thrust_max: np.ndarray, mass: float, inertia: np.ndarray, gravity: float, filter_time: float,
-                  motor_time_constant: float, own: list[float]) -> np.ndarray:
-    """[constrained allocation row (`allocation_parameters`), observer block, `own`]: the row of an allocator that
-    observes the wrench and then allocates within the limits (rls, fdi)."""
-    return np.concatenate([allocation_parameters(allocation_matrix, weights, thrust_min, thrust_max),
-                           observer_parameters(mass, inertia, gravity, filter_time, motor_time_constant), own])
+VELOCITY_FILTERED, RATE_FILTERED, MOTOR = 0, 3, 6
+#: An observing allocator's row: the constrained allocation's sections, then the observer's.
+ROW = CONSTRAINED_ROW.then("observer")
+OBSERVER = ROW.index("observer")
 
 
 @njit(cache=True)
-def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray) -> tuple:
+def motor_filtered_at(rotors: int) -> int:
+    """Offset of H[u] (N) in the state block."""
+    return MOTOR + rotors
+
+
+@njit(cache=True)
+def command_at(rotors: int) -> int:
+    """Offset of the last command (N) in the state block."""
+    return MOTOR + 2 * rotors
+
+
+@njit(cache=True)
+def clock_at(rotors: int) -> int:
+    """Offset of the clock (s) in the state block."""
+    return MOTOR + 3 * rotors
+
+
+def observer_state_size(rotors: int) -> int:
+    """Floats of the observer's state block."""
+    return MOTOR + 3 * rotors + 1
+
+
+def observer_parameters(mass: float, inertia: np.ndarray, gravity: float, filter_time: float,
+                        motor_time_constants: np.ndarray) -> np.ndarray:
+    """The observer's parameter section: [m (kg), J (9, kg·m²), g (m/s²), τ (s), τ_m of each rotor (s)]."""
+    return np.array([mass, *np.asarray(inertia, dtype=np.float64).ravel(), gravity, filter_time,
+                     *np.asarray(motor_time_constants, dtype=np.float64)])
+
+
+def observing_values(allocation_matrix: np.ndarray, allocation_inverse: np.ndarray, weights: np.ndarray,
+                     thrust_min: np.ndarray, thrust_max: np.ndarray, mass: float, inertia: np.ndarray,
+                     gravity: float, filter_time: float, motor_time_constants: np.ndarray) -> dict[str, object]:
+    """The sections of `ROW`: the row of an allocator that observes the wrench and then allocates within the limits
+    (rls, fdi), which append their own sections."""
+    values = allocation_values(allocation_matrix, allocation_inverse, weights, thrust_min, thrust_max)
+    values["observer"] = observer_parameters(mass, inertia, gravity, filter_time, motor_time_constants)
+    return values
+
+
+@njit(cache=True)
+def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray, rotors: int) -> tuple:
     """Advance the filters by one control step and return y (6-tuple: body force N, moment N·m). p: the parameter
-    block, s: the state block, measured: position, world velocity, ZYX Euler angles, body rates. The regressor's
-    filtered thrusts H[u] are then s[MOTOR_FILTERED:MOTOR_FILTERED + 6]."""
-    if s[CLOCK] == 0.0:
+    section, s: the state block, measured: position, world velocity, ZYX Euler angles, body rates. The regressor's
+    filtered thrusts H[u] are then s[motor_filtered_at(N):][:N]."""
+    clock = clock_at(rotors)
+    filtered = motor_filtered_at(rotors)
+    command = command_at(rotors)
+    if s[clock] == 0.0:
         for i in range(3):
             s[VELOCITY_FILTERED + i] = measured[3 + i]
             s[RATE_FILTERED + i] = measured[9 + i]
     tau = p[FILTER_TIME]
     alpha = dt / tau
-    motor = min(dt / p[MOTOR_TIME], 1.0) if p[MOTOR_TIME] > 0.0 else 1.0
-    for i in range(6):
-        s[MOTOR + i] += motor * (s[COMMAND + i] - s[MOTOR + i])
-        s[MOTOR_FILTERED + i] += alpha * (s[MOTOR + i] - s[MOTOR_FILTERED + i])
+    for i in range(rotors):
+        lag = p[MOTOR_TIME + i]
+        motor = min(dt / lag, 1.0) if lag > 0.0 else 1.0
+        s[MOTOR + i] += motor * (s[command + i] - s[MOTOR + i])
+        s[filtered + i] += alpha * (s[MOTOR + i] - s[filtered + i])
     r = rotation_entries(measured[6], measured[7], measured[8])
     mass = p[MASS]
     fx = mass * (measured[3] - s[VELOCITY_FILTERED]) / tau
@@ -74,7 +101,7 @@ def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray
     for i in range(3):
         s[VELOCITY_FILTERED + i] += alpha * (measured[3 + i] - s[VELOCITY_FILTERED + i])
         s[RATE_FILTERED + i] += alpha * (measured[9 + i] - s[RATE_FILTERED + i])
-    s[CLOCK] += dt
+    s[clock] += dt
     return (
         r[0] * fx + r[3] * fy + r[6] * fz,
         r[1] * fx + r[4] * fy + r[7] * fz,
@@ -86,8 +113,9 @@ def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray
 
 
 @njit(cache=True)
-def remember_command(p_limits_min: np.ndarray, p_limits_max: np.ndarray, s: np.ndarray,
-                     thrust: np.ndarray) -> None:
+def remember_command(limits_min: np.ndarray, limits_max: np.ndarray, s: np.ndarray, thrust: np.ndarray) -> None:
     """Keep this step's command, clipped to the thrust limits as the actuators clip it, for the next step's u."""
-    for i in range(6):
-        s[COMMAND + i] = min(max(thrust[i], p_limits_min[i]), p_limits_max[i])
+    command = command_at(thrust.shape[0])
+    for i in range(thrust.shape[0]):
+        s[command + i] = min(max(thrust[i], limits_min[i]), limits_max[i])
+
