@@ -28,9 +28,20 @@ class Feasibility:
 def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectiveness: np.ndarray,
                   thrust_min: np.ndarray, thrust_max: np.ndarray) -> Feasibility:
     """The LP above for B (6 × n), W (6), Λ (n) and the commanded-thrust range [T_min, T_max] (n, N; ∓inf for
-    unlimited rotors). A lost rotor (Λ = 0) delivers exactly 0, limited or not, and the margin is that of the
-    others (a redundant vehicle may keep one); it is inf when no bound applies (every rotor unlimited and
-    working)."""
+    unlimited rotors). A lost rotor (Λ = 0) delivers exactly 0: where the wrench needs it, the margin is how far
+    from 0 it would have to deliver (negative); where the others manage alone (a redundant vehicle), the margin is
+    theirs. It is inf when no bound applies (every rotor unlimited and working)."""
+    result = _margin(allocation_matrix, wrench, effectiveness, thrust_min, thrust_max, fix_lost=False)
+    lost = np.asarray(effectiveness) == 0.0
+    if result.feasible and lost.any():
+        return _margin(allocation_matrix, wrench, effectiveness, thrust_min, thrust_max, fix_lost=True)
+    return result
+
+
+def _margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectiveness: np.ndarray, thrust_min: np.ndarray,
+            thrust_max: np.ndarray, fix_lost: bool) -> Feasibility:
+    """The LP with each lost rotor's thrust in [0, 0] and part of the margin (`fix_lost` False: the margin is then
+    at most 0), or fixed at 0 and left out of it (`fix_lost` True: the others' margin)."""
     b = np.asarray(allocation_matrix, dtype=np.float64)
     n = b.shape[1]
     effectiveness = np.asarray(effectiveness, dtype=np.float64)
@@ -41,7 +52,7 @@ def thrust_margin(allocation_matrix: np.ndarray, wrench: np.ndarray, effectivene
     cost[-1] = -1.0  # maximise s
     a_eq = np.hstack([b, np.zeros((b.shape[0], 1))])
     rows, bounds = [], []
-    lost = effectiveness == 0.0  # delivers exactly 0: fixed by its variable's bounds, not part of the margin
+    lost = (effectiveness == 0.0) & fix_lost  # fixed at 0 by its variable's bounds, not part of the margin
     for i in range(n):
         if lost[i]:
             continue

@@ -188,7 +188,7 @@ def _faults(check: Validator, entries: object, last_step: float | None) -> Fault
     `last_step` (s, the last control step of the file's own duration; None when --duration replaces it: a
     shortened look at a scenario may end before its fault)."""
     if entries is None:
-        return FaultSchedule()
+        return FaultSchedule((), check.rotor_count)
     if not isinstance(entries, list):
         check.fail("faults", "must be an array of tables ([[faults]])")
     faults = []

@@ -1,25 +1,92 @@
-<!-- The hexarotor over a floor, with light and a camera that follows it. Open with:
-     python -m mujoco.viewer --mjcf models/scene.xml -->
-<mujoco model="hexarotor scene">
-  <include file="hexarotor.xml"/>
+<!-- Scene MJCF of airframe 'thesis_hexarotor' (6 rotors), written from its rotor table by hexarotor model (options vehicle thesis_hexarotor, mjcf FILE); do not edit: edit the table. Frames, numbering and provenance: models/README.md. -->
+<mujoco model="thesis_hexarotor scene">
+  <compiler angle="radian"/>
 
-  <statistic center="0 0 1" extent="3"/>
+  <option timestep="0.001" integrator="RK4"/>
+
+  <size nkey="1"/>
+
+  <statistic extent="3" center="0 0 1"/>
+
   <visual>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
     <global azimuth="-120" elevation="-20"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="0.6 0.6 0.6" specular="0 0 0"/>
   </visual>
 
+  <default>
+    <default class="vehicle">
+      <geom contype="0" conaffinity="0" group="2" density="0"/>
+      <site group="5"/>
+      <default class="hub">
+        <geom size="0.08 0.025 0" type="cylinder" rgba="0.25 0.25 0.28 1"/>
+      </default>
+      <default class="arm">
+        <geom size="0.012 0 0" type="capsule" rgba="0.15 0.15 0.15 1"/>
+      </default>
+      <default class="propeller_ccw">
+        <geom type="cylinder" rgba="0.2 0.55 0.9 0.6"/>
+      </default>
+      <default class="propeller_cw">
+        <geom type="cylinder" rgba="0.9 0.5 0.2 0.6"/>
+      </default>
+      <default class="rotor">
+        <site size="0.01 0.005 0.005" rgba="1 1 0 1"/>
+      </default>
+    </default>
+  </default>
+
   <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
-    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
-             markrgb="0.8 0.8 0.8" width="300" height="300"/>
-    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0.2"/>
+    <texture type="skybox" colorspace="auto" name="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
+    <texture type="2d" colorspace="auto" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texrepeat="5 5" texuniform="true" reflectance="0.2"/>
   </asset>
 
   <worldbody>
-    <light pos="0 0 6" dir="0 0 -1" directional="true"/>
-    <!-- The vehicle does not collide: it flies through the floor if a controller lets it fall. -->
-    <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="0" conaffinity="0"/>
-    <camera name="tracking" mode="targetbody" target="hexarotor" pos="3 -3 2.5"/>
+    <geom name="floor" size="0 0 0.05" type="plane" contype="0" conaffinity="0" material="groundplane"/>
+    <camera name="tracking" target="vehicle" pos="3 -3 2.5" mode="targetbody"/>
+    <light pos="0 0 6" type="directional"/>
+    <body name="vehicle" childclass="vehicle">
+      <inertial pos="0 0 0" mass="2" diaginertia="0.0217 0.0217 0.04"/>
+      <joint name="root" class="main" type="free"/>
+      <geom name="hub" class="hub"/>
+      <geom name="arm_1" class="arm" size="0.012 0.125" pos="0.125 0 0" quat="0.707107 0 -0.707107 0"/>
+      <geom name="arm_2" class="arm" size="0.012 0.125" pos="0.0625 0.108253 0" quat="0.707107 0.612372 -0.353553 0"/>
+      <geom name="arm_3" class="arm" size="0.012 0.125" pos="-0.0625 0.108253 0" quat="0.707107 0.612372 0.353553 0"/>
+      <geom name="arm_4" class="arm" size="0.012 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0"/>
+      <geom name="arm_5" class="arm" size="0.012 0.125" pos="-0.0625 -0.108253 0" quat="0.707107 -0.612372 0.353553 0"/>
+      <geom name="arm_6" class="arm" size="0.012 0.125" pos="0.0625 -0.108253 0" quat="0.707107 -0.612372 -0.353553 0"/>
+      <geom name="propeller_1" class="propeller_ccw" size="0.115 0.004" pos="0.25 0 0" quat="0.91706 -0.398749 0 0"/>
+      <geom name="propeller_2" class="propeller_cw" size="0.115 0.004" pos="0.125 0.216506 0" quat="0.91706 0.199375 0.345327 0"/>
+      <geom name="propeller_3" class="propeller_ccw" size="0.115 0.004" pos="-0.125 0.216506 0" quat="0.91706 0.199375 -0.345327 0"/>
+      <geom name="propeller_4" class="propeller_cw" size="0.115 0.004" pos="-0.25 0 0" quat="0.91706 -0.398749 0 0"/>
+      <geom name="propeller_5" class="propeller_ccw" size="0.115 0.004" pos="-0.125 -0.216506 0" quat="0.91706 0.199375 0.345327 0"/>
+      <geom name="propeller_6" class="propeller_cw" size="0.115 0.004" pos="0.125 -0.216506 0" quat="0.91706 0.199375 -0.345327 0"/>
+      <site name="rotor_1" class="rotor" pos="0.25 0 0" quat="0.91706 -0.398749 0 0"/>
+      <site name="rotor_2" class="rotor" pos="0.125 0.216506 0" quat="0.91706 0.199375 0.345327 0"/>
+      <site name="rotor_3" class="rotor" pos="-0.125 0.216506 0" quat="0.91706 0.199375 -0.345327 0"/>
+      <site name="rotor_4" class="rotor" pos="-0.25 0 0" quat="0.91706 -0.398749 0 0"/>
+      <site name="rotor_5" class="rotor" pos="-0.125 -0.216506 0" quat="0.91706 0.199375 0.345327 0"/>
+      <site name="rotor_6" class="rotor" pos="0.125 -0.216506 0" quat="0.91706 0.199375 -0.345327 0"/>
+      <site name="imu"/>
+    </body>
   </worldbody>
+
+  <actuator>
+    <general name="thrust_1" site="rotor_1" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+    <general name="thrust_2" site="rotor_2" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+    <general name="thrust_3" site="rotor_3" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+    <general name="thrust_4" site="rotor_4" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+    <general name="thrust_5" site="rotor_5" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+    <general name="thrust_6" site="rotor_6" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+  </actuator>
+
+  <sensor>
+    <gyro site="imu" name="body_gyro"/>
+    <accelerometer site="imu" name="body_linacc"/>
+    <framequat objtype="site" objname="imu" name="body_quat"/>
+  </sensor>
+
+  <keyframe>
+    <key name="hover" qpos="0 0 1 1 0 0 0" act="4.79473 4.79473 4.79473 4.79473 4.79473 4.79473" ctrl="4.79473 4.79473 4.79473 4.79473 4.79473 4.79473"/>
+  </keyframe>
 </mujoco>

@@ -116,14 +116,15 @@ def test_vehicle_composes_into_an_arena_with_dm_control() -> None:
     physics = mjcf.Physics.from_mjcf_model(arena)
     assert physics.model.nu == 6
     names = [physics.model.actuator(i).name for i in range(6)]
-    assert names == [f"hexarotor/thrust_{i}" for i in range(1, 7)]
-    # The composed vehicle applies the same wrench per newton as the testbed's own model.
+    assert names == [f"thesis_hexarotor/thrust_{i}" for i in range(1, 7)]
+    # The composed vehicle applies the same wrench per newton as the testbed's own model, to the six digits
+    # MuJoCo's XML writer keeps (the testbed itself flies the rotor table, not this file).
     own = read_vehicle(build_model(IDEAL)).allocation_matrix
     for i in range(6):
         physics.data.ctrl[:] = 0.0
         physics.data.ctrl[i] = 1.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
-        np.testing.assert_allclose(physics.data.qfrc_actuator[:6], own[:, i], atol=1e-9)
+        np.testing.assert_allclose(physics.data.qfrc_actuator[:6], own[:, i], atol=2e-6)
 
 
 def test_gravity_is_read_from_the_model() -> None:

@@ -7,6 +7,7 @@ import numpy as np
 from conftest import fly, scenario_from
 
 from hexarotor.controllers.allocation import AdaptiveAllocator
+from hexarotor.controllers.allocation.base import pseudo_inverse
 
 GAIN = 1.0
 # Ideal actuators (the proof's assumptions), a large initial attitude error and weak attitude gains: the
@@ -45,28 +46,29 @@ class FlippedAdaptive(AdaptiveAllocator):
     def kernel(self):
         spec = super().kernel()
         parameters = spec.parameters.copy()
-        parameters[72] = -self.gain  # [B, B⁻¹, δ]
+        self.row.view(parameters, "gain")[:] = -self.gain
         return replace(spec, parameters=parameters)
 
 
-def lyapunov_from_log(simulation, log) -> np.ndarray:
+def lyapunov_from_log(simulation, log, gain: float = GAIN) -> np.ndarray:
     """V from the logged errors, Θ̂ and true Λ, with the vehicle's m, J, B (independent of the run's own V)."""
     mass, inertia = simulation.vehicle.mass, simulation.vehicle.inertia
-    b_inverse = np.linalg.inv(simulation.vehicle.allocation_matrix)
+    b_inverse = pseudo_inverse(simulation.vehicle.allocation_matrix)  # B⁻¹ for six rotors
+    rotors = b_inverse.shape[0]
     e2 = log.angular_velocity_error
     v0 = 0.5 * (
         (log.position_error**2).sum(1) + mass * (log.velocity_error**2).sum(1) + (log.attitude_error**2).sum(1)
         + np.einsum("ti,ij,tj->t", e2, inertia, e2)
     )
-    theta = log.allocator_state.reshape(-1, 6, 6)
+    theta = log.allocator_state.reshape(-1, rotors, 6)
     effectiveness = log.effectiveness
     ideal = (1.0 / effectiveness - 1.0)[:, :, None] * b_inverse[None]
     error = theta - ideal
-    return v0 + np.einsum("ti,tij,tij->t", effectiveness, error, error) / (2 * GAIN)
+    return v0 + np.einsum("ti,tij,tij->t", effectiveness, error, error) / (2 * gain)
 
 
-def worst_increase(simulation, log) -> float:
-    v = lyapunov_from_log(simulation, log)
+def worst_increase(simulation, log, gain: float = GAIN) -> float:
+    v = lyapunov_from_log(simulation, log, gain)
     return float(np.diff(v).max() / v[0])
 
 
@@ -139,3 +141,26 @@ def test_a_higher_gain_needs_a_faster_loop() -> None:
 def test_a_lower_gain_keeps_the_property() -> None:
     _, log = fly(scenario_from(SCENARIO.replace(f"gain = {GAIN}", "gain = 0.5")))
     assert np.diff(log.lyapunov).max() <= TOLERANCE * log.lyapunov[0]
+
+
+#: The same flight on the redundant octorotor (B 6×8, B⁺ the pseudo-inverse: BB⁺ = I, so the proof carries over).
+#: Its adaptation loop is about twice as stiff (heavier: |W|² × 1.6; eight columns in Bᵀξ), and at δ = 1 the explicit
+#: Euler step of Θ̂ at 1 ms is no longer a faithful integration (V then grows even without a fault: measured);
+#: δ = 0.25 keeps it well inside (at δ = 0.5 V rises by 3e-5·V(0) in one step near the end, at δ = 1 by 4e-3).
+OCTOROTOR_GAIN = 0.25
+OCTOROTOR = SCENARIO.replace("[vehicle]\n", '[vehicle]\nairframe = "tilted_octorotor"\n').replace(
+    "effectiveness = [0.7, 0.8, 0.65, 0.75, 0.85, 0.7]", "effectiveness = [0.7, 0.8, 0.65, 0.75, 0.85, 0.7, 0.9, 0.6]"
+).replace(f"gain = {GAIN}", f"gain = {OCTOROTOR_GAIN}")
+
+
+def test_lyapunov_function_never_increases_after_the_fault_on_an_octorotor() -> None:
+    simulation, log = fly(scenario_from(OCTOROTOR))
+    assert simulation.vehicle.rotor_count == 8 and log.allocator_state.shape[1] == 48
+    v = lyapunov_from_log(simulation, log, OCTOROTOR_GAIN)
+    np.testing.assert_allclose(log.lyapunov, v, rtol=1e-9)
+    assert np.diff(v).max() <= TOLERANCE * v[0]
+    assert v[-1] < 0.7 * v[0]
+    assert log.lyapunov_baseline[-1] < 0.05 * log.lyapunov_baseline[0]
+    flipped = fly(scenario_from(OCTOROTOR), allocator_class=FlippedAdaptive, gain=OCTOROTOR_GAIN,
+                  must_complete=False)
+    assert worst_increase(*flipped, OCTOROTOR_GAIN) > 2 * TOLERANCE

@@ -56,7 +56,10 @@ def test_wheel_ships_models_and_scenarios_under_the_package_name(installed: tupl
     for needed in ("hexarotor/models/scene.xml", "hexarotor/models/hexarotor.xml", "hexarotor/models/README.md",
                    "hexarotor/scenarios/circle_fault.toml", "hexarotor/scenarios/README.md",
                    "hexarotor/scenarios/campaigns/single_rotor_hover.toml", "hexarotor/scenarios/campaigns/README.md",
-                   "hexarotor/controllers/backstepping.py", "hexarotor/controllers/allocation/adaptive.py"):
+                   "hexarotor/controllers/backstepping.py", "hexarotor/controllers/allocation/adaptive.py",
+                   "hexarotor/models/airframes/thesis_hexarotor.toml",
+                   "hexarotor/models/airframes/tilted_octorotor.toml",
+                   "hexarotor/engine/codegen.py", "hexarotor/vehicle/builder.py"):
         assert needed in names
 
 
@@ -66,8 +69,11 @@ def test_installed_commands_work_outside_the_repository(installed: tuple[Path, P
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     listing = run(command, "list", cwd=elsewhere).stdout
+    scenarios, airframes = listing.split("\n\n")
     shipped = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
-    assert [line.split()[0] for line in listing.splitlines()] == shipped
+    assert [line.split()[0] for line in scenarios.splitlines()[1:]] == shipped
+    assert [line.split()[0] for line in airframes.splitlines()[1:]] == sorted(
+        p.stem for p in (ROOT / "models" / "airframes").glob("*.toml"))
     report = json.loads(run(command, "model", "--json", cwd=elsewhere).stdout)
     assert report["hover_thrust_n"] == pytest.approx([4.7947] * 6, abs=1e-4)
     run(command, "run", "hover", "--duration", "0.2", "--summary", "hover.json", cwd=elsewhere)
@@ -79,6 +85,12 @@ def test_installed_commands_work_outside_the_repository(installed: tuple[Path, P
     (elsewhere / "mine.toml").write_text('duration = 0.1\n[reference]\ntype = "hover"\n[vehicle]\ntilt_deg = 40\n')
     run(command, "run", "mine.toml", "--no-record", "--summary", "mine.json", cwd=elsewhere)
     assert json.loads((elsewhere / "mine.json").read_text())["steps"] == 100
+    # A shipped redundant airframe, by name, and the MJCF of one.
+    run(command, "run", "octorotor_rotor_loss", "--duration", "0.1", "--no-record", "--summary", "octo.json",
+        cwd=elsewhere)
+    assert json.loads((elsewhere / "octo.json").read_text())["metrics"]["effectiveness_true"] == [1.0] * 8
+    run(command, "model", "--vehicle", "tilted_octorotor", "--mjcf", "octo.xml", cwd=elsewhere)
+    assert "thrust_8" in (elsewhere / "octo.xml").read_text()
     # A shipped campaign, by name, in worker processes of the installed package (two runs, shortened).
     (elsewhere / "small.toml").write_text(
         'base = "hover"\nallocations = ["nominal", "adaptive"]\nruns = 2\nduration = 0.5\n[faults]\nstart = 0.2\n')

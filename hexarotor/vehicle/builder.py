@@ -184,9 +184,11 @@ def scene_spec(airframe: Airframe) -> mujoco.MjSpec:
 def mjcf_text(spec: mujoco.MjSpec, airframe: Airframe, what: str) -> str:
     """The MJCF of `spec` with a header saying where it came from (`what`: "vehicle" or "scene")."""
     body = spec.to_xml()
+    # (An XML comment may not hold a double hyphen: the command's options are named in words.)
     header = (f"<!-- {what.capitalize()} MJCF of airframe {airframe.name!r} ({airframe.rotor_count} rotors), written "
-              f"by `hexarotor model --vehicle {airframe.name} --mjcf FILE` from its rotor table; do not edit: edit "
-              "the table. Frames, numbering and provenance: models/README.md. -->\n")
+              f"from its rotor table by hexarotor model (options vehicle {airframe.name}, mjcf FILE"
+              f"{', no-scene' if what == 'vehicle' else ''}); do not edit: edit the table. Frames, numbering and "
+              "provenance: models/README.md. -->\n")
     return header + body
 
 
