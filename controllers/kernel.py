@@ -30,7 +30,11 @@ from numba import njit
 
 @dataclass(frozen=True)
 class KernelSpec:
-    """A plug-in's kernel (`function`, and `energy` for an allocator), its parameters and its initial state."""
+    """A plug-in's kernel (`function`, and `energy` for an allocator), its parameters and its initial state.
+
+    `function` is a numba kernel (`@njit`, no allocation: compiled into the engine's step) or a plain Python
+    function with the same signature (NumPy, allocation allowed: the batch it flies in then runs in the
+    interpreter, at Python speed). Either must be a module-level function of an importable module."""
 
     function: Any
     parameters: np.ndarray
@@ -41,7 +45,14 @@ class KernelSpec:
     def names(self) -> tuple[tuple[str, str], ...]:
         """(module, name) of the kernel functions, for the engine's generated dispatch."""
         functions = [self.function] + ([self.energy] if self.energy is not None else [])
-        return tuple((f.py_func.__module__, f.py_func.__name__) for f in functions)
+        python = [getattr(f, "py_func", f) for f in functions]
+        return tuple((f.__module__, f.__qualname__) for f in python)
+
+    @property
+    def compiled(self) -> bool:
+        """True when every function is a numba kernel."""
+        functions = [self.function] + ([self.energy] if self.energy is not None else [])
+        return all(hasattr(f, "py_func") for f in functions)
 
 
 @njit(cache=True, inline="always")

@@ -8,11 +8,13 @@ hexarotor.engine.layout from the rotor count N.
 import math
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+from hexarotor.controllers.allocation.base import no_energy
 from hexarotor.disturbances import NoDisturbance
 from hexarotor.engine import codegen
 from hexarotor.engine.codegen import (
@@ -122,7 +124,9 @@ class BatchFlight:
         self.threads = threads
         n = len(self.simulations)
         controllers = [s.controller.kernel() for s in self.simulations]
-        allocators = [s.allocator.kernel() for s in self.simulations]
+        # An allocator without adaptive parameters may leave out its energy (the adaptive part of V): zero.
+        allocators = [spec if spec.energy is not None else replace(spec, energy=no_energy)
+                      for spec in (s.allocator.kernel() for s in self.simulations)]
         positions = [s.position_reference.kernel() for s in self.simulations]
         attitudes = [s.attitude_reference.kernel() for s in self.simulations]
         sensors = [s.sensors.kernel() for s in self.simulations]
@@ -137,7 +141,13 @@ class BatchFlight:
         # saved (measured); MuJoCo's own threads step the batch.
         rotors = first.vehicle.rotor_count
         self.rotors = rotors
-        self.kernels = step_kernel(stages, rotors)
+        for other in self.simulations[1:]:
+            if other.vehicle.rotor_count != rotors:
+                raise ValueError("vehicles of one batch must have the same number of rotors")
+        # A plug-in written in plain Python (NumPy) makes the whole batch run in the interpreter.
+        self.compiled = all(spec.compiled for specs in (controllers, allocators, positions, attitudes, sensors, faults,
+                                                         disturbances) for spec in specs)
+        self.kernels = step_kernel(stages, rotors, self.compiled)
         self.step_kernel = self.kernels.step_batch
 
         base = LogLayout(0, first.layout.error_fields, rotors)  # the row without the allocator's state
@@ -376,7 +386,7 @@ class BatchFlight:
         bias = self.bias
         qpos, qvel, ctrl, xfrc = self.qpos, self.qvel, self.ctrl, self.xfrc
         step_batch, physics_step = self.step_kernel, self._physics_step(substeps)
-        fast = self.kernels.run_steps if (self.batch is None and codegen.FAST_SINGLE) else None
+        fast = self.kernels.run_steps if (self.batch is None and codegen.FAST_SINGLE and self.compiled) else None
         model_address = simulations[0].model._address if fast else 0
         data_address = self.data._address if fast else 0
         every = report_every if progress is not None else 1 << 62
