@@ -17,8 +17,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from conftest import KeepLog
 
-from hexarotor.scenario import load_scenario, parse_scenario
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario, parse_scenario
 
 FAST_ATTITUDE = """
 name = "fast_attitude"

@@ -7,7 +7,8 @@ Stage signatures (all arrays float64; p = the plug-in's parameter row, s = its s
     allocation:  f(wrench[6], xi[6], dt, p, s, effectiveness[N], measured[12], thrust_out[N], estimate_out[N]) -> None
                  energy(p, s, effectiveness[N]) -> (1/2δ) tr(Θ̃ᵀΛΘ̃) or 0, for the log's full Lyapunov function
     position reference:  f(t, p, out[9]) -> None       (value, rate, acceleration)
-    attitude reference:  f(t, p, out[24]) -> None      (η, η̇, η̈, then R (9), Ω, Ω̇: hexarotor.attitude_references)
+    attitude reference:  f(t, p, out[24]) -> None      (η, η̇, η̈, then R (9), Ω, Ω̇:
+                                                        hexarotor.control.attitude_references)
 
 `effectiveness` is the true Λ: only an allocator that `knows_effectiveness` may read it in `f`; `energy` is the
 testbed's diagnostic and may always. `measured` is the state the controller sees (position m, world velocity m/s,

@@ -49,7 +49,7 @@ def main() -> int:
         signal.signal(signum, _stop_during_startup)
     try:
         try:
-            from hexarotor.cli import main as cli_main
+            from hexarotor.cli.main import main as cli_main
         except BaseException as error:
             if _caused_by_a_stop(error):
                 return _stopped()

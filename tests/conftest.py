@@ -6,9 +6,9 @@ from dataclasses import replace
 
 import pytest
 
-from hexarotor.log import LogChunk, concatenate
-from hexarotor.scenario import Scenario, parse_scenario
-from hexarotor.setup import build_simulation
+from hexarotor.engine.log import LogChunk, concatenate
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import Scenario, parse_scenario
 from hexarotor.vehicle.model import VehicleOverrides
 
 os.environ.setdefault("MUJOCO_GL", "disable")  # headless: no GLFW warning from dm_control

@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexarotor.schema import ScenarioError
-from hexarotor.state import quaternion_from_euler
+from hexarotor.physics.state import quaternion_from_euler
+from hexarotor.scenario.schema import ScenarioError
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.airframe import (
     Airframe,
@@ -256,7 +256,7 @@ def test_model_prints_b_with_its_rank_and_writes_any_airframes_mjcf(tmp_path: Pa
 def test_level_hover_after_a_total_loss_needs_reversible_propellers_on_the_octorotor() -> None:
     """The ring of eight with one-way propellers keeps level hover after a total loss only on the boundary (the
     opposite rotor idle); the same frame with reversible propellers keeps a 0.92 N margin on every other rotor."""
-    from hexarotor.feasibility import level_hover_after_loss
+    from hexarotor.faults.feasibility import level_hover_after_loss
 
     for name, low in (("tilted_octorotor", 0.0), ("reversible_octorotor", 0.92)):
         vehicle = read_vehicle(build_model(VehicleOverrides(), load_airframe(name)))
@@ -275,3 +275,24 @@ def test_rank_counts_what_a_flat_vehicle_lacks() -> None:
     flat = apply_overrides(load_airframe("thesis_hexarotor"), VehicleOverrides(tilt_deg=0.0))
     assert rank(effectiveness_matrix(flat)) == 4
     assert rank(effectiveness_matrix(load_airframe("tilted_octorotor"))) == 6
+
+
+def test_a_fault_on_rotor_eight_of_an_octorotor_is_what_mujoco_delivers() -> None:
+    """The fault table is N wide: rotor 8 at Λ = 0.5 from 0.1 s delivers half its command (the actuator force MuJoCo
+    applies, logged), the others all of theirs; rotor 9 does not exist."""
+    from conftest import KeepLog, scenario_from
+
+    from hexarotor.scenario.build import build_simulation
+
+    text = ('duration = 0.3\n[vehicle]\nairframe = "tilted_octorotor"\nmotor_time_constant = 0.0\n[initial]\n'
+            'position = [0, 0, 1]\n[reference]\ntype = "hover"\nposition = [0, 0, 1]\n[allocation]\ntype = "nominal"\n'
+            '[[faults]]\nrotors = [8]\neffectiveness = 0.5\nstart = 0.1\n')
+    keep = KeepLog()
+    assert build_simulation(scenario_from(text)).run([keep]).status == "completed"
+    log = keep.log
+    late = log.time > 0.15
+    np.testing.assert_allclose(log.effectiveness[late], [[1.0] * 7 + [0.5]] * int(late.sum()))
+    np.testing.assert_allclose(log.thrust_delivered[late, 7], 0.5 * log.thrust_command[late, 7], rtol=1e-9)
+    np.testing.assert_allclose(log.thrust_delivered[late, :7], log.thrust_command[late, :7], rtol=1e-9)
+    with pytest.raises(ScenarioError, match=r"rotors\[0\]: must be a rotor number 1 to 8 \(the vehicle has 8"):
+        scenario_from(text.replace("rotors = [8]", "rotors = [9]"))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import IDEAL
 
-from hexarotor.state import quaternion_from_euler
+from hexarotor.physics.state import quaternion_from_euler
 from hexarotor.vehicle import GRAVITY, allocation_matrix_formula, read_vehicle
 from hexarotor.vehicle.model import MODELS_DIR, VehicleOverrides, build_model
 

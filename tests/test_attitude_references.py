@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from conftest import scenario_from
 
-from hexarotor.attitude_references import (
+from hexarotor.control.attitude_references import (
     AxisRotation,
     EulerAttitude,
     rotation_from_euler_angles,
     rotation_from_quaternion,
 )
-from hexarotor.references import Sinusoid
-from hexarotor.scenario import ScenarioError
+from hexarotor.control.references import Sinusoid
+from hexarotor.scenario.parse import ScenarioError
 
 H = 1e-5
 
@@ -83,7 +83,7 @@ def test_the_axis_rotation_turns_by_its_angle_at_its_mean_rate_and_holds() -> No
 
 def test_a_quaternion_is_normalised_and_matches_the_euler_rotation() -> None:
     eta = (0.3, -0.4, 1.1)
-    from hexarotor.state import quaternion_from_euler
+    from hexarotor.physics.state import quaternion_from_euler
 
     q = quaternion_from_euler(np.array(eta))
     np.testing.assert_allclose(rotation_from_quaternion(tuple(3 * q)), rotation_from_euler_angles(eta), atol=1e-15)

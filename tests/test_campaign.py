@@ -15,7 +15,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from hexarotor.campaign import (
+from hexarotor.campaign.load import load_campaign, parse_campaign
+from hexarotor.campaign.report import table as report_table
+from hexarotor.campaign.runs import run, scenario_text
+from hexarotor.campaign.shards import (
     Executor,
     InProcess,
     LocalProcesses,
@@ -24,12 +27,9 @@ from hexarotor.campaign import (
     read_manifest,
     read_rows,
 )
-from hexarotor.campaign_file import load_campaign, parse_campaign
-from hexarotor.campaign_report import table as report_table
-from hexarotor.campaign_runs import run, scenario_text
-from hexarotor.campaign_statistics import statistics
-from hexarotor.cli import main
-from hexarotor.schema import ScenarioError
+from hexarotor.campaign.statistics import statistics
+from hexarotor.cli.main import main
+from hexarotor.scenario.schema import ScenarioError
 
 # A small, fast campaign: 1 s hovers at a set point the vehicle starts at, a rotor failing at 0.3 s.
 BASE = """
@@ -134,8 +134,8 @@ def test_a_campaign_sweeping_the_controller_replays_run_for_run(tmp_path: Path) 
 
 
 def test_a_flight_gives_the_model_back_as_it_was() -> None:
-    from hexarotor.scenario import load_scenario
-    from hexarotor.setup import build_model_for, build_simulation
+    from hexarotor.scenario.build import build_model_for, build_simulation
+    from hexarotor.scenario.parse import load_scenario
 
     scenario = load_scenario("stuck_rotor").with_duration(13.0)  # a stuck rotor: gains and biases both change
     model = build_model_for(scenario)
@@ -157,7 +157,7 @@ def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> 
 def test_a_local_dask_cluster_gives_the_local_results(tmp_path: Path) -> None:
     from distributed import LocalCluster
 
-    from hexarotor.campaign import DaskCluster
+    from hexarotor.campaign.shards import DaskCluster
 
     path = write(tmp_path)
     reference = fly(path, tmp_path / "local")
@@ -384,7 +384,7 @@ def test_every_fault_key_has_a_working_default(tmp_path: Path) -> None:  # the d
 def test_record_worst_writes_the_worst_flights_with_their_scenarios(tmp_path: Path) -> None:
     import rerun as rr
 
-    from hexarotor.campaign_cli import record_worst_flights
+    from hexarotor.cli.campaign import record_worst_flights
 
     path = write(tmp_path)
     rows = fly(path, tmp_path / "out")
@@ -401,7 +401,7 @@ def test_record_worst_writes_the_worst_flights_with_their_scenarios(tmp_path: Pa
 
 def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path: Path,
                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    import hexarotor.campaign as campaign_module
+    import hexarotor.campaign.shards as campaign_module
 
     path = write(tmp_path)
     real = campaign_module._flight_rows
@@ -504,7 +504,7 @@ def test_hostile_cases_found_by_a_second_reading(tmp_path: Path, capsys: pytest.
 def test_plots_of_a_campaign_whose_flights_all_diverged_warn_of_nothing(tmp_path: Path) -> None:
     import warnings
 
-    from hexarotor.campaign_report import plots
+    from hexarotor.campaign.report import plots
 
     rows = {"status": ["diverged"] * 4, "allocation": ["nominal", "adaptive"] * 2,
             "weakest_effectiveness": [0.0, 0.0, 0.2, 0.2], "post_fault_position_rms_m": [None] * 4,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hexarotor.cli import main
+from hexarotor.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 SUMMARY_KEYS = {"scenario", "allocation", "duration_s", "steps", "wall_time_s", "diverged", "events", "metrics"}
@@ -116,8 +116,8 @@ def test_every_shipped_scenario_flies_with_the_other_controllers() -> None:
     """Each shipped scenario for 0.3 s with the geometric and the impedance controller (backstepping flies them
     elsewhere), batched by vehicle: they log the same error columns, so one kernel to compile per vehicle."""
     from hexarotor.engine import BatchFlight
-    from hexarotor.scenario import load_scenario, shipped_scenarios
-    from hexarotor.setup import build_model_for, build_simulation
+    from hexarotor.scenario.build import build_model_for, build_simulation
+    from hexarotor.scenario.parse import load_scenario, shipped_scenarios
 
     groups: dict[tuple, list] = {}
     for name in shipped_scenarios():
@@ -197,10 +197,10 @@ def test_summary_keeps_the_first_events_of_each_kind_and_counts_the_rest(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from conftest import KeepLog
 
-    from hexarotor import events
-    from hexarotor.scenario import load_scenario
-    from hexarotor.setup import build_simulation
-    from hexarotor.summary import run_summary
+    from hexarotor.engine import events
+    from hexarotor.io.summary import run_summary
+    from hexarotor.scenario.build import build_simulation
+    from hexarotor.scenario.parse import load_scenario
 
     monkeypatch.setattr(events, "MAX_PER_KIND", 3)
     # Long arms make the allocation saturate on and off all the time.

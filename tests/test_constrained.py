@@ -9,8 +9,8 @@ from scipy.optimize import lsq_linear
 
 from hexarotor.controllers.allocation.bounded_least_squares import solve
 from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, ConstrainedOracleAllocator
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.model import build_model
 

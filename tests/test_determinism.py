@@ -3,9 +3,9 @@
 import numpy as np
 from conftest import KeepLog
 
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_simulation
-from hexarotor.summary import run_summary
+from hexarotor.io.summary import run_summary
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 
 
 def fly(scenario):
@@ -26,7 +26,7 @@ def test_two_runs_give_identical_metrics_and_logs() -> None:
 def test_sensor_noise_follows_the_seed() -> None:
     from dataclasses import replace
 
-    from hexarotor.sensors import GaussianSensors
+    from hexarotor.physics.sensors import GaussianSensors
 
     base = load_scenario("hover").with_duration(2.0)
     noisy = replace(base, sensors=GaussianSensors((0.01,) * 3 + (0.02,) * 3 + (0.001,) * 6))

@@ -9,10 +9,10 @@ import pytest
 from conftest import KeepLog, scenario_from
 
 from hexarotor.engine import BatchFlight
-from hexarotor.faults import Fault, FaultSchedule
-from hexarotor.scenario import load_scenario
-from hexarotor.sensors import GaussianSensors
-from hexarotor.setup import build_simulation
+from hexarotor.faults.schedule import Fault, FaultSchedule
+from hexarotor.physics.sensors import GaussianSensors
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 
 BASE = load_scenario("circle_fault").with_duration(1.5)
 ALLOCATIONS = ("nominal", "adaptive", "oracle")

@@ -9,12 +9,12 @@ import pytest
 from conftest import KeepLog
 from dm_env import test_utils
 
-from hexarotor import env as hexarotor_env
 from hexarotor.controllers.kinematics import rotation_from_euler
-from hexarotor.scenario import load_scenario
-from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_simulation
-from hexarotor.state import quaternion_from_euler
+from hexarotor.envs import task as hexarotor_env
+from hexarotor.physics.state import quaternion_from_euler
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
+from hexarotor.scenario.schema import ScenarioError
 
 
 class ThrustEnvironmentTest(test_utils.EnvironmentTestMixin, unittest.TestCase):

@@ -18,7 +18,7 @@ import pytest
 
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.controllers.kinematics import rotation_from_euler
-from hexarotor.state import quaternion_from_euler, sense
+from hexarotor.physics.state import quaternion_from_euler, sense
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.model import VehicleOverrides, build_model
 

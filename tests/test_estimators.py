@@ -13,7 +13,7 @@ from hexarotor.controllers.allocation.wrench_observer import (
     observer_parameters,
     observer_state_size,
 )
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
 
 NOISE = """
 [sensors]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
 
-from hexarotor.faults import Fault, FaultSchedule
-from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_simulation
+from hexarotor.faults.schedule import Fault, FaultSchedule
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.schema import ScenarioError
 
 
 def test_the_table_gives_the_known_answers() -> None:

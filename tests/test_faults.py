@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
 
-from hexarotor.faults import Fault, FaultSchedule
-from hexarotor.setup import build_simulation
+from hexarotor.faults.schedule import Fault, FaultSchedule
+from hexarotor.scenario.build import build_simulation
 
 SCENARIO = """
 duration = 3.0

@@ -5,7 +5,7 @@ u = B⁻¹W that the square B of a hexarotor admits."""
 import numpy as np
 import pytest
 
-from hexarotor.feasibility import rotor_loss_hover, thrust_margin
+from hexarotor.faults.feasibility import rotor_loss_hover, thrust_margin
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.model import VehicleOverrides, build_model
 

@@ -14,7 +14,7 @@ from conftest import fly, scenario_from
 from numba import njit
 from test_lyapunov import FlippedAdaptive
 
-from hexarotor.attitude_references import rotation_from_euler_angles, rotation_from_quaternion
+from hexarotor.control.attitude_references import rotation_from_euler_angles, rotation_from_quaternion
 from hexarotor.controllers.backstepping import BacksteppingGains
 from hexarotor.controllers.geometric import GeometricController, geometric_kernel
 from hexarotor.controllers.kernel import KernelSpec

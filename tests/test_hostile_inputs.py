@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hexarotor.cli import main
+from hexarotor.cli.main import main
 
 HOVER = 'duration = 0.05\n[reference]\ntype = "hover"\n'
 HUGE = "1" + "0" * 400  # TOML integers are unbounded
@@ -144,8 +144,8 @@ def test_mujoco_warnings_become_events_not_stderr(capfd: pytest.CaptureFixture,
     import mujoco
 
     from hexarotor.engine import codegen as engine
-    from hexarotor.scenario import load_scenario
-    from hexarotor.setup import build_simulation
+    from hexarotor.scenario.build import build_simulation
+    from hexarotor.scenario.parse import load_scenario
 
     real_step = mujoco.mj_step  # a batch of one steps an MjData with mj_step (from Python, here)
 

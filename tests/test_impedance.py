@@ -9,11 +9,11 @@ import pytest
 from conftest import KeepLog, scenario_from
 from numba import njit
 
-from hexarotor.attitude_references import rotation_from_euler_angles, rotation_from_quaternion
+from hexarotor.control.attitude_references import rotation_from_euler_angles, rotation_from_quaternion
 from hexarotor.controllers.impedance import ImpedanceController, ImpedanceGains, impedance_kernel
 from hexarotor.controllers.kernel import KernelSpec
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.model import build_model
 

@@ -14,7 +14,7 @@ from hexarotor.controllers.kinematics import (
     rotation_from_euler,
     wrap_angle,
 )
-from hexarotor.state import euler_from_quaternion, quaternion_from_euler
+from hexarotor.physics.state import euler_from_quaternion, quaternion_from_euler
 
 RNG = np.random.default_rng(7)
 ANGLES = [

@@ -10,10 +10,10 @@ import pytest
 from conftest import KeepLog, scenario_from
 from test_recording import Recorded, assert_closed
 
-from hexarotor.actuation import apply_thrust
-from hexarotor.log import LogChunk
-from hexarotor.recording import POSE_RATE, Recording
-from hexarotor.setup import build_simulation
+from hexarotor.engine.log import LogChunk
+from hexarotor.io.recording import POSE_RATE, Recording
+from hexarotor.physics.actuation import apply_thrust
+from hexarotor.scenario.build import build_simulation
 from hexarotor.vehicle.model import VEHICLE_BODY
 
 GAIN = 0.5

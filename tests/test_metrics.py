@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hexarotor.controllers.kinematics import rotation_entries
-from hexarotor.log import LogChunk, LogLayout
-from hexarotor.metrics import MetricsAccumulator
+from hexarotor.engine.log import LogChunk, LogLayout
+from hexarotor.engine.metrics import MetricsAccumulator
 
 RATE = 10.0  # Hz: 200 rows = 20 s
 ROWS = 200
@@ -135,7 +135,7 @@ def test_short_run_final_window_is_the_whole_run() -> None:
 
 @pytest.mark.parametrize("chunk_rows", [ROWS, 33])
 def test_recovery_time_is_from_the_fault_until_the_error_stays_below_the_threshold(chunk_rows: int) -> None:
-    from hexarotor.metrics import RECOVERY_THRESHOLD
+    from hexarotor.engine.metrics import RECOVERY_THRESHOLD
 
     log = known_log()  # |e| = 5 m before the fault at 8 s, 0.3 m after it
     t = log.time

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
 
-from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.schema import ScenarioError
 from hexarotor.vehicle import allocation_matrix_formula, read_vehicle
 from hexarotor.vehicle.airframe import load_airframe
 from hexarotor.vehicle.model import VehicleOverrides, build_model

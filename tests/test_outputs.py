@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexarotor import cli, outputs
-from hexarotor.json_text import json_text
-from hexarotor.outputs import safe_folder_name, write_json
+from hexarotor.cli import main as cli
+from hexarotor.io import outputs
+from hexarotor.io.json_text import json_text
+from hexarotor.io.outputs import safe_folder_name, write_json
 
 
 def fails_before_flight(capsys: pytest.CaptureFixture, *args: str) -> str:

@@ -8,16 +8,16 @@ import pytest
 from conftest import KeepLog, scenario_from
 from numba import njit
 
-from hexarotor import plugins as registry
 from hexarotor.controllers.allocation import NominalAllocator, OracleAllocator
 from hexarotor.controllers.allocation.base import no_energy
 from hexarotor.controllers.allocation.nominal import nominal_kernel
 from hexarotor.controllers.kernel import KernelSpec
-from hexarotor.plugins import Plugin, options_fields, plugins, register
-from hexarotor.scenario import parse_scenario
-from hexarotor.schema import Field, ScenarioError
-from hexarotor.schema_doc import stage_markdown
-from hexarotor.setup import build_simulation
+from hexarotor.plugins import registry
+from hexarotor.plugins.registry import Plugin, options_fields, plugins, register
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import parse_scenario
+from hexarotor.scenario.schema import Field, ScenarioError
+from hexarotor.scenario.schema_doc import stage_markdown
 
 HOVER = """
 duration = 0.2

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hexarotor import scenario as schema
+from hexarotor.scenario import parse as schema
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -30,11 +30,11 @@ def test_every_scenario_key_is_documented() -> None:
 
 
 def test_the_plugin_tables_are_generated_from_the_registry() -> None:
-    from hexarotor.plugins import STAGES, plugins
-    from hexarotor.schema_doc import replaced
+    from hexarotor.plugins.registry import STAGES, plugins
+    from hexarotor.scenario.schema_doc import replaced
 
     documented = (ROOT / "scenarios" / "README.md").read_text()
-    assert replaced(documented) == documented, "run: python -m hexarotor.schema_doc --write"
+    assert replaced(documented) == documented, "run: python -m hexarotor.scenario.schema_doc --write"
     for stage in STAGES:
         for name, registered in plugins(stage).items():
             assert f'`"{name}"`' in documented
@@ -56,7 +56,7 @@ def test_ruff_is_clean() -> None:
 
 
 def test_the_command_line_imports_rerun_only_to_record(tmp_path: Path) -> None:
-    probe = ("import sys; from hexarotor.cli import main; "
+    probe = ("import sys; from hexarotor.cli.main import main; "
              "code = main(['run', 'hover', '--duration', '0.05', '--no-record', '--summary', 's.json']); "
              "print(code, 'rerun' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, timeout=300)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from conftest import KeepLog, scenario_from
 
-from hexarotor import plugins as registry
 from hexarotor.controllers.numpy_examples import PdNumpyController, PinvNumpyAllocator
 from hexarotor.engine import BatchFlight
-from hexarotor.plugins import Plugin, plugins, register
-from hexarotor.schema import Field
-from hexarotor.setup import build_simulation
+from hexarotor.plugins import registry
+from hexarotor.plugins.registry import Plugin, plugins, register
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.schema import Field
 
 HOVER = """
 duration = {duration}
@@ -84,7 +84,7 @@ RNG = np.random.default_rng(3)
 
 def shipped_specs():
     """Every shipped controller's and allocator's kernel, built for the thesis hexarotor and the octorotor."""
-    from hexarotor.plugins import BuildContext, options_for, plugin
+    from hexarotor.plugins.registry import BuildContext, options_for, plugin
     from hexarotor.vehicle import read_vehicle
     from hexarotor.vehicle.airframe import load_airframe
     from hexarotor.vehicle.model import VehicleOverrides, build_model

@@ -13,11 +13,11 @@ import pytest
 import rerun as rr
 from conftest import KeepLog
 
-from hexarotor import cli
-from hexarotor.recording import PLOTS, POSE_RATE, Recording
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_simulation
-from hexarotor.summary import run_summary
+from hexarotor.cli import main as cli
+from hexarotor.io.recording import PLOTS, POSE_RATE, Recording
+from hexarotor.io.summary import run_summary
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 
 RERUN = Path(sys.executable).with_name("rerun")
 
@@ -228,8 +228,8 @@ def test_an_unreachable_viewer_is_one_line_before_the_flight(tmp_path: Path) -> 
 
 def test_a_viewer_lost_during_the_flight_costs_nothing_but_the_stream(tmp_path: Path,
                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    from hexarotor import outputs, recording
     from hexarotor.errors import RecordingError
+    from hexarotor.io import outputs, recording
 
     def lost(self) -> None:
         self.stream.disconnect()

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 
 TABLE = json.loads((Path(__file__).parent / "data" / "reference_metrics.json").read_text())["runs"]
 

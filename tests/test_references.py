@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from hexarotor.references import Sinusoid, Steps, circle, hover
+from hexarotor.control.references import Sinusoid, Steps, circle, hover
 
 REFERENCES = {
     "hover": hover((1.0, -2.0, 3.0)),

@@ -13,9 +13,9 @@ from hexarotor.controllers.allocation.robust import (
     RobustAdaptiveAllocator,
     RobustModifications,
 )
-from hexarotor.scenario import load_scenario
-from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
+from hexarotor.scenario.schema import ScenarioError
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.model import build_model
 

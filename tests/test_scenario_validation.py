@@ -2,8 +2,8 @@
 
 import pytest
 
-from hexarotor.scenario import load_scenario, parse_scenario, shipped_scenarios
-from hexarotor.schema import ScenarioError
+from hexarotor.scenario.parse import load_scenario, parse_scenario, shipped_scenarios
+from hexarotor.scenario.schema import ScenarioError
 
 GOOD = """
 name = "ok"

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hexarotor.controllers.kinematics import rotation_from_euler
-from hexarotor.sensors import GaussianSensors, gaussian_kernel
-from hexarotor.state import sense
+from hexarotor.physics.sensors import GaussianSensors, gaussian_kernel
+from hexarotor.physics.state import sense
 from hexarotor.vehicle.model import VEHICLE_BODY, build_model
 
 RNG = np.random.default_rng(5)

@@ -7,8 +7,8 @@ import pytest
 from conftest import KeepLog, scenario_from
 
 from hexarotor.engine import BatchFlight
-from hexarotor.sensors import RealisticSensors, realistic_kernel
-from hexarotor.setup import build_simulation
+from hexarotor.physics.sensors import RealisticSensors, realistic_kernel
+from hexarotor.scenario.build import build_simulation
 
 
 def test_delay_hold_and_bias_on_a_known_sequence() -> None:

@@ -84,9 +84,9 @@ def test_a_second_stop_right_after_the_first_is_written_adds_no_event() -> None:
     second arrives (as KeyboardInterrupt) while that event is being delivered."""
     from conftest import KeepLog
 
-    from hexarotor.scenario import load_scenario
-    from hexarotor.setup import build_simulation
-    from hexarotor.stopping import STOP
+    from hexarotor.engine.stopping import STOP
+    from hexarotor.scenario.build import build_simulation
+    from hexarotor.scenario.parse import load_scenario
 
     class SecondCtrlC(KeepLog):
         def event(self, event) -> None:

@@ -10,12 +10,12 @@ from types import SimpleNamespace
 
 import pytest
 
-from hexarotor import cli
-from hexarotor.cli import main
-from hexarotor.scenario import load_scenario, parse_scenario
-from hexarotor.setup import build_simulation
-from hexarotor.stopping import STOP
-from hexarotor.survival import MAX_SEED, START_STEP, Survival, check_variation, tally, variant
+from hexarotor.campaign.survival import MAX_SEED, START_STEP, Survival, check_variation, tally, variant
+from hexarotor.cli import main as cli
+from hexarotor.cli.main import main
+from hexarotor.engine.stopping import STOP
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario, parse_scenario
 
 # Rotor 1 at Λ = 0.5 from 0.5 s at hover: the nominal allocation drifts 0.21 m, the oracle 5.5 mm (measured), so with
 # a divergence limit of 5 cm the nominal allocation diverges on every variant and the oracle on none.

@@ -9,8 +9,8 @@ import math
 
 import pytest
 
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_simulation
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import load_scenario
 
 ALLOCATIONS = ("nominal", "adaptive", "oracle")
 

@@ -10,7 +10,7 @@ from conftest import scenario_from
 from numba import njit
 from test_engine import fly, same
 
-from hexarotor.disturbances import FILTERS, Wind, wind_kernel, wind_velocity
+from hexarotor.physics.disturbances import FILTERS, Wind, wind_kernel, wind_velocity
 
 
 def wind(velocity=(0.0, 0.0, 0.0), std=(0.0, 0.0, 0.0), length=(23.0, 23.0, 3.05), drag=(0.06, 0.12, 0.1),

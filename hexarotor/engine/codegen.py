@@ -14,7 +14,7 @@ from pathlib import Path
 
 import mujoco
 
-from hexarotor.state import SINGULARITY_COS_THETA
+from hexarotor.physics.state import SINGULARITY_COS_THETA
 
 # Event codes written by the kernel: (vehicle, step, code, rotor, value).
 EV_DIVERGED_ERROR, EV_DIVERGED_STATE, EV_SINGULAR, EV_SINGULAR_END = 0, 1, 2, 3
@@ -31,7 +31,7 @@ import math
 import numpy as np
 {numba_import}
 
-from hexarotor.actuation import apply_thrust as _apply_thrust
+from hexarotor.physics.actuation import apply_thrust as _apply_thrust
 from hexarotor.controllers.kinematics import rotation_from_euler as _rotation_from_euler
 from hexarotor.engine.layout import (
     ACTIVE, ACTIVE_BASE, ALLOCATION_BLOCK, ALLOCATION_KIND, ATTITUDE_BLOCK, ATTITUDE_KIND, CONTROLLER_BLOCK,
@@ -41,7 +41,7 @@ from hexarotor.engine.layout import (
     L_WRENCH, L_WRENCH_DESIRED, MASK, OFFSETS, PENDING, POSITION_BLOCK, POSITION_KIND, S_ENERGY, S_MEASURED,
     S_OFFSETS, S_ROTATION, S_V0, S_XI, SENSOR_BLOCK, SENSOR_KIND, SINGULAR, STATE_BLOCK, STEPS_DONE, STEPS_TOTAL,
 )
-from hexarotor.state import sense as _sense
+from hexarotor.physics.state import sense as _sense
 
 
 {inlined}

@@ -14,9 +14,8 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+import hexarotor.engine.codegen as codegen
 from hexarotor.controllers.allocation.base import no_energy
-from hexarotor.disturbances import NoDisturbance
-from hexarotor.engine import codegen
 from hexarotor.engine.codegen import (
     EV_DIVERGED_ERROR,
     EV_DIVERGED_STATE,
@@ -27,6 +26,7 @@ from hexarotor.engine.codegen import (
     EV_SINGULAR_END,
     step_kernel,
 )
+from hexarotor.engine.events import Event, EventRecord
 from hexarotor.engine.layout import (
     ACTIVE,
     ACTIVE_BASE,
@@ -61,12 +61,13 @@ from hexarotor.engine.layout import (
     event_capacity,
     int_width,
 )
-from hexarotor.events import Event, EventRecord
-from hexarotor.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
-from hexarotor.metrics import MetricsAccumulator, accumulate_batch, final_window, metric_columns, sums_size
-from hexarotor.sensors import STATE_SIZE
-from hexarotor.state import SINGULARITY_COS_THETA, write_initial_state
-from hexarotor.stopping import STOP
+from hexarotor.engine.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
+from hexarotor.engine.metrics import MetricsAccumulator, accumulate_batch, final_window, metric_columns, sums_size
+from hexarotor.engine.result import RunResult
+from hexarotor.engine.stopping import STOP
+from hexarotor.physics.disturbances import NoDisturbance
+from hexarotor.physics.sensors import STATE_SIZE
+from hexarotor.physics.state import SINGULARITY_COS_THETA, write_initial_state
 from hexarotor.vehicle.builder import VEHICLE_BODY
 
 #: Steps a batch of one flies inside numba before Python looks for stop signals (≈3 ms).
@@ -104,9 +105,10 @@ class _DataView:
 
 
 class BatchFlight:
-    """Vehicles (each a `hexarotor.simulation.Simulation`: model, plug-ins, faults, initial state, settings) flown
-    in lockstep. All share one model structure and physics (faults differ through per-vehicle actuator gains), the
-    control period and the log's chunk size; each has its own duration, seed, plug-ins and parameters."""
+    """Vehicles (each a `hexarotor.engine.simulation.Simulation`: model, plug-ins, faults, initial state, settings)
+    flown in lockstep. All share one model structure and physics (faults differ through per-vehicle actuator
+    gains), the rotor count, the control period and the log's chunk size; each has its own duration, seed,
+    plug-ins and parameters."""
 
     def __init__(self, simulations: Sequence, threads: int = 1) -> None:
         if not simulations:
@@ -305,8 +307,6 @@ class BatchFlight:
             model.actuator_biasprm[:] = biases
 
     def _fly(self, sinks: Sequence[Sequence], progress: Callable[[float], None] | None) -> list:
-        from hexarotor.simulation import RunResult  # the result type lives beside the vehicle's description
-
         simulations = self.simulations
         n = len(simulations)
         sinks = list(sinks) or [()] * n

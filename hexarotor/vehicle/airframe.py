@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexarotor.schema import Field, ScenarioError, Validator, read_toml
+from hexarotor.scenario.schema import Field, ScenarioError, Validator, read_toml
 
 #: The shipped airframes (the repository's models/airframes/, installed as package data).
 AIRFRAMES_DIR = Path(str(files("hexarotor.models"))) / "airframes"

@@ -2,7 +2,7 @@
 with named accessors, a `Task` that samples the initial state and a fault at every episode, and `load` that builds
 the `dm_control.rl.control.Environment` from a scenario file (docs/env.md).
 
-    env = hexarotor.env.load("circle_fault", action="correction", seed=0, faults="allocators")
+    env = hexarotor.envs.task.load("circle_fault", action="correction", seed=0, faults="allocators")
     timestep = env.reset()
     timestep = env.step(np.zeros(6))
 
@@ -25,18 +25,19 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from hexarotor.actuation import apply_thrust
-from hexarotor.campaign_file import FaultDistribution, load_campaign
-from hexarotor.campaign_runs import sample_fault
+from hexarotor.campaign.file import FaultDistribution
+from hexarotor.campaign.load import load_campaign
+from hexarotor.campaign.runs import sample_fault
 from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.controllers.state_layout import REFERENCE_SIZE, STATE_SIZE
-from hexarotor.disturbances import NoDisturbance
-from hexarotor.faults import FaultSchedule
-from hexarotor.scenario import Scenario, load_scenario, parse_scenario
-from hexarotor.schema import ScenarioError, read_toml
-from hexarotor.setup import build_simulation
-from hexarotor.state import euler_from_quaternion, sense, write_initial_state
-from hexarotor.toml_text import dumps
+from hexarotor.faults.schedule import FaultSchedule
+from hexarotor.io.toml_text import dumps
+from hexarotor.physics.actuation import apply_thrust
+from hexarotor.physics.disturbances import NoDisturbance
+from hexarotor.physics.state import euler_from_quaternion, sense, write_initial_state
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.parse import Scenario, load_scenario, parse_scenario
+from hexarotor.scenario.schema import ScenarioError, read_toml
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.model import VEHICLE_BODY
 
@@ -335,7 +336,7 @@ def load(scenario: str | Scenario, action: str = "thrust", seed: int | None = No
         if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating, np.integer)):
             raise ScenarioError(f"duration: must be a number of seconds, got {duration!r}")
         scenario = scenario.with_duration(float(duration))
-    if overrides:  # other fields are taken as given: a Scenario's own types (see hexarotor.scenario.Scenario)
+    if overrides:  # other fields are taken as given: a Scenario's own types (see hexarotor.scenario.parse.Scenario)
         scenario = replace(scenario, **overrides)
     if action not in ACTIONS:
         raise ScenarioError(f"action: must be one of {', '.join(ACTIONS)}, got {action!r}")

@@ -3,9 +3,9 @@
     out[0:9]   ZYX Euler angles η_d, η̇_d, η̈_d (rad, rad/s, rad/s²), for controllers on Euler angles;
     out[9:18]  R_d, body to world, row-major;  out[18:21] Ω_d;  out[21:24] Ω̇_d (body frame, rad/s, rad/s²).
 
-`EulerAttitude` wraps a 9-number Euler reference (`hexarotor.references`) and derives the rotation form, which is
-defined for every η. `AxisRotation` (and `constant_rotation`) are given as rotations, which Euler angles cannot always
-follow (a flip passes θ = ±90°); their Euler form is derived and is singular there.
+`EulerAttitude` wraps a 9-number Euler reference (`hexarotor.control.references`) and derives the rotation form,
+which is defined for every η. `AxisRotation` (and `constant_rotation`) are given as rotations, which Euler angles
+cannot always follow (a flip passes θ = ±90°); their Euler form is derived and is singular there.
 """
 
 import math
@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from hexarotor.control.references import Sinusoid, sinusoid_kernel
 from hexarotor.controllers.kernel import KernelSpec
 from hexarotor.controllers.kinematics import euler_form_of_rotation, rotation_entries, rotation_form_of_euler
-from hexarotor.references import Sinusoid, sinusoid_kernel
 
 #: Numbers an attitude reference writes per instant.
 ATTITUDE_REFERENCE_SIZE = 24

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.plugins import plugins
-from hexarotor.scenario import parse_scenario, resolve
-from hexarotor.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator, read_toml
+from hexarotor.plugins.registry import plugins
+from hexarotor.scenario.parse import parse_scenario, resolve
+from hexarotor.scenario.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator, read_toml
 from hexarotor.vehicle.airframe import MAX_ROTORS, load_airframe, resolve_airframe, shipped_airframes
 
 #: Allocations flown when a campaign names none.
@@ -260,11 +260,11 @@ def _scenario_value_problem(value: Any) -> str | None:
     return None
 
 
-def parse_campaign(text: str, where: str, default_name: str = "campaign", folder: Path | None = None,
-                   vehicle: str | None = None) -> Campaign:
+def read_campaign(text: str, where: str, default_name: str = "campaign", folder: Path | None = None,
+                  vehicle: str | None = None) -> Campaign:
     """Validate campaign TOML `text` (`where` names it in messages; `folder` resolves a relative base path and
-    swept airframe files; `vehicle`, a shipped airframe or an absolute path, replaces the base's airframe)."""
-    from hexarotor.campaign_runs import check_runs  # the runs themselves are checked by parsing their scenarios
+    swept airframe files; `vehicle`, a shipped airframe or an absolute path, replaces the base's airframe). The
+    schema only: hexarotor.campaign.load also checks the runs themselves."""
 
     check = Validator(where)
     text = text.removeprefix("\ufeff")
@@ -303,7 +303,6 @@ def parse_campaign(text: str, where: str, default_name: str = "campaign", folder
         duration=v["duration"], shard_size=v["shard_size"], faults=faults, sweep=sweep, vehicle=vehicle,
         folder=folder,
     )
-    check_runs(campaign, where)
     return campaign
 
 
@@ -341,12 +340,13 @@ def _base_path(base: str, folder: Path | None) -> Path:
     return resolve(base)
 
 
-def load_campaign(name_or_path: str, vehicle: str | None = None) -> Campaign:
-    """Read and validate a campaign file (a path, or the name of a shipped one in scenarios/campaigns/); `vehicle`
-    (a shipped airframe or a file relative to the working folder) replaces its base scenario's airframe."""
+def read_campaign_file(name_or_path: str, vehicle: str | None = None) -> Campaign:
+    """Read a campaign file (a path, or the name of a shipped one in scenarios/campaigns/) against the schema;
+    `vehicle` (a shipped airframe or a file relative to the working folder) replaces its base scenario's
+    airframe."""
     from dataclasses import replace
 
-    from hexarotor.scenario import SCENARIOS_DIR
+    from hexarotor.scenario.parse import SCENARIOS_DIR
 
     path = Path(name_or_path)
     shipped = SCENARIOS_DIR / "campaigns" / f"{name_or_path}.toml"
@@ -365,4 +365,4 @@ def load_campaign(name_or_path: str, vehicle: str | None = None) -> Campaign:
             vehicle = str(resolve_airframe(vehicle, Path.cwd()).resolve())
         except ScenarioError as error:
             raise ScenarioError(f"--vehicle: {error}") from None
-    return replace(parse_campaign(text, str(path), path.stem, path.parent, vehicle), path=path)
+    return replace(read_campaign(text, str(path), path.stem, path.parent, vehicle), path=path)

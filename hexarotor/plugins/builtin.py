@@ -10,12 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.attitude_references import (
+from hexarotor.control.attitude_references import (
     AxisRotation,
     EulerAttitude,
     rotation_from_euler_angles,
     rotation_from_quaternion,
 )
+from hexarotor.control.references import Sinusoid, Steps, circle, hover
 from hexarotor.controllers.allocation import AdaptiveAllocator, NominalAllocator, OracleAllocator
 from hexarotor.controllers.allocation.constrained import ConstrainedAllocator, ConstrainedOracleAllocator
 from hexarotor.controllers.allocation.diagonal import DiagonalAdaptiveAllocator
@@ -25,12 +26,11 @@ from hexarotor.controllers.allocation.robust import FALLBACK_ACTIONS, RobustAdap
 from hexarotor.controllers.backstepping import BacksteppingController, BacksteppingGains
 from hexarotor.controllers.geometric import GeometricController
 from hexarotor.controllers.impedance import ImpedanceController, ImpedanceGains
-from hexarotor.disturbances import ConstantWrench, NoDisturbance, Wind
-from hexarotor.faults import Fault
-from hexarotor.plugins import BuildContext, OptionError, Plugin, register
-from hexarotor.references import Sinusoid, Steps, circle, hover
-from hexarotor.schema import MAX_DURATION, Field
-from hexarotor.sensors import GaussianSensors, RealisticSensors
+from hexarotor.faults.schedule import Fault
+from hexarotor.physics.disturbances import ConstantWrench, NoDisturbance, Wind
+from hexarotor.physics.sensors import GaussianSensors, RealisticSensors
+from hexarotor.plugins.registry import BuildContext, OptionError, Plugin, register
+from hexarotor.scenario.schema import MAX_DURATION, Field
 
 
 def _radians(values: tuple[float, ...]) -> tuple[float, ...]:

@@ -19,8 +19,8 @@ from pathlib import Path
 import mujoco
 
 from hexarotor.errors import UsageError
-from hexarotor.scenario import load_scenario
-from hexarotor.setup import build_model_for, build_simulation
+from hexarotor.scenario.build import build_model_for, build_simulation
+from hexarotor.scenario.parse import load_scenario
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ def _raw_step_us(scenario, steps: int) -> float:
 
 def _recorded_run(scenario, folder: Path) -> tuple[float, float, int]:
     """Wall time (s, run plus closing the file), file size (bytes) and physics steps of one recorded run."""
-    from hexarotor.recording import Recording
+    from hexarotor.io.recording import Recording
 
     path = folder / f"bench-{time.perf_counter_ns()}.rrd"
     simulation = build_simulation(scenario)  # the model build (≈40 ms) is not part of any per-step figure

@@ -11,16 +11,17 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from hexarotor.control.references import Reference
 from hexarotor.controllers.allocation.base import Allocator
 from hexarotor.controllers.controller import Controller
-from hexarotor.disturbances import Disturbance, NoDisturbance
-from hexarotor.events import Event
-from hexarotor.faults import FaultSchedule
-from hexarotor.log import DEFAULT_ERROR_FIELDS, LogChunk, LogLayout
-from hexarotor.metrics import Metrics
-from hexarotor.references import Reference
-from hexarotor.sensors import GaussianSensors, SensorModel
-from hexarotor.state import euler_from_quaternion
+from hexarotor.engine.events import Event
+from hexarotor.engine.flight import BatchFlight
+from hexarotor.engine.log import DEFAULT_ERROR_FIELDS, LogChunk, LogLayout
+from hexarotor.engine.result import RunResult
+from hexarotor.faults.schedule import FaultSchedule
+from hexarotor.physics.disturbances import Disturbance, NoDisturbance
+from hexarotor.physics.sensors import GaussianSensors, SensorModel
+from hexarotor.physics.state import euler_from_quaternion
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 
 #: MuJoCo warnings of one step kept as events (a diverging state raises several at once).
@@ -58,25 +59,6 @@ class SimulationSettings:
     divergence_limit: float = 50.0
     seed: int = 0
     chunk_rows: int = CHUNK_ROWS
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """How a run ended (`completed`, `diverged`, `interrupted` by Ctrl-C or `terminated` by SIGTERM/SIGHUP), what
-    happened (the first events of each kind, and per kind how many more were left out) and its metrics."""
-
-    status: str
-    steps: int
-    sim_time_s: float
-    wall_time_s: float
-    events: tuple[Event, ...]
-    metrics: Metrics
-    events_omitted: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def diverged(self) -> bool:
-        """True when the run was stopped for divergence."""
-        return self.status == "diverged"
 
 
 class LogSink(Protocol):
@@ -146,6 +128,4 @@ class Simulation:
     def run(self, sinks: Sequence[LogSink] = (), progress: Callable[[float], None] | None = None) -> RunResult:
         """Fly to the end (or divergence, or a stop signal) and stream the log to `sinks`: a batch of one on the
         batched engine (hexarotor.engine). Returns the result."""
-        from hexarotor.engine import BatchFlight
-
         return BatchFlight([self]).run([list(sinks)], progress)[0]

@@ -2,10 +2,10 @@
 
 import mujoco
 
-from hexarotor.plugins import BuildContext, OptionError, options_for, plugin
-from hexarotor.scenario import Scenario
-from hexarotor.schema import ScenarioError
-from hexarotor.simulation import InitialState, Simulation, SimulationSettings
+from hexarotor.engine.simulation import InitialState, Simulation, SimulationSettings
+from hexarotor.plugins.registry import BuildContext, OptionError, options_for, plugin
+from hexarotor.scenario.parse import Scenario
+from hexarotor.scenario.schema import ScenarioError
 from hexarotor.vehicle import VehicleProperties, read_vehicle
 from hexarotor.vehicle.model import VehicleError, VehicleOverrides, apply_overrides, build_model
 from hexarotor.vehicle.model_error import believed_vehicle

@@ -19,17 +19,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hexarotor.engine import BatchFlight
+from hexarotor.engine.events import MAX_PER_KIND
+from hexarotor.engine.result import RunResult
+from hexarotor.engine.stopping import STOP
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
-from hexarotor.events import MAX_PER_KIND
-from hexarotor.json_text import json_text
-from hexarotor.outputs import Outputs, plan_outputs, write_json, write_text_atomically
-from hexarotor.plugins import plugins
-from hexarotor.scenario import Scenario, load_scenario, shipped_scenarios
-from hexarotor.schema import ScenarioError
-from hexarotor.setup import build_model_for, build_simulation
-from hexarotor.simulation import RunResult
-from hexarotor.stopping import STOP
-from hexarotor.summary import run_summary
+from hexarotor.io.json_text import json_text
+from hexarotor.io.outputs import Outputs, plan_outputs, write_json, write_text_atomically
+from hexarotor.io.summary import run_summary
+from hexarotor.plugins.registry import plugins
+from hexarotor.scenario.build import build_model_for, build_simulation
+from hexarotor.scenario.parse import Scenario, load_scenario, shipped_scenarios
+from hexarotor.scenario.schema import ScenarioError
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.airframe import Airframe, load_airframe, shipped_airframes
 from hexarotor.vehicle.effectiveness import WRENCH_ROWS
@@ -37,7 +37,7 @@ from hexarotor.vehicle.effectiveness import rank as effectiveness_rank
 from hexarotor.vehicle.model import VehicleError, VehicleOverrides, apply_overrides, build_model
 
 if TYPE_CHECKING:
-    from hexarotor.recording import Recording
+    from hexarotor.io.recording import Recording
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
 ALLOCATORS = tuple(plugins("allocation"))
@@ -104,7 +104,7 @@ def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> 
         return None
     # Rerun logs its own connection errors to stderr; the one-line message after the flight says what failed.
     os.environ.setdefault("RUST_LOG", "off")
-    from hexarotor.recording import Recording  # rerun costs ≈0.5 s to import: only when recording
+    from hexarotor.io.recording import Recording  # rerun costs ≈0.5 s to import: only when recording
 
     return Recording(scenario, allocations, path=outputs.recording, spawn=outputs.spawn, connect=outputs.connect)
 
@@ -205,7 +205,7 @@ def _report(outputs: Outputs, document: dict, scenario: Scenario, table: str, st
     else:
         print(f"summary: {outputs.summary}")
     if outputs.recording is not None:
-        from hexarotor.recording import viewer_executable
+        from hexarotor.io.recording import viewer_executable
 
         viewer = viewer_executable() or "rerun"
         print(f"recording: {outputs.recording}  (open it with: {viewer} {outputs.recording})")
@@ -254,7 +254,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_survival(args: argparse.Namespace) -> int:
-    from hexarotor import survival
+    from hexarotor.campaign import survival
 
     allocations = _listed("--allocations", args.allocations, ALLOCATORS)
     scenario = _prepare(args)
@@ -314,7 +314,7 @@ MAX_REPEATS = 1000
 
 def cmd_model(args: argparse.Namespace) -> int:
     # scipy: loaded only for this command
-    from hexarotor.feasibility import level_hover_after_loss, rotor_loss_hover
+    from hexarotor.faults.feasibility import level_hover_after_loss, rotor_loss_hover
 
     airframe = _airframe(args.vehicle)
     try:
@@ -449,7 +449,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from hexarotor.benchmark import benchmark
+    from hexarotor.engine.benchmark import benchmark
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration: must be a positive number of seconds, got {args.duration:g}")
@@ -535,7 +535,7 @@ def _parser() -> argparse.ArgumentParser:
     _recording_options(compare)
     compare.set_defaults(handler=cmd_compare)
 
-    from hexarotor.survival import START_STEP, VARIATIONS
+    from hexarotor.campaign.survival import START_STEP, VARIATIONS
 
     surviving = commands.add_parser("survival", help="how often each allocator survives one fault: the scenario "
                                                      "flown many times, its fault starts shifted or its seed changed")
@@ -581,7 +581,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=cmd_bench)
 
-    from hexarotor.campaign_cli import add_parser
+    from hexarotor.cli.campaign import add_parser
 
     add_parser(commands)
     return parser

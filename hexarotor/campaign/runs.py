@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.campaign_file import Campaign, FaultDistribution
-from hexarotor.scenario import Scenario, parse_scenario
-from hexarotor.schema import MAX_INTEGER, ScenarioError, read_toml
-from hexarotor.setup import build_model_for, build_simulation
-from hexarotor.simulation import last_control_time
-from hexarotor.toml_text import dumps
+from hexarotor.campaign.file import Campaign, FaultDistribution
+from hexarotor.engine.simulation import last_control_time
+from hexarotor.io.toml_text import dumps
+from hexarotor.scenario.build import build_model_for, build_simulation
+from hexarotor.scenario.parse import Scenario, parse_scenario
+from hexarotor.scenario.schema import MAX_INTEGER, ScenarioError, read_toml
 from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, load_airframe, resolve_airframe, shipped_airframes
 
 

@@ -8,13 +8,13 @@ from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
 
-from hexarotor.disturbances import Disturbance, NoDisturbance
-from hexarotor.faults import FaultSchedule
-from hexarotor.plugins import STAGES, OptionError, options_fields, plugins
-from hexarotor.references import Reference
-from hexarotor.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
-from hexarotor.sensors import SensorModel
-from hexarotor.simulation import control_steps, last_control_time
+from hexarotor.control.references import Reference
+from hexarotor.engine.simulation import control_steps, last_control_time
+from hexarotor.faults.schedule import FaultSchedule
+from hexarotor.physics.disturbances import Disturbance, NoDisturbance
+from hexarotor.physics.sensors import SensorModel
+from hexarotor.plugins.registry import STAGES, OptionError, options_fields, plugins
+from hexarotor.scenario.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
 from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe, shipped_airframes
 from hexarotor.vehicle.model import (
     MAX_ARM_LENGTH,

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.campaign_statistics import wilson
-from hexarotor.faults import FaultSchedule
-from hexarotor.scenario import Scenario
-from hexarotor.simulation import last_control_time
+from hexarotor.campaign.statistics import wilson
+from hexarotor.engine.simulation import last_control_time
+from hexarotor.faults.schedule import FaultSchedule
+from hexarotor.scenario.parse import Scenario
 
 VARIATIONS = ("starts", "seeds")
 MAX_FLIGHTS = 1000

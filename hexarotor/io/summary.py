@@ -2,10 +2,10 @@
 
 from dataclasses import asdict
 
-from hexarotor.json_text import finite_or_none
-from hexarotor.plugins import options_for
-from hexarotor.scenario import Scenario
-from hexarotor.simulation import RunResult
+from hexarotor.engine.result import RunResult
+from hexarotor.io.json_text import finite_or_none
+from hexarotor.plugins.registry import options_for
+from hexarotor.scenario.parse import Scenario
 
 #: 2: `allocation_settings` (the flown allocator's own keys) replaces `adaptation_gain`; `events_omitted` added.
 #: 3: `controller` and `controller_settings` (the flown controller and its keys) added.

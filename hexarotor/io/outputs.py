@@ -18,7 +18,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from hexarotor.errors import OutputWriteError, UsageError
-from hexarotor.json_text import json_text
+from hexarotor.io.json_text import json_text
 
 #: The folder (relative to the working directory) that receives one new sub-folder per command.
 RUNS_DIR = Path("runs")

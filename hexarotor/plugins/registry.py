@@ -3,7 +3,7 @@ reference, disturbance, sensors, fault model) is a set of named plug-ins, each d
 (units, defaults, docs) and how to build it. The scenario schema, the scenario README's tables and the
 simulation setup all read these declarations; the core knows no plug-in by name.
 
-Adding a plug-in is one file (its implementation) and one `register(...)` call (see hexarotor/builtin_plugins.py
+Adding a plug-in is one file (its implementation) and one `register(...)` call (see hexarotor/plugins/builtin.py
 and docs/architecture.md).
 """
 
@@ -11,7 +11,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from hexarotor.schema import Field
+from hexarotor.scenario.schema import Field
 from hexarotor.vehicle import VehicleProperties
 
 #: The stages and the scenario table that selects each one's plug-in with its `type` key.
@@ -72,7 +72,6 @@ def register(plugin: Plugin) -> Plugin:
 
 def plugins(stage: str) -> dict[str, Plugin]:
     """The registered plug-ins of `stage`, by name, in registration order."""
-    _load_builtins()
     return dict(_REGISTRY[stage])
 
 
@@ -103,12 +102,3 @@ class OptionError(ValueError):
         self.key = key
         self.reason = reason
 
-
-_LOADED = False
-
-
-def _load_builtins() -> None:
-    global _LOADED
-    if not _LOADED:
-        _LOADED = True
-        import hexarotor.builtin_plugins  # noqa: F401  (registers the shipped plug-ins)

@@ -1,8 +1,8 @@
 """The plug-in tables of scenarios/README.md, generated from the registry's declarations, so that the documented
 keys, units and defaults are the ones the validator uses.
 
-    python -m hexarotor.schema_doc            # print the generated part
-    python -m hexarotor.schema_doc --write    # replace it in scenarios/README.md (between the markers)
+    python -m hexarotor.scenario.schema_doc            # print the generated part
+    python -m hexarotor.scenario.schema_doc --write    # replace it in scenarios/README.md (between the markers)
 """
 
 import math
@@ -10,11 +10,11 @@ import sys
 from importlib.resources import files
 from pathlib import Path
 
-from hexarotor.plugins import STAGES, plugins
-from hexarotor.scenario import DEFAULT_TYPES, SHARED_OPTIONS
-from hexarotor.schema import REQUIRED, Field
+from hexarotor.plugins.registry import STAGES, plugins
+from hexarotor.scenario.parse import DEFAULT_TYPES, SHARED_OPTIONS
+from hexarotor.scenario.schema import REQUIRED, Field
 
-BEGIN = "<!-- begin: generated from the plug-in registry by `python -m hexarotor.schema_doc --write` -->"
+BEGIN = "<!-- begin: generated from the plug-in registry by `python -m hexarotor.scenario.schema_doc --write` -->"
 END = "<!-- end: generated -->"
 
 STAGE_TEXT = {

@@ -27,12 +27,12 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from hexarotor.controllers.kinematics import wrap_angle
+from hexarotor.engine.events import Event
+from hexarotor.engine.log import LogChunk
 from hexarotor.errors import RecordingError
-from hexarotor.events import Event
-from hexarotor.json_text import json_text
-from hexarotor.log import LogChunk
-from hexarotor.scenario import Scenario
-from hexarotor.state import quaternion_from_euler
+from hexarotor.io.json_text import json_text
+from hexarotor.physics.state import quaternion_from_euler
+from hexarotor.scenario.parse import Scenario
 from hexarotor.vehicle import rotor_frames
 from hexarotor.vehicle.model import VEHICLE_BODY
 

@@ -16,16 +16,16 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.campaign_file import Campaign
-from hexarotor.campaign_runs import Run, physics_key, rotor_columns, run, scenario, shared_model
-from hexarotor.feasibility import thrust_margin
-from hexarotor.schema import ScenarioError
+from hexarotor.campaign.file import Campaign
+from hexarotor.campaign.runs import Run, physics_key, rotor_columns, run, scenario, shared_model
+from hexarotor.faults.feasibility import thrust_margin
+from hexarotor.scenario.schema import ScenarioError
 
 MANIFEST = "manifest.json"
 SHARDS = "shards"
 #: Reference samples searched for the peak feedforward wrench of a base scenario.
 PEAK_SAMPLES = 1000
-#: Metrics stored per flight (hexarotor.metrics.Metrics fields).
+#: Metrics stored per flight (hexarotor.engine.metrics.Metrics fields).
 METRICS = ("position_rms_m", "position_max_m", "attitude_rms_deg", "attitude_max_deg",
            "post_fault_position_rms_m", "post_fault_position_max_m", "final_position_rms_m", "max_thrust_n",
            "saturated_fraction", "recovery_time_s")
@@ -86,7 +86,7 @@ def controller_errors(simulation) -> int:
 
 def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
     from hexarotor.engine import BatchFlight
-    from hexarotor.setup import build_simulation
+    from hexarotor.scenario.build import build_simulation
 
     flights, rows = [], []
     for spec in specs:
@@ -192,7 +192,7 @@ def _worker_start() -> None:
     """A local worker leaves signals to the campaign process (which stops it) and flies without stop handlers."""
     import signal
 
-    from hexarotor.stopping import STOP
+    from hexarotor.engine.stopping import STOP
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     STOP.disabled = True
@@ -338,7 +338,7 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
             manifest["complete"] = False
         return resume, manifest
     if out is None:
-        from hexarotor.outputs import safe_folder_name
+        from hexarotor.io.outputs import safe_folder_name
 
         stamp = time.strftime("%Y%m%d-%H%M%S")
         name = safe_folder_name(campaign.name)  # one harmless path component, whatever the file's name says
@@ -401,7 +401,7 @@ class LocalProcesses(Executor):
         import signal
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        from hexarotor.stopping import STOP
+        from hexarotor.engine.stopping import STOP
 
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # spawned workers start with SIGINT ignored
         try:
@@ -439,7 +439,7 @@ class DaskCluster(Executor):
     def results(self, campaign, shards):
         from distributed import as_completed
 
-        from hexarotor.stopping import STOP
+        from hexarotor.engine.stopping import STOP
 
         futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False, key=f"shard-{index}-"
                                       f"{digest(campaign)[:12]}-{time.time_ns()}"): index
@@ -484,7 +484,7 @@ def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], exe
 
 def _substeps(campaign: Campaign) -> int:
     """Physics steps per control step of the base scenario (sweeps of the timing keys are counted as the base)."""
-    from hexarotor.scenario import parse_scenario
+    from hexarotor.scenario.parse import parse_scenario
 
     base = parse_scenario(campaign.base_text, campaign.source, duration=campaign.duration or None)
     return max(1, round(1.0 / (base.timestep * base.control_rate)))

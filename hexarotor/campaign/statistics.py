@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hexarotor.metrics import RECOVERY_THRESHOLD
+from hexarotor.engine.metrics import RECOVERY_THRESHOLD
 
 Z = 1.959963984540054  # the 97.5 % point of the standard normal
 BOOTSTRAP = 1000

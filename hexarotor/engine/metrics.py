@@ -16,7 +16,7 @@ from numba import njit
 
 from hexarotor.controllers.geometric import rotation_error
 from hexarotor.controllers.kinematics import rotation_from_euler, wrap_angle
-from hexarotor.log import LogChunk
+from hexarotor.engine.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
 FINAL_WINDOW = 5.0

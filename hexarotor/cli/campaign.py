@@ -6,7 +6,9 @@ import shutil
 import sys
 from pathlib import Path
 
-from hexarotor.campaign import (
+from hexarotor.campaign.load import load_campaign
+from hexarotor.campaign.runs import run, scenario, scenario_text
+from hexarotor.campaign.shards import (
     MANIFEST,
     DaskCluster,
     InProcess,
@@ -17,11 +19,9 @@ from hexarotor.campaign import (
     read_rows,
     shard_ranges,
 )
-from hexarotor.campaign_file import load_campaign
-from hexarotor.campaign_runs import run, scenario, scenario_text
+from hexarotor.engine.stopping import STOP
 from hexarotor.errors import UsageError
-from hexarotor.json_text import json_text
-from hexarotor.stopping import STOP
+from hexarotor.io.json_text import json_text
 
 MAX_WORKERS = 1024
 
@@ -115,8 +115,8 @@ def _check_stop() -> None:
 def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
     """Statistics, report and plots, each written only where it is not there yet (a resume of a finished
     campaign keeps the user's files), then the worst flights' recording."""
-    from hexarotor.campaign_report import plots, table, write_report
-    from hexarotor.campaign_statistics import statistics
+    from hexarotor.campaign.report import plots, table, write_report
+    from hexarotor.campaign.statistics import statistics
 
     STOP.finishing = False  # the flights are over: a second signal may stop the writing at once
     rows = read_rows(folder)
@@ -170,8 +170,8 @@ def record_worst_flights(campaign, columns: dict, k: int, path: Path) -> Path:
     import rerun as rr
 
     from hexarotor.engine import BatchFlight
-    from hexarotor.recording import Recording, run_root
-    from hexarotor.setup import build_simulation
+    from hexarotor.io.recording import Recording, run_root
+    from hexarotor.scenario.build import build_simulation
 
     picked = []
     for allocation in campaign.allocations:

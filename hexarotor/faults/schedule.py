@@ -8,7 +8,7 @@ forever, in one of four modes:
 - `bias`: an additive thrust error of `value` (N) on top of the scaled thrust.
 
 MuJoCo's actuator `forcerange` keeps the delivered thrust, offsets included, within the rotor's range; a stuck
-value outside it is refused when the flight is built (`hexarotor.setup`).
+value outside it is refused when the flight is built (`hexarotor.scenario.build`).
 
 Overlapping faults multiply their Λ and add their offsets. Delivered thrust = Λᵢ · (the motor's thrust) + offsetᵢ,
 injected into MuJoCo through the actuator's gain and bias (`actuator_gainprm[i, 0]`, `actuator_biasprm[i, 0]`, per

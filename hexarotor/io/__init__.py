@@ -1,0 +1,1 @@
+"""What a run leaves: Rerun recordings, JSON summaries, checked output paths, and the strict JSON and TOML writers."""
