@@ -459,7 +459,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--batch-size: must be 0 (no batch figures) to 100000, got {args.batch_size}")
     if args.batch_threads is not None and not 1 <= args.batch_threads <= 1024:
         raise UsageError(f"--batch-threads: must be 1 to 1024, got {args.batch_threads}")
-    result = benchmark(args.scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record,
+    scenario = args.scenario or ("circle" if args.vehicle else "circle_fault")
+    result = benchmark(scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record,
                        batch_size=args.batch_size, batch_threads=args.batch_threads, vehicle=args.vehicle)
     if args.json:
         print(json_text(result.to_json()))
@@ -570,7 +571,8 @@ def _parser() -> argparse.ArgumentParser:
     listing.set_defaults(handler=cmd_list)
 
     bench = commands.add_parser("bench", help="closed-loop cost as a ratio to raw mj_step")
-    bench.add_argument("--scenario", default="circle_fault")
+    bench.add_argument("--scenario", help="the scenario flown (default: circle_fault; with --vehicle: circle, whose "
+                                          "lack of faults fits any rotor count)")
     bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS)
     _vehicle_option(bench)
     bench.add_argument("--duration", type=float, help="simulated seconds per measurement (default: the scenario's)")
