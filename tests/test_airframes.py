@@ -296,3 +296,21 @@ def test_a_fault_on_rotor_eight_of_an_octorotor_is_what_mujoco_delivers() -> Non
     np.testing.assert_allclose(log.thrust_delivered[late, :7], log.thrust_command[late, :7], rtol=1e-9)
     with pytest.raises(ScenarioError, match=r"rotors\[0\]: must be a rotor number 1 to 8 \(the vehicle has 8"):
         scenario_from(text.replace("rotors = [8]", "rotors = [9]"))
+
+
+def test_the_effectiveness_floor_of_a_redundant_vehicle_is_the_lps() -> None:
+    """For six rotors the LP's floor is the closed form (B⁻¹W_hover)ᵢ / T_max (0.479 on the thesis vehicle); a
+    reversible octorotor hovers without any one rotor (floor 0); the one-way octorotor needs none of its rotors
+    either, on the boundary."""
+    from hexarotor.faults.feasibility import effectiveness_floor
+
+    thesis = read_vehicle(build_model())
+    floors = effectiveness_floor(thesis.allocation_matrix, thesis.mass * thesis.gravity, thesis.thrust_min,
+                                 thesis.thrust_max)
+    np.testing.assert_allclose(floors, thesis.effectiveness_floor(), atol=2e-6)
+    assert thesis.effectiveness_floor()[0] == pytest.approx(0.4795, abs=1e-4)
+    for name in ("reversible_octorotor", "tilted_octorotor"):
+        octo = read_vehicle(build_model(VehicleOverrides(), load_airframe(name)))
+        floors = effectiveness_floor(octo.allocation_matrix, octo.mass * octo.gravity, octo.thrust_min,
+                                     octo.thrust_max)
+        np.testing.assert_array_equal(floors, np.zeros(8))

@@ -314,7 +314,7 @@ MAX_REPEATS = 1000
 
 def cmd_model(args: argparse.Namespace) -> int:
     # scipy: loaded only for this command
-    from hexarotor.faults.feasibility import level_hover_after_loss, rotor_loss_hover
+    from hexarotor.faults.feasibility import effectiveness_floor, level_hover_after_loss, rotor_loss_hover
 
     airframe = _airframe(args.vehicle)
     try:
@@ -342,7 +342,10 @@ def cmd_model(args: argparse.Namespace) -> int:
         "condition_number": condition,
         "condition_number_normalized": vehicle.normalised_condition_number(),
         "hover_thrust_n": vehicle.hover_thrust().tolist(),
-        "effectiveness_floor": vehicle.effectiveness_floor().tolist(),
+        # Six rotors: the closed form (B⁻¹W_hover)ᵢ / T_max; more: the LP, since the others may make up for one.
+        "effectiveness_floor": (vehicle.effectiveness_floor() if vehicle.rotor_count == 6 or problem is not None
+                                else effectiveness_floor(matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min,
+                                                         vehicle.thrust_max)).tolist(),
         "mass_kg": vehicle.mass,
         "max_thrust_n": vehicle.thrust_max.tolist(),
         "single_rotor_loss": [asdict(r) for r in rotor_loss_hover(

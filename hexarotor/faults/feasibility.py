@@ -168,3 +168,32 @@ def level_hover_after_loss(allocation_matrix: np.ndarray, weight_n: float, thrus
         result = thrust_margin(b, wrench, effectiveness, thrust_min, thrust_max)
         report.append(LevelHoverAfterLoss(lost + 1, result.feasible, result.margin_n))
     return report
+
+
+def effectiveness_floor(allocation_matrix: np.ndarray, weight_n: float, thrust_min: np.ndarray,
+                        thrust_max: np.ndarray, tolerance: float = 1e-6) -> np.ndarray:
+    """Per rotor, the smallest effectiveness Λᵢ (the others healthy) at which level hover stays attainable, by
+    bisection on the LP (`tolerance` in Λ): for six rotors (B⁻¹W_hover)ᵢ / T_max, for a redundant vehicle often 0
+    (the others can hover without it). 1 when even the healthy vehicle cannot hover."""
+    b = np.asarray(allocation_matrix, dtype=np.float64)
+    wrench = np.array([0.0, 0.0, weight_n, 0.0, 0.0, 0.0])
+    rotors = b.shape[1]
+    floors = np.ones(rotors)
+
+    def feasible(rotor: int, value: float) -> bool:
+        effectiveness = np.ones(rotors)
+        effectiveness[rotor] = value
+        return thrust_margin(b, wrench, effectiveness, thrust_min, thrust_max).feasible
+
+    for rotor in range(rotors):
+        if not feasible(rotor, 1.0):
+            continue
+        if feasible(rotor, 0.0):
+            floors[rotor] = 0.0
+            continue
+        low, high = 0.0, 1.0  # infeasible at low, feasible at high
+        while high - low > tolerance:
+            middle = 0.5 * (low + high)
+            low, high = (low, middle) if feasible(rotor, middle) else (middle, high)
+        floors[rotor] = high
+    return floors
