@@ -27,6 +27,26 @@ class CorrectionEnvironmentTest(test_utils.EnvironmentTestMixin, unittest.TestCa
         return hexarotor_env.load("circle_wind", action="correction", seed=2, duration=0.03, position_spread=0.2)
 
 
+class OctorotorEnvironmentTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """The same conformance on eight rotors, with faults drawn over all eight at every episode."""
+
+    def make_object_under_test(self):
+        return hexarotor_env.load("circle", seed=3, duration=0.03, faults="allocators", vehicle="tilted_octorotor")
+
+
+def test_the_octorotors_action_and_observation_are_eight_wide() -> None:
+    from hexarotor import envs
+
+    env = envs.load("hover", seed=0, duration=0.02, vehicle="reversible_octorotor")
+    assert env.action_spec().shape == (8,) and env.observation_spec()["rotor_thrusts"].shape == (8,)
+    np.testing.assert_array_equal(env.action_spec().minimum, [-8.0] * 8)  # reversible: the range goes below zero
+    env.reset()
+    step = env.step(np.full(8, 3.5))
+    assert step.observation["rotor_thrusts"].shape == (8,)
+    with pytest.raises(ValueError, match="action: must be 8 finite numbers"):
+        env.step(np.zeros(6))
+
+
 def engine_log(scenario):
     keep = KeepLog()
     assert build_simulation(scenario).run([keep]).status == "completed"
