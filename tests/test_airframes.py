@@ -314,3 +314,34 @@ def test_the_effectiveness_floor_of_a_redundant_vehicle_is_the_lps() -> None:
         floors = effectiveness_floor(octo.allocation_matrix, octo.mass * octo.gravity, octo.thrust_min,
                                      octo.thrust_max)
         np.testing.assert_array_equal(floors, np.zeros(8))
+
+
+def test_second_reading_cases(tmp_path: Path) -> None:
+    """Found by a hostile reading: survival on eight rotors, 32 rotors at the most (their flags share one 64-bit
+    integer), a not-finite command on a rotor past the sixth, a folder named as an airframe, [body]'s own keys, a
+    rank-deficient square B's hover thrust."""
+    from hexarotor.physics.actuation import apply_thrust
+
+    done = run_cli("survival", "octorotor_rotor_loss", "--flights", "2", "--duration", "5.5", "--allocations",
+                   "oracle", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "oracle" in done.stdout
+    ring = BODY + '[ring]\ncount = {count}\nradius = 0.4\nspin = ["ccw", "cw"]\ntilt_deg = [-30, 30]\n'
+    assert parse_airframe(ring.format(count=32), "ring.toml").rotor_count == 32
+    with pytest.raises(ScenarioError, match=r"ring\.count: 33 is out of range; must be an integer in \[1, 32\]"):
+        parse_airframe(ring.format(count=33), "ring.toml")
+    (tmp_path / "ring32.toml").write_text(ring.format(count=32).replace("mass = 1.0", "mass = 3.0"))
+    flown = run_cli("run", "hover", "--vehicle", "ring32.toml", "--duration", "0.2", "--no-record", "--summary",
+                    "s.json", cwd=tmp_path)
+    assert flown.returncode == 0, flown.stdout + flown.stderr
+    command = np.full(8, 2.0)
+    command[7] = np.nan
+    assert apply_thrust(command, np.zeros(8), np.full(8, 10.0), np.arange(8), np.zeros(8), np.zeros(8)) == -1
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(ScenarioError, match="is a folder or a device"):
+        load_airframe("folder.toml", tmp_path)
+    with pytest.raises(ScenarioError, match=r"body\.foo: unknown key \(allowed here: mass, inertia\)"):
+        parse_airframe(BODY + "foo = 1\n" + ROTOR, "mine.toml")
+    sideways = apply_overrides(load_airframe("thesis_hexarotor"), VehicleOverrides(tilt_deg=89.999999))
+    vehicle = read_vehicle(build_model(VehicleOverrides(), sideways))
+    assert np.all(np.isfinite(vehicle.hover_thrust())) and np.abs(vehicle.hover_thrust()).max() < 1e9

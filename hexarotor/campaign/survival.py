@@ -51,7 +51,8 @@ def variant(scenario: Scenario, index: int, vary: str, step: float = START_STEP)
     if vary == "starts":
         shift = index * step
         faults = tuple(replace(f, start=f.start + shift, end=f.end + shift) for f in scenario.faults.faults)
-        return replace(scenario, faults=FaultSchedule.of(faults), duration=scenario.duration + shift)
+        return replace(scenario, faults=FaultSchedule.of(faults, scenario.rotor_count),
+                       duration=scenario.duration + shift)
     if vary == "seeds":
         seed = int(np.random.SeedSequence([scenario.seed, index]).generate_state(1, np.uint64)[0]) & MAX_SEED
         return replace(scenario, seed=seed)

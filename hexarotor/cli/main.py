@@ -347,6 +347,7 @@ def cmd_model(args: argparse.Namespace) -> int:
                                 else effectiveness_floor(matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min,
                                                          vehicle.thrust_max)).tolist(),
         "mass_kg": vehicle.mass,
+        "min_thrust_n": vehicle.thrust_min.tolist(),
         "max_thrust_n": vehicle.thrust_max.tolist(),
         "single_rotor_loss": [asdict(r) for r in rotor_loss_hover(
             matrix, vehicle.mass * vehicle.gravity, vehicle.thrust_min, vehicle.thrust_max)]
@@ -371,8 +372,9 @@ def cmd_model(args: argparse.Namespace) -> int:
           + " ".join(f"{v:.3f}" for v in report["effectiveness_floor"]))
     hover = np.asarray(report["hover_thrust_n"])
     if np.any(hover > vehicle.thrust_max) or np.any(hover < vehicle.thrust_min):
-        print("note: even the healthy vehicle cannot hover level: its hover thrust is beyond the rotors' range, so "
-              "the floor above exceeds 1 and the table below is academic")
+        print("note: even the healthy vehicle cannot hover level: its hover thrust is outside the rotors' range, so "
+              "the floor above is meaningless (beyond 1, or below 0 where a rotor would have to pull) and the table "
+              "below is academic")
     if problem is not None:
         print("(the table of static hover after a rotor loss needs a fully actuated vehicle)")
         return EXIT_OK

@@ -189,8 +189,8 @@ class FaultSchedule:
             events.append((fault.start, "fault_start", fault.describe()))
             for rotor in fault.lost_rotors():
                 events.append((fault.start + fault.ramp, "rotor_lost",
-                               f"rotor {rotor}: total loss; {self.rotor_count - 1} rotors are left "
-                               "(`hexarotor model` shows whether hover stays feasible)"))
+                               f"rotor {rotor}: total loss: it delivers no thrust of its own "
+                               "(`hexarotor model` shows whether the others keep hover)"))
             if fault.ramp > 0:
                 events.append((fault.start + fault.ramp, "fault_ramp_end", f"rotors {rotors}: ramp complete"))
             if math.isfinite(fault.end):

@@ -9,7 +9,7 @@ from hexarotor.scenario.parse import Scenario
 
 #: 2: `allocation_settings` (the flown allocator's own keys) replaces `adaptation_gain`; `events_omitted` added.
 #: 3: `controller` and `controller_settings` (the flown controller and its keys) added.
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4  # 4: airframe, airframe_file, rotor_count
 
 
 def run_summary(scenario: Scenario, result: RunResult) -> dict:
@@ -18,6 +18,9 @@ def run_summary(scenario: Scenario, result: RunResult) -> dict:
         "schema_version": SCHEMA_VERSION,
         "scenario": scenario.name,
         "scenario_file": str(scenario.path) if scenario.path else None,
+        "airframe": scenario.airframe.name,
+        "airframe_file": scenario.airframe.source or None,
+        "rotor_count": scenario.rotor_count,
         "controller": scenario.controller,
         "controller_settings": options_for("controller", scenario.controller, scenario.controller_options),
         "allocation": scenario.allocation,

@@ -14,7 +14,7 @@ def apply_thrust(
 ) -> int:
     """ctrl[rotor] = command clipped to [min, max] (N); flags clipped rotors. Returns a bit mask of the saturated
     rotors (bit i for rotor i + 1), or −1 if a command is not finite or absurdly large (nothing is written then)."""
-    for i in range(6):
+    for i in range(thrust_command.shape[0]):
         if not abs(thrust_command[i]) < ABSURD_THRUST:
             return -1
     mask = 0

@@ -20,8 +20,9 @@ from hexarotor.scenario.schema import Field, ScenarioError, Validator, read_toml
 AIRFRAMES_DIR = Path(str(files("hexarotor.models"))) / "airframes"
 #: The airframe a scenario flies when it names none: the thesis's tilted hexarotor.
 DEFAULT_AIRFRAME = "thesis_hexarotor"
-#: Most rotors an airframe may have (PX4's allocator has 16 actuators; the engine sizes its rows from N).
-MAX_ROTORS = 64
+#: Most rotors an airframe may have (PX4's allocator has 16 actuators; the engine sizes its rows from N and keeps
+#: per-rotor flags in the bits of one 64-bit integer).
+MAX_ROTORS = 32
 SPINS = ("ccw", "cw")
 MIN_MASS = 1e-4  # kg
 MIN_INERTIA = 1e-9  # kg·m²
@@ -246,13 +247,13 @@ def parse_airframe(text: str, where: str, default_name: str = "airframe") -> Air
     body = check.table(document.get("body"), "body")
     if "body" not in document:
         check.fail("body", "missing; a [body] table with mass and inertia is required")
+    unknown = [k for k in body if k not in BODY_FIELDS]
+    if unknown:
+        check.fail(f"body.{unknown[0]}", f"unknown key (allowed here: {', '.join(BODY_FIELDS)})")
     body_values = check.section({k: v for k, v in body.items() if k != "inertia"}, "body.",
                                 {"mass": BODY_FIELDS["mass"]})
     if "inertia" not in body:
         check.fail("body.inertia", "missing; must be [Ixx, Iyy, Izz] or a full 3×3 list (kg·m²)")
-    unknown = [k for k in body if k not in BODY_FIELDS]
-    if unknown:
-        check.fail(f"body.{unknown[0]}", f"unknown key (allowed here: {', '.join(BODY_FIELDS)})")
     inertia = _inertia(check, _inertia_values(check, body["inertia"], "body.inertia"), "body.inertia")
     defaults = check.table(document.get("defaults"), "defaults")
     for name in defaults:
@@ -302,10 +303,14 @@ def resolve_airframe(name_or_path: str, relative_to: Path | None = None) -> Path
     try:
         if path.is_file():
             return path
+        exists = path.exists()
     except OSError as error:
         raise ScenarioError(f"{str(path)[:80]}: cannot read: {error.strerror or error}") from None
+    if exists:
+        raise ScenarioError(f"{name_or_path!r}: no such airframe file ({path} is a folder or a device)")
+    relative = "the scenario file" if relative_to is not None and relative_to != Path.cwd() else "the working folder"
     raise ScenarioError(f"{name_or_path!r}: no such airframe file or shipped airframe (shipped: "
-                        f"{', '.join(shipped)}; a path is relative to the file that names it)")
+                        f"{', '.join(shipped)}; a path is relative to {relative})")
 
 
 _CACHE: dict[tuple[str, float, int], Airframe] = {}

@@ -142,9 +142,11 @@ def build_model(overrides: VehicleOverrides = VehicleOverrides(), airframe: Airf
     """Compile the scene of `airframe` (default: the thesis hexarotor) with the overrides applied. Each call returns
     a fresh, independent MjModel.
 
-    Raises VehicleError when MuJoCo refuses the result (the overrides' own checks should make that rare)."""
+    Raises VehicleError naming the key for overrides the table cannot take, and when MuJoCo refuses the result
+    (the checks before it should make that rare)."""
+    spec = build_spec(overrides, airframe)  # VehicleError of an override: its own key and reason
     try:
-        return build_spec(overrides, airframe).compile()
+        return spec.compile()
     except ValueError as error:
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise VehicleError("", f"MuJoCo cannot compile this vehicle: {first_line}") from None

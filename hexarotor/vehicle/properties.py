@@ -48,12 +48,10 @@ class VehicleProperties:
     def hover_thrust(self) -> np.ndarray:
         """λ = B⁺ [0, 0, m g, 0, 0, 0] (N per rotor) at level hover (B⁻¹ for a square B)."""
         wrench = np.array([0.0, 0.0, self.mass * self.gravity, 0.0, 0.0, 0.0])
-        if self.allocation_matrix.shape[0] == self.allocation_matrix.shape[1]:
-            try:
-                return np.linalg.solve(self.allocation_matrix, wrench)
-            except np.linalg.LinAlgError:  # rank-deficient: the least-squares thrusts below
-                pass
-        return np.linalg.pinv(self.allocation_matrix) @ wrench
+        square = self.allocation_matrix.shape[0] == self.allocation_matrix.shape[1]
+        if square and np.linalg.matrix_rank(self.allocation_matrix) == 6:
+            return np.linalg.solve(self.allocation_matrix, wrench)
+        return np.linalg.pinv(self.allocation_matrix) @ wrench  # least-squares thrusts of a rank-deficient B
 
     def arm_length(self) -> float:
         """Mean distance (m) from the centre of mass to the rotors."""
