@@ -316,6 +316,10 @@ def cmd_model(args: argparse.Namespace) -> int:
     # scipy: loaded only for this command
     from hexarotor.faults.feasibility import effectiveness_floor, level_hover_after_loss, rotor_loss_hover
 
+    if args.no_scene and args.mjcf is None:
+        raise UsageError("--no-scene: only with --mjcf FILE")
+    if args.mjcf is not None and args.json:
+        raise UsageError("--mjcf and --json: give one (--mjcf writes the MJCF and prints its path)")
     airframe = _airframe(args.vehicle)
     try:
         overrides = VehicleOverrides(tilt_deg=args.tilt_deg, arm_length=args.arm_length)
@@ -383,7 +387,8 @@ def cmd_model(args: argparse.Namespace) -> int:
         print("  lost  feasible  margin of the others [N]")
         for r in report["level_hover_after_loss"]:
             feasible = ("at 0 N" if abs(r["margin_n"]) <= 1e-6 else "yes") if r["feasible"] else "no"
-            print(f"  {r['rotor']:>4}  {feasible:>8}  {r['margin_n']:>24.3f}")
+            margin = 0.0 if abs(r["margin_n"]) < 5e-4 else r["margin_n"]  # no "-0.000"
+            print(f"  {r['rotor']:>4}  {feasible:>8}  {margin:>24.3f}")
         print("  (\"at 0 N\": only on the boundary, with another rotor idle: no margin to steer)")
         return EXIT_OK
     print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
