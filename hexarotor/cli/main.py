@@ -31,7 +31,7 @@ from hexarotor.scenario.build import build_model_for, build_simulation
 from hexarotor.scenario.parse import Scenario, load_scenario, shipped_scenarios
 from hexarotor.scenario.schema import ScenarioError
 from hexarotor.vehicle import read_vehicle
-from hexarotor.vehicle.airframe import Airframe, load_airframe, shipped_airframes
+from hexarotor.vehicle.airframe import Airframe, load_airframe, shipped_airframes, vehicle_option
 from hexarotor.vehicle.effectiveness import WRENCH_ROWS
 from hexarotor.vehicle.effectiveness import rank as effectiveness_rank
 from hexarotor.vehicle.model import VehicleError, VehicleOverrides, apply_overrides, build_model
@@ -406,13 +406,7 @@ def cmd_model(args: argparse.Namespace) -> int:
 def _airframe(vehicle: str | None) -> Airframe:
     """The airframe --vehicle names (a shipped name or a file, relative to the working folder; default: the
     thesis hexarotor)."""
-    if vehicle is None:
-        return load_airframe()
-    try:
-        return load_airframe(vehicle, Path.cwd())
-    except ScenarioError as error:
-        message = str(error)
-        raise ScenarioError(f"--vehicle: {message}" if "no such airframe" in message else message) from None
+    return load_airframe() if vehicle is None else vehicle_option(vehicle)
 
 
 def _write_mjcf(args: argparse.Namespace, airframe: Airframe) -> int:

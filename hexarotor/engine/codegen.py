@@ -200,7 +200,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
         iv[PENDING] = 1
     active = 0
     for v in range(n):
-        produced += ints[v, EVENTS]
+        produced += ints[v, EVENTS] + ints[v, DROPPED]  # a dropped event still needs Python to report it
         active += ints[v, ACTIVE]
     return produced * ACTIVE_BASE + active
 

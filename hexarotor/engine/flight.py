@@ -422,7 +422,7 @@ class BatchFlight:
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
                 produced, active = divmod(result, ACTIVE_BASE)
-                if produced or t >= next_fault - 1e-12 or ints[:, DROPPED].any():
+                if produced or t >= next_fault - 1e-12:
                     next_fault = self._events(k, t, events, pending_faults, emit, statuses, flush)
                 if k > 0 and (k - 1) % rows == rows - 1:
                     flush(*[v for v in range(n) if ints[v, STEPS_DONE] == k])

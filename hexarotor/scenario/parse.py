@@ -15,7 +15,7 @@ from hexarotor.physics.disturbances import Disturbance, NoDisturbance
 from hexarotor.physics.sensors import SensorModel
 from hexarotor.plugins.registry import STAGES, OptionError, options_fields, plugins
 from hexarotor.scenario.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
-from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe, shipped_airframes
+from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe, vehicle_option
 from hexarotor.vehicle.model import (
     MAX_ARM_LENGTH,
     MAX_DRAG_COEFFICIENT,
@@ -215,9 +215,8 @@ def _faults(check: Validator, entries: object, last_step: float | None) -> Fault
 
 
 def _airframe(check: Validator, name_or_path: str, folder: Path | None) -> Airframe:
-    """The scenario's airframe, or the one-line error naming vehicle.airframe (or the airframe file's own key)."""
-    if name_or_path not in shipped_airframes() and folder is None and not Path(name_or_path).is_absolute():
-        folder = Path.cwd()
+    """The scenario's airframe (a path relative to `folder`, or to the working folder without one), or the
+    one-line error naming vehicle.airframe (or the airframe file's own key)."""
     try:
         return load_airframe(name_or_path, folder)
     except ScenarioError as error:
@@ -338,13 +337,7 @@ def load_scenario(name_or_path: str, duration: float | None = None, vehicle: str
     """Read and validate a scenario from a path or a shipped name; `duration` (s) replaces the file's, `vehicle`
     (a shipped airframe's name or an airframe file, relative to the working folder) the file's airframe."""
     path = resolve(name_or_path)
-    airframe = None
-    if vehicle is not None:
-        try:
-            airframe = load_airframe(vehicle, Path.cwd())
-        except ScenarioError as error:
-            message = str(error)
-            raise ScenarioError(f"--vehicle: {message}" if "no such airframe" in message else message) from None
+    airframe = None if vehicle is None else vehicle_option(vehicle)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:

@@ -159,6 +159,23 @@ def tilted_axis(position: tuple[float, float, float], tilt_deg: float) -> tuple[
     return tuple(float(x) for x in axis)
 
 
+def hub_distance(rotor: Rotor) -> float:
+    """Distance (m) of a rotor's hub from the centre of mass."""
+    return math.sqrt(sum(x * x for x in rotor.position))
+
+
+def at_distance(rotor: Rotor, distance: float) -> Rotor:
+    """The rotor with its hub moved along its own direction from the centre of mass to `distance` (m); its axis
+    as it was (`with_tilted_axis` derives it again for a rotor given by its tilt)."""
+    current = hub_distance(rotor)
+    return replace(rotor, position=tuple(float(x) * distance / current for x in rotor.position))
+
+
+def with_tilted_axis(rotor: Rotor) -> Rotor:
+    """The rotor with its axis derived from its tilt about its arm and its position (unchanged without a tilt)."""
+    return rotor if rotor.tilt_deg is None else replace(rotor, axis=tilted_axis(rotor.position, rotor.tilt_deg))
+
+
 def _inertia(check: Validator, values: tuple[float, ...], key: str) -> tuple[tuple[float, float, float], ...]:
     if len(values) == 3:
         matrix = np.diag(values)
@@ -313,6 +330,16 @@ def resolve_airframe(name_or_path: str, relative_to: Path | None = None) -> Path
                         f"{', '.join(shipped)}; a path is relative to {relative})")
 
 
+def vehicle_option(name_or_path: str) -> Airframe:
+    """The airframe a `--vehicle` option names: a shipped name, or a file relative to the working folder. A missing
+    one is a one-line error naming the option; a bad table names its own file and key."""
+    try:
+        return load_airframe(name_or_path, Path.cwd())
+    except ScenarioError as error:
+        message = str(error)
+        raise ScenarioError(f"--vehicle: {message}" if "no such airframe" in message else message) from None
+
+
 _CACHE: dict[tuple[str, float, int], Airframe] = {}
 
 
@@ -331,7 +358,3 @@ def load_airframe(name_or_path: str = DEFAULT_AIRFRAME, relative_to: Path | None
     _CACHE[key] = airframe
     return airframe
 
-
-def with_rotors(airframe: Airframe, **changes: object) -> Airframe:
-    """The airframe with the same change applied to every rotor (e.g. thrust_max=8.0)."""
-    return replace(airframe, rotors=tuple(replace(r, **changes) for r in airframe.rotors))

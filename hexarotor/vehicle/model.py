@@ -11,20 +11,24 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hexarotor.vehicle.airframe import Airframe, load_airframe, tilted_axis
+from hexarotor.vehicle.airframe import (
+    MIN_INERTIA,
+    MIN_MASS,
+    Airframe,
+    at_distance,
+    load_airframe,
+    with_tilted_axis,
+)
 from hexarotor.vehicle.builder import VEHICLE_BODY, rotor_actuator, rotor_site, scene_spec
 
 #: The shipped MJCF files (the repository's models/, installed as the package data `hexarotor.models`), written
 #: from the airframes by the builder for MuJoCo's viewer; the testbed builds its models from the tables.
 MODELS_DIR = Path(str(files("hexarotor.models")))
-SCENE_PATH = MODELS_DIR / "scene.xml"
-__all__ = ["MODELS_DIR", "SCENE_PATH", "VEHICLE_BODY", "VehicleError", "VehicleOverrides", "apply_overrides",
-           "build_model", "build_spec", "rotor_actuator", "rotor_site"]
+__all__ = ["MIN_INERTIA", "MIN_MASS", "MODELS_DIR", "VEHICLE_BODY", "VehicleError", "VehicleOverrides",
+           "apply_overrides", "build_model", "build_spec", "rotor_actuator", "rotor_site"]
 #: Ranges of the vehicle parameters the model accepts (SI). Below the minima MuJoCo's own checks (mjMINVAL) or the
 #: geometry (arms collapsing into the hub) fail; above the maxima B loses rank to round-off.
 MIN_ARM_LENGTH, MAX_ARM_LENGTH = 0.01, 1000.0
-MIN_MASS = 1e-4  # kg
-MIN_INERTIA = 1e-9  # kg·m²
 MAX_DRAG_COEFFICIENT = 10.0  # m
 
 
@@ -103,12 +107,7 @@ def apply_overrides(airframe: Airframe, overrides: VehicleOverrides) -> Airframe
                                            "arms: edit the airframe's table instead")
         rotors = [replace(r, tilt_deg=math.copysign(overrides.tilt_deg, r.tilt_deg)) for r in rotors]
     if overrides.arm_length is not None:
-        moved = []
-        for r in rotors:
-            distance = float(np.linalg.norm(r.position))
-            position = tuple(float(x) * overrides.arm_length / distance for x in r.position)
-            moved.append(replace(r, position=position))
-        rotors = moved
+        rotors = [at_distance(r, overrides.arm_length) for r in rotors]
     changes = {}
     if overrides.drag_coefficient is not None:
         changes["torque_ratio"] = overrides.drag_coefficient
@@ -118,7 +117,7 @@ def apply_overrides(airframe: Airframe, overrides: VehicleOverrides) -> Airframe
         changes["time_constant"] = overrides.motor_time_constant
     rotors = [replace(r, **changes) for r in rotors]
     # The axis follows a changed tilt or arm (a rotor given by its tilt derives its axis from both).
-    rotors = [replace(r, axis=tilted_axis(r.position, r.tilt_deg)) if r.tilt_deg is not None else r for r in rotors]
+    rotors = [with_tilted_axis(r) for r in rotors]
     result = replace(airframe, rotors=tuple(rotors))
     if overrides.mass is not None:
         result = replace(result, mass=overrides.mass)

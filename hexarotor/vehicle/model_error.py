@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from hexarotor.vehicle import VehicleProperties, read_vehicle
-from hexarotor.vehicle.airframe import Airframe, tilted_axis
+from hexarotor.vehicle.airframe import Airframe, at_distance, hub_distance, with_tilted_axis
 from hexarotor.vehicle.model import (
     MAX_ARM_LENGTH,
     MIN_ARM_LENGTH,
@@ -57,15 +57,12 @@ def believed_airframe(airframe: Airframe, error: ModelError) -> Airframe:
                 raise VehicleError("tilt_deg", f"must be a number in [0, 90) deg (rotor {i}'s tilt), got {tilt!r}")
             rotor = replace(rotor, tilt_deg=math.copysign(tilt, rotor.tilt_deg))
         if error.arm_length_error:
-            distance = math.sqrt(sum(x * x for x in rotor.position))
-            believed = distance + error.arm_length_error
+            believed = hub_distance(rotor) + error.arm_length_error
             if not MIN_ARM_LENGTH <= believed <= MAX_ARM_LENGTH:
                 raise VehicleError("arm_length", f"rotor {i}'s distance from the centre of mass must be a number in "
                                                  f"[{MIN_ARM_LENGTH:g}, {MAX_ARM_LENGTH:g}] m, got {believed!r}")
-            rotor = replace(rotor, position=tuple(float(x) * believed / distance for x in rotor.position))
-        if rotor.tilt_deg is not None:
-            rotor = replace(rotor, axis=tilted_axis(rotor.position, rotor.tilt_deg))
-        rotors.append(rotor)
+            rotor = at_distance(rotor, believed)
+        rotors.append(with_tilted_axis(rotor))
     inertia = tuple(tuple(float(x) * error.inertia_scale for x in row) for row in airframe.inertia)
     mass = airframe.mass * error.mass_scale
     if not mass >= MIN_MASS:
