@@ -56,12 +56,12 @@
   </worldbody>
 
   <actuator>
-    <general name="thrust_1" site="rotor_1" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
-    <general name="thrust_2" site="rotor_2" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
-    <general name="thrust_3" site="rotor_3" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
-    <general name="thrust_4" site="rotor_4" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
-    <general name="thrust_5" site="rotor_5" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
-    <general name="thrust_6" site="rotor_6" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" dyntype="filterexact" dynprm="0.02" actearly="true" biastype="affine"/>
+    <general name="thrust_1" site="rotor_1" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" biastype="affine"/>
+    <general name="thrust_2" site="rotor_2" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" biastype="affine"/>
+    <general name="thrust_3" site="rotor_3" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" biastype="affine"/>
+    <general name="thrust_4" site="rotor_4" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" biastype="affine"/>
+    <general name="thrust_5" site="rotor_5" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 -0.016" biastype="affine"/>
+    <general name="thrust_6" site="rotor_6" ctrlrange="0 10" ctrllimited="true" forcelimited="true" forcerange="0 10" gear="0 0 1 0 0 0.016" biastype="affine"/>
   </actuator>
 
   <sensor>
@@ -70,7 +70,17 @@
     <framequat objtype="site" objname="imu" name="body_quat"/>
   </sensor>
 
+  <custom>
+    <numeric name="rotor_1_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 1 0 10"/>
+    <numeric name="rotor_2_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 -1 0 10"/>
+    <numeric name="rotor_3_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 1 0 10"/>
+    <numeric name="rotor_4_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 -1 0 10"/>
+    <numeric name="rotor_5_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 1 0 10"/>
+    <numeric name="rotor_6_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 -1 0 10"/>
+    <numeric name="body_aerodynamics" size="7" data="0 0 0 0 0 0 0"/>
+  </custom>
+
   <keyframe>
-    <key name="hover" qpos="0 0 1 1 0 0 0" act="4.79473 4.79473 4.79473 4.79473 4.79473 4.79473" ctrl="4.79473 4.79473 4.79473 4.79473 4.79473 4.79473"/>
+    <key name="hover" qpos="0 0 1 1 0 0 0" ctrl="4.79473 4.79473 4.79473 4.79473 4.79473 4.79473"/>
   </keyframe>
 </mujoco>

@@ -53,7 +53,10 @@ def test_the_thesis_table_compiles_to_the_hand_written_thesis_model_field_for_fi
     assert hand.keys() == built.keys()
     different = [name for name in hand if hand[name].shape != built[name].shape
                  or not np.array_equal(hand[name], built[name], equal_nan=True)]
-    assert different == []
+    # Only what moved on purpose: the motor lag left MuJoCo's actuator dynamics for the rotor stage (issue 22),
+    # whose parameters the model carries as custom numerics.
+    assert different == ["actuator_actadr", "actuator_actearly", "actuator_actnum", "actuator_dynprm",
+                         "actuator_dyntype", "numeric_adr", "numeric_data", "numeric_size"]
 
 
 @pytest.mark.parametrize(("path", "what"), [("hexarotor.xml", "vehicle"), ("scene.xml", "scene")])
@@ -97,7 +100,9 @@ AIRFRAMES = [load_airframe(name) for name in shipped_airframes()] + [random_airf
 
 @pytest.mark.parametrize("airframe", AIRFRAMES, ids=lambda a: f"{a.name}-{a.rotor_count}")
 def test_b_from_the_table_is_the_wrench_mujoco_applies(airframe: Airframe) -> None:
-    ideal = apply_overrides(airframe, VehicleOverrides(motor_time_constant=0.0, thrust_limits=False))
+    speed = any(r.motor == "speed" for r in airframe.rotors)  # its limits follow from the motor: as it is
+    ideal = airframe if speed else apply_overrides(airframe, VehicleOverrides(motor_time_constant=0.0,
+                                                                              thrust_limits=False))
     model = build_model(VehicleOverrides(), ideal)
     table = effectiveness_matrix(ideal)
     read = read_vehicle(model).allocation_matrix
@@ -336,11 +341,12 @@ def test_second_reading_cases(tmp_path: Path) -> None:
     assert flown.returncode == 0, flown.stdout + flown.stderr
     command = np.full(8, 2.0)
     command[7] = np.nan
-    assert apply_thrust(command, np.zeros(8), np.full(8, 10.0), np.arange(8), np.zeros(8), np.zeros(8)) == -1
+    assert apply_thrust(command, np.zeros(8), np.full(8, 10.0), np.zeros(8), np.zeros(8)) == -1
     (tmp_path / "folder.toml").mkdir()
     with pytest.raises(ScenarioError, match="is a folder or a device"):
         load_airframe("folder.toml", tmp_path)
-    with pytest.raises(ScenarioError, match=r"body\.foo: unknown key \(allowed here: mass, inertia, angular_damping\)"):
+    allowed = r"mass, inertia, angular_damping, drag_linear, drag_quadratic, ground_effect"
+    with pytest.raises(ScenarioError, match=rf"body\.foo: unknown key \(allowed here: {allowed}\)"):
         parse_airframe(BODY + "foo = 1\n" + ROTOR, "mine.toml")
     sideways = apply_overrides(load_airframe("thesis_hexarotor"), VehicleOverrides(tilt_deg=89.999999))
     vehicle = read_vehicle(build_model(VehicleOverrides(), sideways))

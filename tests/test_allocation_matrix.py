@@ -89,7 +89,7 @@ def test_hover_keyframe_matches_the_model() -> None:
     model = build_model()
     vehicle = read_vehicle(model)
     np.testing.assert_allclose(model.key("hover").ctrl, vehicle.hover_thrust(), atol=1e-5)
-    np.testing.assert_allclose(model.key("hover").act, vehicle.hover_thrust(), atol=1e-5)
+    assert model.key("hover").act.size == 0  # the motors' states live in the rotor stage, not in MuJoCo
 
 
 def test_controller_facts_are_read_from_the_model() -> None:

@@ -158,17 +158,14 @@ def test_the_recorded_pose_is_mujocos(flown) -> None:
 
 
 def test_apply_thrust_known_answer() -> None:
-    ids = np.array([5, 3, 1, 0, 2, 4])  # a permutation: rotor i drives ctrl[ids[i]]
     low, high = np.zeros(6), np.full(6, 10.0)
     command = np.array([-1.0, 0.0, 4.5, 10.0, 12.5, 9.999])
-    ctrl, saturated = np.full(6, -7.0), np.full(6, -7.0)
-    mask = apply_thrust(command, low, high, ids, ctrl, saturated)
+    clipped, saturated = np.full(6, -7.0), np.full(6, -7.0)
+    mask = apply_thrust(command, low, high, clipped, saturated)
     assert mask == 0b010001  # rotors 1 (below 0) and 5 (above 10)
     np.testing.assert_array_equal(saturated, [1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
-    expected_ctrl = np.empty(6)
-    expected_ctrl[ids] = [0.0, 0.0, 4.5, 10.0, 10.0, 9.999]
-    np.testing.assert_array_equal(ctrl, expected_ctrl)
+    np.testing.assert_array_equal(clipped, [0.0, 0.0, 4.5, 10.0, 10.0, 9.999])
     for bad in (math.nan, math.inf, 2e9):
-        ctrl[:] = -7.0
-        assert apply_thrust(np.array([1.0, 1.0, bad, 1.0, 1.0, 1.0]), low, high, ids, ctrl, saturated) == -1
-        assert (ctrl == -7.0).all()  # nothing written for a non-finite command
+        clipped[:] = -7.0
+        assert apply_thrust(np.array([1.0, 1.0, bad, 1.0, 1.0, 1.0]), low, high, clipped, saturated) == -1
+        assert (clipped == -7.0).all()  # nothing written for a non-finite command

@@ -178,7 +178,7 @@ def test_an_exception_leaves_a_closed_recording(tmp_path: Path, monkeypatch: pyt
         def event(self, event) -> None:
             pass
 
-    def fly_with_a_broken_sink(scenarios, recording):
+    def fly_with_a_broken_sink(scenarios, recording, log=None):
         (scenario,) = scenarios
         simulation = build_simulation(scenario)
         recorder = recording.run(scenario.allocation, simulation.model, scenario.control_rate)

@@ -47,7 +47,22 @@ FAULTS = {
                       doc="how long the fault lasts before the rotor recovers (intermittent); inf = for good"),
     "total_loss_probability": Field("number", default=0.0, low=0.0, high=1.0,
                                     doc="chance that a failed rotor is lost outright (Λ = 0)"),
+    "kind": Field("strings", default="loss_of_effectiveness",
+                  doc="what fails, one kind or a list to choose from uniformly: " + ", ".join(
+                      '"' + k + '"' for k in ("loss_of_effectiveness", "propeller_damage", "propeller_lost",
+                                              "motor_off", "stuck", "sluggish", "delayed")) +
+                      " (propeller_damage: thrust × the effectiveness draw, torque × torque_factor; stuck: the "
+                      "motor frozen where it is)"),
+    "torque_factor": Field("distribution", default=[0.0, 1.0], low=0.0, high=2.0,
+                           doc="kind propeller_damage: the drag torque's factor"),
+    "time_constant_factor": Field("distribution", default=[1.0, 5.0], low=0.0, low_open=True, high=1e3,
+                                  doc="kind sluggish: the motors' time constants × this"),
+    "delay_steps": Field("distribution", default=[1.0, 20.0], low=1.0, high=1000.0,
+                         doc="kind delayed: the commands' delay in control steps (rounded to a whole number)"),
 }
+#: The fault kinds a campaign samples and the scenario fault type each becomes.
+FAULT_KINDS = ("loss_of_effectiveness", "propeller_damage", "propeller_lost", "motor_off", "stuck", "sluggish",
+               "delayed")
 SWEEP = {
     "key": Field("string", doc='a scenario key, "table.key" (e.g. "allocation.gain") or a top-level key'),
     "values": Field("values", doc="the values it takes, each crossed with every other axis and every sample"),
@@ -93,6 +108,15 @@ class FaultDistribution:
     ramp: Distribution
     duration: Distribution
     total_loss_probability: float
+    kinds: tuple[str, ...] = ("loss_of_effectiveness",)
+    torque_factor: Distribution | None = None
+    time_constant_factor: Distribution | None = None
+    delay_steps: Distribution | None = None
+
+    @property
+    def only_loss_of_effectiveness(self) -> bool:
+        """True for the distribution campaigns had before fault kinds (its runs draw nothing more)."""
+        return self.kinds == ("loss_of_effectiveness",)
 
 
 @dataclass(frozen=True)
@@ -203,8 +227,18 @@ def _fault_distribution(check: Validator, table: dict) -> FaultDistribution:
               for name in ("effectiveness", "start", "ramp", "duration")}
     probability = check.value(get("total_loss_probability"), "faults.total_loss_probability",
                               FAULTS["total_loss_probability"])
+    kinds = get("kind")
+    kinds = (kinds,) if isinstance(kinds, str) else kinds
+    if not isinstance(kinds, list | tuple) or not kinds or not all(isinstance(k, str) for k in kinds):
+        check.fail("faults.kind", f"must be a kind or a non-empty list of kinds ({', '.join(FAULT_KINDS)})")
+    for i, kind in enumerate(kinds):
+        if kind not in FAULT_KINDS:
+            check.fail(f"faults.kind[{i}]" if len(kinds) > 1 else "faults.kind",
+                       f"unknown kind {kind!r} (allowed: {', '.join(FAULT_KINDS)})")
+    extra = {name: _distribution(check, get(name), f"faults.{name}", FAULTS[name])
+             for name in ("torque_factor", "time_constant_factor", "delay_steps")}
     return FaultDistribution(counts, rotor_sets, values["effectiveness"], values["start"], values["ramp"],
-                             values["duration"], probability)
+                             values["duration"], probability, tuple(kinds), **extra)
 
 
 def _sweep(check: Validator, entries: Any) -> tuple[SweepAxis, ...]:

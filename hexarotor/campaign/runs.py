@@ -3,7 +3,7 @@ distribution with a generator seeded by (campaign seed, sample), so that a run i
 (file, seed, i), whatever shard, worker or batch flies it."""
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,21 +27,42 @@ class SampledFault:
     start: float
     ramp: float
     duration: float
+    #: The campaign's fault kind (hexarotor.campaign.file.FAULT_KINDS) and its own value: propeller_damage's
+    #: torque factor, sluggish's time-constant factor, delayed's steps.
+    kind: str = "loss_of_effectiveness"
+    value: float = 0.0
 
     def entry(self) -> dict[str, Any]:
         """The [[faults]] table of a scenario."""
-        entry: dict[str, Any] = {"type": "loss_of_effectiveness", "rotors": list(self.rotors),
-                                 "effectiveness": list(self.effectiveness), "start": self.start,
-                                 "ramp": self.ramp}
+        rotors = list(self.rotors)
+        if self.kind == "loss_of_effectiveness":
+            entry: dict[str, Any] = {"type": "loss_of_effectiveness", "rotors": rotors,
+                                     "effectiveness": list(self.effectiveness), "start": self.start,
+                                     "ramp": self.ramp}
+        elif self.kind == "propeller_damage":
+            entry = {"type": "propeller_damage", "rotors": rotors, "thrust_factor": min(self.effectiveness),
+                     "torque_factor": self.value, "start": self.start}
+        elif self.kind == "sluggish":
+            entry = {"type": "sluggish", "rotors": rotors, "factor": self.value, "start": self.start}
+        elif self.kind == "delayed":
+            entry = {"type": "delayed", "rotors": rotors, "steps": int(self.value), "start": self.start}
+        else:  # propeller_lost, motor_off, stuck (frozen where it is)
+            entry = {"type": self.kind, "rotors": rotors, "start": self.start}
         if math.isfinite(self.duration):
-            entry["end"] = self.start + self.ramp + self.duration
+            entry["end"] = self.start + (self.ramp if self.kind == "loss_of_effectiveness" else 0.0) + self.duration
         return entry
 
     def final_effectiveness(self, rotor_count: int) -> np.ndarray:
-        """Λ of all N rotors once the fault has fully set in."""
+        """Λ of all N rotors once the fault has fully set in (0 for a lost propeller or a motor switched off,
+        the thrust factor of a damaged propeller, 1 where the fault leaves k_T as it was)."""
         values = np.ones(rotor_count)
         for rotor, value in zip(self.rotors, self.effectiveness, strict=True):
-            values[rotor - 1] = value
+            if self.kind in ("loss_of_effectiveness",):
+                values[rotor - 1] = value
+            elif self.kind == "propeller_damage":
+                values[rotor - 1] = min(self.effectiveness)
+            elif self.kind in ("propeller_lost", "motor_off"):
+                values[rotor - 1] = 0.0
         return values
 
 
@@ -70,6 +91,22 @@ def sample_fault(distribution: FaultDistribution, rng: np.random.Generator, roto
     return SampledFault(rotors, tuple(values[: len(rotors)]), start, ramp, duration)
 
 
+def _with_kind(distribution: FaultDistribution, rng: np.random.Generator,
+               fault: SampledFault | None) -> SampledFault | None:
+    """The fault with its kind drawn uniformly from the campaign's, and that kind's value (always three draws: a
+    kind, a torque factor, then a time-constant factor and a delay)."""
+    kinds = distribution.kinds
+    kind = kinds[min(int(rng.random() * len(kinds)), len(kinds) - 1)]
+    values = {"propeller_damage": distribution.torque_factor.sample(rng),
+              "sluggish": distribution.time_constant_factor.sample(rng),
+              "delayed": float(round(distribution.delay_steps.sample(rng)))}
+    if fault is None:
+        return None
+    if kind == "propeller_damage" and min(fault.effectiveness) == 0.0:
+        kind = "propeller_lost"  # no thrust left: the propeller is gone
+    return replace(fault, kind=kind, value=values.get(kind, 0.0))
+
+
 @dataclass(frozen=True)
 class Run:
     """Run i: its sample, its sweep cell and values, its fault and its sensor seed."""
@@ -93,6 +130,8 @@ def run(campaign: Campaign, index: int) -> Run:
     rotors = cell_rotor_count(campaign, cell)
     fault = sample_fault(campaign.faults, rng, rotors)
     seed = int(rng.integers(0, MAX_INTEGER, endpoint=True))
+    if not campaign.faults.only_loss_of_effectiveness:  # drawn after everything else: older streams unchanged
+        fault = _with_kind(campaign.faults, rng, fault)
     sweep = tuple((axis.key, value) for axis, value in zip(campaign.sweep, cells[cell], strict=True))
     return Run(index, sample, cell, sweep, fault, seed, rotors)
 

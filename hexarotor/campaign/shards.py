@@ -153,6 +153,7 @@ def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_
     for key, value in spec.sweep:
         row[f"sweep.{key}"] = value
     row.update({
+        "fault_kind": fault.kind if fault else "",
         "fault_rotors": ",".join(str(r) for r in fault.rotors) if fault else "",
         "fault_count": len(fault.rotors) if fault else 0,
         **{f"effectiveness_{i + 1}": float(padded[i]) for i in range(rotor_columns)},

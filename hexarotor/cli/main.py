@@ -24,7 +24,7 @@ from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.io.json_text import json_text
-from hexarotor.io.outputs import Outputs, plan_outputs, write_json, write_text_atomically
+from hexarotor.io.outputs import Outputs, check_output_file, plan_outputs, write_json, write_text_atomically
 from hexarotor.io.summary import run_summary
 from hexarotor.plugins.registry import plugins
 from hexarotor.scenario.build import build_model_for, build_simulation
@@ -79,24 +79,56 @@ def _fly_batches(simulations: list, sinks: list[list], label: str) -> list[RunRe
     return results
 
 
-def _fly(scenarios: list[Scenario], recording: "Recording | None") -> tuple[list[RunResult], list[dict]]:
-    """Fly the scenarios as one batch (one vehicle each, recording each into its subtree if asked); return their
-    results and JSON summaries, in order."""
+def _fly(scenarios: list[Scenario], recording: "Recording | None",
+         log: Path | None = None) -> tuple[list[RunResult], list[dict]]:
+    """Fly the scenarios as one batch (one vehicle each, recording each into its subtree if asked, the first's
+    time series into the Parquet file `log` if given); return their results and JSON summaries, in order."""
     names = _names(scenarios)
     simulations = [build_simulation(scenario) for scenario in scenarios]
     recorders = [recording.run(name, simulation.model, scenario.control_rate)
                  for name, scenario, simulation in zip(names, scenarios, simulations, strict=True)] if recording else []
     sinks = [[r] for r in recorders] or [[] for _ in scenarios]
+    series = None
+    if log is not None:
+        from hexarotor.io.timeseries import TimeSeriesLog
+
+        series = TimeSeriesLog(log, simulations[0].vehicle.rotor_count, _log_metadata(scenarios[0]))
+        sinks[0].append(series)
     try:
         results = _fly_batches(simulations, sinks, f"{scenarios[0].name} / {', '.join(names)}")
     except BaseException as error:
         for recorder in recorders:
             recorder.fail(error)
+        if series is not None:
+            series.discard()
         raise
+    if series is not None:
+        series.close()
     summaries = [run_summary(scenario, result) for scenario, result in zip(scenarios, results, strict=True)]
     for recorder, summary in zip(recorders, summaries, strict=False):  # no recorders without a recording
         recorder.finish(summary)
     return results, summaries
+
+
+def _log_metadata(scenario: Scenario) -> dict[str, str]:
+    """What a time-series log says about its flight."""
+    return {"scenario": scenario.name, "source": str(scenario.source), "airframe": scenario.airframe.name,
+            "controller": scenario.controller, "allocation": scenario.allocation, "seed": str(scenario.seed),
+            "control_rate_hz": repr(scenario.control_rate)}
+
+
+def _log_path(args: argparse.Namespace, scenario: Scenario) -> Path | None:
+    """The checked --log file: a new .parquet file in an existing folder (an existing one only with --force),
+    never a file the run reads."""
+    if getattr(args, "log", None) is None:
+        return None
+    if not args.log.endswith(".parquet"):
+        raise UsageError(f"--log: {args.log} must end in .parquet (the time-series log is a Parquet file)")
+    path = check_output_file(args.log, "--log", args.force)
+    for option in (args.summary, getattr(args, "rrd", None)):
+        if option is not None and Path(option).resolve() == path.resolve():
+            raise UsageError(f"--log: {args.log} is also the path of another output; give each its own")
+    return path
 
 
 def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> "Recording | None":
@@ -214,13 +246,17 @@ def _report(outputs: Outputs, document: dict, scenario: Scenario, table: str, st
 
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _prepare(args)
+    build_model_for(scenario)  # a vehicle MuJoCo refuses: its own error before any output option's
+    log = _log_path(args, scenario)
     outputs, startup = _flight_plan(args, [scenario], scenario.name)
     # The summary is written and shown before the recording closes: a viewer that cannot be reached must not
     # cost the user the run.
     with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
-        (result,), (summary,) = _fly([scenario], recording)
+        (result,), (summary,) = _fly([scenario], recording, log)
         written = _report(outputs, summary, scenario, _table([summary], _names([scenario])), startup,
                           _events_text(summary))
+        if log is not None:
+            print(f"time-series log: {log} ({result.steps} rows)")
     return _exit_code([result]) or written
 
 
@@ -536,7 +572,7 @@ def _recording_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-record", action="store_true", help="write no recording")
     parser.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer instead of a file")
     parser.add_argument("--connect", metavar="ADDR", help="stream to a running viewer (rerun+http://HOST:PORT/proxy)")
-    parser.add_argument("--force", action="store_true", help="replace existing --summary / --rrd files")
+    parser.add_argument("--force", action="store_true", help="replace existing --summary / --rrd / --log files")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -564,6 +600,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, help="override the duration (s)")
     _vehicle_option(run)
     run.add_argument("--summary", help="where to write the JSON summary (default: a new folder under runs/)")
+    run.add_argument("--log", metavar="FILE.parquet",
+                     help="also write every control step to this Parquet file (columns: docs/timeseries.md; "
+                          "default: none)")
     _recording_options(run)
     run.set_defaults(handler=cmd_run)
 

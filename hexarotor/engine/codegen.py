@@ -32,15 +32,20 @@ import numpy as np
 {numba_import}
 
 from hexarotor.physics.actuation import apply_thrust as _apply_thrust
+from hexarotor.physics.rotors import delivered_mean as _delivered_mean
+from hexarotor.physics.rotors import rotor_control_step as _rotor_control_step
+from hexarotor.physics.rotors import rotor_physics_step as _rotor_physics_step
 from hexarotor.controllers.kinematics import rotation_from_euler as _rotation_from_euler
 from hexarotor.engine.layout import (
     ACTIVE, ACTIVE_BASE, ALLOCATION_BLOCK, ALLOCATION_KIND, ATTITUDE_BLOCK, ATTITUDE_KIND, CONTROLLER_BLOCK,
     CONTROLLER_KIND, DISTURBANCE_BLOCK, DISTURBANCE_DRAWS, DISTURBANCE_KIND, DROPPED, EVENTS, FAULT_BLOCK, FAULT_KIND,
     IDS, ISOLATED, L_BODY, L_COMMAND, L_CONSTS, L_EFFECTIVENESS, L_ERRORS, L_ERRORS_END, L_ESTIMATE, L_NORM,
-    L_POSITION, L_REFERENCE, L_REFERENCES, L_SATURATED, L_SCRATCH, L_STATE, L_THRUST, L_TIME, L_V, L_V0, L_WIDTH,
-    L_WRENCH, L_WRENCH_DESIRED, MASK, OFFSETS, PENDING, POSITION_BLOCK, POSITION_KIND, S_ENERGY, S_MEASURED,
-    S_OFFSETS, S_ROTATION, S_V0, S_XI, SENSOR_BLOCK, SENSOR_KIND, SINGULAR, STATE_BLOCK, STEPS_DONE, STEPS_TOTAL,
+    L_POSITION, L_REFERENCE, L_REFERENCES, L_ROTOR_SPEED, L_SATURATED, L_SCRATCH, L_STATE, L_THRUST, L_TIME, L_V,
+    L_V0, L_WIDTH, L_WRENCH, L_WRENCH_DESIRED, MASK, OFFSETS, PENDING, POSITION_BLOCK, POSITION_KIND, ROTOR_BLOCK,
+    S_ENERGY, S_MEASURED, S_OFFSETS, S_ROTATION, S_V0, S_XI, SENSOR_BLOCK, SENSOR_KIND, SINGULAR, STATE_BLOCK,
+    STEPS_DONE, STEPS_TOTAL, DISTURBANCE_SIZE,
 )
+from hexarotor.physics.rotors import B_EXTRAS, BODY_SIZE, MOTOR_FAULTS, PER_ROTOR
 from hexarotor.physics.state import sense as _sense
 
 
@@ -48,15 +53,23 @@ from hexarotor.physics.state import sense as _sense
 
 
 apply_thrust = _inlined(_apply_thrust)
+delivered_mean = _inlined(_delivered_mean)
+rotor_control_step = _inlined(_rotor_control_step)
+rotor_physics_step = _inlined(_rotor_physics_step)
 rotation_from_euler = _inlined(_rotation_from_euler)
 sense = _inlined(_sense)
 {imports}
 
 #: The rotor count N of this module's batches.
 N = {rotors}
-DISTURBANCE_AT = S_OFFSETS + N  # the disturbance wrench in the scratch section
+DISTURBANCE_AT = S_OFFSETS + N  # the disturbance wrench and the wind in the scratch section
+COMMAND_AT = DISTURBANCE_AT + DISTURBANCE_SIZE  # the clipped commands the rotor stage reads
 THRUST_MIN_AT, THRUST_MAX_AT, LIMIT_AT = 6 * N, 7 * N, 8 * N  # in the constants section, after B (6×N)
 CONSTS = 8 * N + 1
+# The rotor stage's row (hexarotor.physics.rotors): its body terms, its motor-fault section.
+ROTOR_BODY_AT = (PER_ROTOR + 6) * N
+ROTOR_FAULTS_AT = ROTOR_BODY_AT + BODY_SIZE
+ROTOR_FAULTS_SIZE = MOTOR_FAULTS * N
 
 
 @njit(cache=True, _nrt=False)
@@ -68,7 +81,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
     produced = 0
     width = layout[L_WIDTH]
     time_at, position_at, reference_at = layout[L_TIME], layout[L_POSITION], layout[L_REFERENCE]
-    wrench_at, thrust_at = layout[L_WRENCH], layout[L_THRUST]
+    wrench_at, thrust_at, speed_at = layout[L_WRENCH], layout[L_THRUST], layout[L_ROTOR_SPEED]
     v0_at, v_at, norm_at = layout[L_V0], layout[L_V], layout[L_NORM]
     state_at, reference_all, errors_at = layout[L_STATE], layout[L_REFERENCES], layout[L_ERRORS]
     wrench_desired_at, command_at, estimate_at = layout[L_WRENCH_DESIRED], layout[L_COMMAND], layout[L_ESTIMATE]
@@ -86,10 +99,10 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
         s_start, s_end = iv[STATE_BLOCK], iv[STATE_BLOCK + 1]
         astate = r[s_start:s_end]
         ids = iv[IDS:IDS + N]
+        rotor_row = r[iv[ROTOR_BLOCK]:iv[ROTOR_BLOCK + 1]]
         if iv[PENDING] == 1:  # complete the row of step k - 1 from what MuJoCo applied
             r[time_at] = (k - 1) * dt
-            for i in range(N):
-                r[thrust_at + i] = force[v, ids[i]]
+            delivered_mean(rotor_row, r[thrust_at:thrust_at + N])
             for i in range(6):
                 acc = 0.0
                 for j in range(N):
@@ -153,6 +166,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
         offset = r[scratch_at + S_OFFSETS:scratch_at + S_OFFSETS + N]
         p = r[iv[FAULT_BLOCK]:iv[FAULT_BLOCK + 1]]
         kind = iv[FAULT_KIND]
+        motor = rotor_row[ROTOR_FAULTS_AT:ROTOR_FAULTS_AT + ROTOR_FAULTS_SIZE]
 {fault_dispatch}
         for i in range(N):
             gain[v, ids[i], 0] = effectiveness[i]
@@ -160,23 +174,29 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
             for i in range(N):
                 bias[v, ids[i], 0] = offset[i]
         kind = iv[DISTURBANCE_KIND]
+        disturbance = r[scratch_at + DISTURBANCE_AT:scratch_at + DISTURBANCE_AT + DISTURBANCE_SIZE]
+        aerodynamic = rotor_row[ROTOR_BODY_AT + B_EXTRAS] != 0.0  # the rotor stage writes xfrc at each physics step
         if kind >= 0:  # a vehicle without a disturbance keeps the zeros written at the start
             p = r[iv[DISTURBANCE_BLOCK]:iv[DISTURBANCE_BLOCK + 1]]
-            disturbance = r[scratch_at + DISTURBANCE_AT:scratch_at + DISTURBANCE_AT + 6]
 {disturbance_dispatch}
-            for i in range(6):
-                xfrc[v, body, i] = disturbance[i]
+            if not aerodynamic:
+                for i in range(6):
+                    xfrc[v, body, i] = disturbance[i]
         p = r[iv[ALLOCATION_BLOCK]:iv[ALLOCATION_BLOCK + 1]]
         kind = iv[ALLOCATION_KIND]
         command = r[command_at:command_at + N]
         estimate = r[estimate_at:estimate_at + N]
 {allocation_dispatch}
+        clipped = r[scratch_at + COMMAND_AT:scratch_at + COMMAND_AT + N]
         mask = apply_thrust(command, consts[THRUST_MIN_AT:THRUST_MIN_AT + N], consts[THRUST_MAX_AT:THRUST_MAX_AT + N],
-                            ids, ctrl[v], r[saturated_at:saturated_at + N])
+                            clipped, r[saturated_at:saturated_at + N])
         if mask < 0:
             iv[ACTIVE] = 0
             _event(events, iv, v, k, {ev_diverged_thrust}, -1, 0.0)
             continue
+        rotor_control_step(rotor_row, clipped, r[speed_at:speed_at + N])
+        rotor_physics_step(rotor_row, clipped, qpos[v], qvel[v], ctrl[v], gain[v], bias[v], ids, xfrc[v, body],
+                           disturbance)
         if mask != iv[MASK]:
             for i in range(N):
                 bit = 1 << i
@@ -203,6 +223,22 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
         produced += ints[v, EVENTS] + ints[v, DROPPED]  # a dropped event still needs Python to report it
         active += ints[v, ACTIVE]
     return produced * ACTIVE_BASE + active
+
+
+@njit(cache=True, _nrt=False)
+def rotor_substeps(ints, work, layout, qpos, qvel, ctrl, gain, bias, xfrc):
+    """The rotor stage before a physics step after the first of a control step (several physics steps per control
+    step), for every vehicle whose control step ran."""
+    scratch_at, body = layout[L_SCRATCH], layout[L_BODY]
+    for v in range(ints.shape[0]):
+        iv = ints[v]
+        if iv[PENDING] != 1:
+            continue
+        r = work[v]
+        command = r[scratch_at + COMMAND_AT:scratch_at + COMMAND_AT + N]
+        disturbance = r[scratch_at + DISTURBANCE_AT:scratch_at + DISTURBANCE_AT + DISTURBANCE_SIZE]
+        rotor_physics_step(r[iv[ROTOR_BLOCK]:iv[ROTOR_BLOCK + 1]], command, qpos[v], qvel[v], ctrl[v], gain[v],
+                           bias[v], iv[IDS:IDS + N], xfrc[v, body], disturbance)
 
 
 {run_steps}
@@ -242,7 +278,9 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
                             noise, events)
         if result != 1:
             return k, result
-        for _ in range(substeps):
+        for substep in range(substeps):
+            if substep > 0:
+                rotor_substeps(ints, work, layout, qpos, qvel, ctrl, gain, bias, xfrc)
             mj_step_c(model_address, data_address)
         k += 1
 '''
@@ -384,7 +422,7 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
         sensor_dispatch=_dispatch([f"sensors_{i}" for i in range(len(stages["sensors"]))],
                                   "{f}(true_state, noise[v, slot], p, measured)"),
         fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
-                                 "{f}(t, p, effectiveness, offset)"),
+                                 "{f}(t, p, effectiveness, offset, motor)"),
         disturbance_dispatch=_dispatch([f"disturbance_{i}" for i in range(len(stages["disturbance"]))],
                                        "{f}(t, dt, true_state, noise[v, slot, iv[DISTURBANCE_DRAWS]:], p, "
                                        "disturbance)", indent="            "),

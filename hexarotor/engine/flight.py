@@ -5,6 +5,7 @@ alone, bit for bit. The step kernel is generated (hexarotor.engine.codegen); the
 hexarotor.engine.layout from the rotor count N.
 """
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -51,6 +52,7 @@ from hexarotor.engine.layout import (
     PENDING,
     POSITION_BLOCK,
     POSITION_KIND,
+    ROTOR_BLOCK,
     SENSOR_BLOCK,
     SENSOR_KIND,
     SINGULAR,
@@ -78,7 +80,8 @@ CHUNK_BUDGET = 50_000
 
 def _same_physics(a: mujoco.MjModel, b: mujoco.MjModel) -> bool:
     fields = ("body_mass", "body_inertia", "body_ipos", "body_iquat", "site_pos", "site_quat", "actuator_gear",
-              "actuator_gainprm", "actuator_dynprm", "actuator_dyntype", "actuator_ctrlrange", "actuator_ctrllimited")
+              "actuator_gainprm", "actuator_dynprm", "actuator_dyntype", "actuator_ctrlrange", "actuator_ctrllimited",
+              "numeric_data", "dof_damping")
     if a.opt.timestep != b.opt.timestep or a.opt.integrator != b.opt.integrator:
         return False
     return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields)
@@ -92,6 +95,17 @@ def _kinds(specs: list[tuple[tuple[str, str], ...]]) -> tuple[list[tuple[tuple[s
             distinct.append(names)
         kinds.append(distinct.index(names))
     return distinct, kinds
+
+
+def rotor_row(simulation, faults=None) -> np.ndarray:
+    """The rotor stage's row of a vehicle (hexarotor.physics.rotors): the true rotors, motors at hover thrust, room
+    for the delays of `faults` (default: the simulation's)."""
+    vehicle = simulation.vehicle
+    physics = vehicle.rotor_physics
+    faults = simulation.faults if faults is None else faults
+    return physics.row(simulation.model.opt.timestep, vehicle.thrust_min, vehicle.thrust_max,
+                       vehicle.hover_thrust(), faults.delay_capacity,
+                       aerodynamic=physics.aerodynamic or faults.needs_aerodynamic_stage)
 
 
 class _DataView:
@@ -159,10 +173,10 @@ class BatchFlight:
         sections = WorkLayout(width, rotors)
         scratch_at, consts_at, blocks_at = sections.scratch, sections.consts, sections.blocks
         blocks = []
-        for c, a, p, q, m, f, d in zip(controllers, allocators, positions, attitudes, sensors, faults, disturbances,
-                                       strict=True):
+        for s, c, a, p, q, m, f, d in zip(self.simulations, controllers, allocators, positions, attitudes, sensors,
+                                          faults, disturbances, strict=True):
             blocks.append([c.parameters, a.parameters, p.parameters, q.parameters, f.parameters, a.state,
-                           m.parameters, d.parameters])
+                           m.parameters, d.parameters, rotor_row(s)])
         row_width = blocks_at + max(sum(b.size for b in parts) for parts in blocks)
         self.work = np.zeros((n, row_width))
         self.ints = np.zeros((n, int_width(rotors)), dtype=np.int64)
@@ -181,14 +195,15 @@ class BatchFlight:
             iv[STEPS_TOTAL] = s.steps
             iv[CONTROLLER_KIND], iv[ALLOCATION_KIND] = kinds["controller"][v], kinds["allocation"][v]
             iv[POSITION_KIND], iv[ATTITUDE_KIND] = kinds["position"][v], kinds["attitude"][v]
-            # bounds: controller, allocation, position, attitude, faults, state, sensors, disturbance
-            c0, c1, a0, a1, p0, p1, q0, q1, f0, f1, s0, s1, m0, m1, d0, d1 = bounds
+            # bounds: controller, allocation, position, attitude, faults, state, sensors, disturbance, rotors
+            c0, c1, a0, a1, p0, p1, q0, q1, f0, f1, s0, s1, m0, m1, d0, d1, r0, r1 = bounds
             for block, start, end in ((CONTROLLER_BLOCK, c0, c1), (POSITION_BLOCK, p0, p1), (ATTITUDE_BLOCK, q0, q1),
                                       (FAULT_BLOCK, f0, f1), (ALLOCATION_BLOCK, a0, a1), (STATE_BLOCK, s0, s1)):
                 iv[block:block + 2] = (start, end)
             iv[SENSOR_BLOCK:SENSOR_BLOCK + 2] = (m0, m1)
             iv[SENSOR_KIND], iv[FAULT_KIND] = kinds["sensors"][v], kinds["faults"][v]
             iv[DISTURBANCE_BLOCK:DISTURBANCE_BLOCK + 2] = (d0, d1)
+            iv[ROTOR_BLOCK:ROTOR_BLOCK + 2] = (r0, r1)
             iv[DISTURBANCE_KIND] = -1 if isinstance(s.disturbance, NoDisturbance) else kinds["disturbance"][v]
             iv[OFFSETS] = int(s.faults.has_offsets)
             iv[DISTURBANCE_DRAWS] = s.sensors.draws
@@ -209,7 +224,7 @@ class BatchFlight:
             columns["thrust_command"].start, columns["effectiveness_estimate"].start, columns["saturated"].start,
             columns["effectiveness"].start, scratch_at, consts_at,
             base.span(name for name, _ in base.error_fields).stop,
-            first.model.body(VEHICLE_BODY).id, rotors,
+            first.model.body(VEHICLE_BODY).id, rotors, columns["rotor_speed"].start,
         ], dtype=np.int64)
         assert self.layout.size == LAYOUT_SIZE
 
@@ -232,7 +247,7 @@ class BatchFlight:
             self.data = mujoco.MjData(first.model)
             data = self.data
             self.qpos, self.qvel, self.ctrl = data.qpos[None], data.qvel[None], data.ctrl[None]
-            self.act, self.xfrc = (data.act[None] if first.model.na else None), data.xfrc_applied[None]
+            self.xfrc = data.xfrc_applied[None]
             self.gain = first.model.actuator_gainprm[None]
             self.bias = first.model.actuator_biasprm[None] if self._offsets else self._no_bias()
             self.force = data.actuator_force[None]
@@ -240,7 +255,6 @@ class BatchFlight:
         self.data = None
         self.batch = Batch(first.model, len(self.simulations), self.threads)
         self.qpos, self.qvel, self.ctrl = self.batch.bind("qpos"), self.batch.bind("qvel"), self.batch.bind("ctrl")
-        self.act = self.batch.bind("act") if first.model.na else None
         self.xfrc = self.batch.bind("xfrc_applied")
         self.gain = self.batch.expand("actuator_gainprm")
         # Expanding a model field costs per-vehicle copies at every step: the biases only when a fault needs them.
@@ -248,16 +262,23 @@ class BatchFlight:
         self.force = self.batch.bind("actuator_force")
 
     def _physics_step(self, substeps: int) -> Callable[[], None]:
+        """The physics of one control step: `substeps` MuJoCo steps, the rotor stage before each after the first
+        (the step kernel ran it before the first)."""
         if self.batch is not None:
-            step = self.batch.step
-            return lambda: step(nstep=substeps)
-        model, data, mj_step = self.simulations[0].model, self.data, mujoco.mj_step
+            one = functools.partial(self.batch.step, nstep=1)
+        else:
+            one = functools.partial(mujoco.mj_step, self.simulations[0].model, self.data)
         if substeps == 1:
-            return lambda: mj_step(model, data)
+            return one
+        rotor_substeps = self.kernels.rotor_substeps
+        arguments = (self.ints, self.work, self.layout, self.qpos, self.qvel, self.ctrl, self.gain, self.bias,
+                     self.xfrc)
 
         def steps() -> None:
-            for _ in range(substeps):
-                mj_step(model, data)
+            one()
+            for _ in range(substeps - 1):
+                rotor_substeps(*arguments)
+                one()
 
         return steps
 
@@ -266,13 +287,12 @@ class BatchFlight:
             self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         else:
             mujoco.mj_resetData(self.simulations[0].model, self.data)
-        act, xfrc = self.act, self.xfrc
+        xfrc = self.xfrc
         body = self.simulations[0].model.body(VEHICLE_BODY).id
         for v, s in enumerate(self.simulations):
             initial = s.initial
-            write_initial_state(s.model, s.vehicle, self.qpos[v], self.qvel[v], None if act is None else act[v],
-                                self.gain[v], self.bias[v], initial.position, initial.attitude, initial.velocity,
-                                initial.angular_velocity)
+            write_initial_state(s.vehicle, self.qpos[v], self.qvel[v], self.gain[v], self.bias[v], initial.position,
+                                initial.attitude, initial.velocity, initial.angular_velocity)
             xfrc[v, body] = 0.0  # the kernel writes the disturbance at every step
             s.allocator.reset()
         if self.batch is not None:

@@ -22,7 +22,8 @@ ISOLATED = 27  # bit i: the allocator declares rotor i + 1 failed (its Λ̂ᵢ =
 DISTURBANCE_BLOCK, DISTURBANCE_KIND, DISTURBANCE_DRAWS = 28, 30, 31  # (start, end), kind (−1: none), first draw
 OFFSETS = 32  # 1 when the vehicle's faults set thrust offsets (stuck, bias)
 DROPPED = 33  # events the kernel could not store (its event rows were full): reported, never silently lost
-IDS = 34  # actuator ids of rotors 1…N
+ROTOR_BLOCK = 34  # (start, end) of the rotor stage's row (hexarotor.physics.rotors)
+IDS = 36  # actuator ids of rotors 1…N
 
 
 def int_width(rotors: int) -> int:
@@ -44,22 +45,30 @@ def event_capacity(rotors: int) -> int:
 # every vehicle of a batch).
 (L_WIDTH, L_TIME, L_POSITION, L_REFERENCE, L_WRENCH, L_THRUST, L_V0, L_V, L_NORM, L_STATE, L_REFERENCES, L_ERRORS,
  L_WRENCH_DESIRED, L_COMMAND, L_ESTIMATE, L_SATURATED, L_EFFECTIVENESS, L_SCRATCH, L_CONSTS, L_ERRORS_END, L_BODY,
- L_ROTORS) = range(22)
-LAYOUT_SIZE = 22
+ L_ROTORS, L_ROTOR_SPEED) = range(23)
+LAYOUT_SIZE = 23
 
 # The scratch section of work[v], from layout[L_SCRATCH]: fixed part first, then N thrust offsets, then the
-# disturbance wrench.
+# disturbance wrench (6) and the wind velocity (3, world, m/s; zero without wind), then the N clipped commands the
+# rotor stage reads.
 S_MEASURED, S_ROTATION, S_XI, S_V0, S_ENERGY, S_OFFSETS = 0, 12, 21, 27, 28, 29
+#: The disturbance's section: the wrench (6), then the wind velocity (3) for the rotors' aerodynamics.
+DISTURBANCE_SIZE = 9
 
 
 def scratch_disturbance(rotors: int) -> int:
-    """Offset of the disturbance wrench (6) in the scratch section."""
+    """Offset of the disturbance wrench (6) and wind (3) in the scratch section."""
     return S_OFFSETS + rotors
+
+
+def scratch_command(rotors: int) -> int:
+    """Offset of the clipped thrust commands (N) in the scratch section."""
+    return scratch_disturbance(rotors) + DISTURBANCE_SIZE
 
 
 def scratch_size(rotors: int) -> int:
     """Floats of the scratch section."""
-    return scratch_disturbance(rotors) + 6
+    return scratch_command(rotors) + rotors
 
 
 # The constants section of work[v], from layout[L_CONSTS]: B (6×N, row-major), T_min (N), T_max (N), divergence

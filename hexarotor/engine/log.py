@@ -21,7 +21,8 @@ DEFAULT_ERROR_FIELDS: tuple[tuple[str, int], ...] = (
 #: The width of the per-rotor fields below: N, the rotor count of the layout.
 ROTORS = -1
 #: The fields one column per rotor wide.
-ROTOR_FIELDS = ("thrust_command", "thrust_delivered", "effectiveness", "effectiveness_estimate", "saturated")
+ROTOR_FIELDS = ("thrust_command", "thrust_delivered", "rotor_speed", "effectiveness", "effectiveness_estimate",
+                "saturated")
 
 #: (name, width) of every logged quantity, in row order (the controller's error fields stand where
 #: DEFAULT_ERROR_FIELDS are); `allocator_state` has the allocator's width.
@@ -44,7 +45,8 @@ FIELDS: tuple[tuple[str, int], ...] = (
     ("wrench_desired", 6),  # W_des = [F; M], N and N·m
     ("wrench_delivered", 6),  # B · delivered thrust
     ("thrust_command", ROTORS),  # allocator output before limits, N (one column per rotor)
-    ("thrust_delivered", ROTORS),  # what MuJoCo applies (effectiveness and motor lag included), N
+    ("thrust_delivered", ROTORS),  # the impulse MuJoCo applied over the step / its length (faults, motor), N
+    ("rotor_speed", ROTORS),  # ω at the row's time, rad/s (NaN for a thrust_lag rotor)
     ("effectiveness", ROTORS),  # true Λ
     ("effectiveness_estimate", ROTORS),  # Λ̂ (NaN when the allocator has none)
     ("saturated", ROTORS),  # 1 where the command was clipped to the thrust range

@@ -30,10 +30,20 @@ from hexarotor.campaign.load import load_campaign
 from hexarotor.campaign.runs import sample_fault
 from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.controllers.state_layout import REFERENCE_SIZE, STATE_SIZE
+from hexarotor.engine.flight import rotor_row
+from hexarotor.engine.layout import DISTURBANCE_SIZE
 from hexarotor.faults.schedule import FaultSchedule
 from hexarotor.io.toml_text import dumps
 from hexarotor.physics.actuation import apply_thrust
 from hexarotor.physics.disturbances import NoDisturbance
+from hexarotor.physics.rotors import (
+    B_EXTRAS,
+    body_at,
+    faults_at,
+    rotor_control_step,
+    rotor_physics_step,
+    state_at,
+)
 from hexarotor.physics.state import euler_from_quaternion, sense, write_initial_state
 from hexarotor.scenario.build import build_simulation
 from hexarotor.scenario.parse import Scenario, load_scenario, parse_scenario
@@ -48,7 +58,20 @@ ATTITUDE_SCALE = 0.2
 
 
 class HexarotorPhysics(dm_mujoco.Physics):
-    """The vehicle's physics with named accessors (SI units; world frame unless stated)."""
+    """The vehicle's physics with named accessors (SI units; world frame unless stated). Each MuJoCo step is
+    preceded by the testbed's rotor stage (the motors and the aerodynamics, hexarotor.physics.rotors) once the task
+    has set it (`rotor_stage`)."""
+
+    rotor_stage = None
+
+    def step(self, nstep: int = 1) -> None:
+        """`nstep` physics steps, the rotor stage before each."""
+        if self.rotor_stage is None:
+            super().step(nstep)
+            return
+        for _ in range(nstep):
+            self.rotor_stage()
+            super().step(1)
 
     def _vehicle_ids(self) -> np.ndarray:
         if not hasattr(self, "_ids"):
@@ -78,7 +101,8 @@ class HexarotorPhysics(dm_mujoco.Physics):
         return self.data.qvel[3:6].copy()
 
     def rotor_thrusts(self) -> np.ndarray:
-        """The thrust each rotor delivers (N): effectiveness, offsets and motor lag included."""
+        """The thrust each rotor delivered over the last physics step (N): effectiveness, offsets and the motor
+        included."""
         return self.data.actuator_force[self._vehicle_ids()].copy()
 
     def effectiveness(self) -> np.ndarray:
@@ -158,11 +182,21 @@ class HexarotorTask(base.Task):
         position = np.asarray(self.scenario.initial_position) + self.random.uniform(-spread, spread, 3)
         angles = math.radians(self.episodes.attitude_spread_deg)
         attitude = np.asarray(self.scenario.initial_attitude) + self.random.uniform(-angles, angles, 3)
-        write_initial_state(model, self.simulation.vehicle, data.qpos, data.qvel, data.act if model.na else None,
-                            model.actuator_gainprm, model.actuator_biasprm, position, attitude,
-                            self.scenario.initial_velocity, self.scenario.initial_angular_velocity)
+        write_initial_state(self.simulation.vehicle, data.qpos, data.qvel, model.actuator_gainprm,
+                            model.actuator_biasprm, position, attitude, self.scenario.initial_velocity,
+                            self.scenario.initial_angular_velocity)
         data.xfrc_applied[self.body] = 0.0
         self.faults = self._sampled_faults()
+        self._rotor_row = rotor_row(self.simulation, self.faults)
+        self._rotor_aerodynamic = self._rotor_row[body_at(self.rotors) + B_EXTRAS] != 0.0
+        self._motor_faults = self._rotor_row[faults_at(self.rotors):state_at(self.rotors)]
+        self._disturbance = np.zeros(DISTURBANCE_SIZE)
+        self._clipped = np.zeros(self.rotors)
+        self.rotor_speed = np.full(self.rotors, np.nan)
+        ids, xfrc = self.ids, data.xfrc_applied[self.body]
+        gain, bias = model.actuator_gainprm, model.actuator_biasprm
+        physics.rotor_stage = lambda: rotor_physics_step(self._rotor_row, self._clipped, data.qpos, data.qvel,
+                                                         data.ctrl, gain, bias, ids, xfrc, self._disturbance)
         self._fault = self.faults.kernel()
         self._fault_row = self._fault.parameters.copy()
         self._rows = {name: spec.parameters.copy() for name, spec in self._kernels.items()}
@@ -201,23 +235,24 @@ class HexarotorTask(base.Task):
             raise ValueError(f"action: must be {self.rotors} finite numbers (N), got {action!r}") from error
         if action.shape != (self.rotors,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action: must be {self.rotors} finite numbers (N), got {action!r}")
-        self._fault.function(t, self._fault_row, self.effectiveness, self.offset)
+        self._fault.function(t, self._fault_row, self.effectiveness, self.offset, self._motor_faults)
         model.actuator_gainprm[self.ids, 0] = self.effectiveness
         if self.faults.has_offsets:
             model.actuator_biasprm[self.ids, 0] = self.offset
         disturbance = self.simulation.disturbance
         if not isinstance(disturbance, NoDisturbance):
-            wrench = np.zeros(6)
             self._kernels["disturbance"].function(t, self.dt, self.true_state, self._draws(disturbance.draws),
-                                                  self._rows["disturbance"], wrench)
-            data.xfrc_applied[self.body] = wrench
+                                                  self._rows["disturbance"], self._disturbance)
+            if not self._rotor_aerodynamic:  # else the rotor stage writes it with the aerodynamic wrench
+                data.xfrc_applied[self.body] = self._disturbance[:6]
         if self.action == "correction":
             command = self._allocated(self.measured) + action
         else:
             command = action.copy()
         saturated = np.zeros(self.rotors)
-        if apply_thrust(command, self.thrust_min, self.thrust_max, self.ids, data.ctrl, saturated) < 0:
-            data.ctrl[self.ids] = np.clip(np.nan_to_num(command), self.thrust_min, self.thrust_max)
+        if apply_thrust(command, self.thrust_min, self.thrust_max, self._clipped, saturated) < 0:
+            self._clipped[:] = np.clip(np.nan_to_num(command), self.thrust_min, self.thrust_max)
+        rotor_control_step(self._rotor_row, self._clipped, self.rotor_speed)
         self.thrust_command = command
 
     def _allocated(self, measured: np.ndarray) -> np.ndarray:

@@ -1,11 +1,20 @@
 """Rotor faults. Each fault acts on some rotors from `start` (s) until `end` (s; the rotor then recovers at once) or
-forever, in one of four modes:
+forever, in one of these modes:
 
 - `scale` (loss of effectiveness): the rotor delivers Λᵢ · its thrust, abruptly (ramp = 0) or ramped linearly over
   `ramp` seconds to its effectiveness;
 - `oscillate`: Λᵢ(t) = clip(effectiveness + amplitude · sin(2π frequency (t − start)), 0, 1);
 - `stuck`: the thrust is frozen at `value` (N) whatever the command (Λᵢ = 0 and an offset of `value`);
-- `bias`: an additive thrust error of `value` (N) on top of the scaled thrust.
+- `bias`: an additive thrust error of `value` (N) on top of the scaled thrust;
+
+and, on the motor model (hexarotor.physics.rotors), through the rotor stage's motor-fault section:
+
+- `hold`: the motor's state (ω for a rotor-speed motor, the thrust for a thrust lag) frozen where it is (`value`
+  NaN) or held at `value`, whatever the command; at `end` the motor restarts from there;
+- `off`: the motor switched off: its target is 0 (below speed_min), so it coasts down on τ_down;
+- `sluggish`: its time constants multiplied by `value`;
+- `delay`: its command held back by `value` whole control steps (a pure delay);
+- `damage`: a damaged propeller: thrust × `effectiveness` (k_T) and drag torque × `value` (k_Q), apart.
 
 MuJoCo's actuator `forcerange` keeps the delivered thrust, offsets included, within the rotor's range; a stuck
 value outside it is refused when the flight is built (`hexarotor.scenario.build`).
@@ -25,8 +34,8 @@ from numba import njit
 
 from hexarotor.controllers.kernel import KernelSpec
 
-MODES = ("scale", "oscillate", "stuck", "bias")
-SCALE, OSCILLATE, STUCK, BIAS = range(4)
+MODES = ("scale", "oscillate", "stuck", "bias", "hold", "off", "sluggish", "delay", "damage")
+SCALE, OSCILLATE, STUCK, BIAS, HOLD, OFF, SLUGGISH, DELAY, DAMAGE = range(9)
 
 
 @dataclass(frozen=True)
@@ -56,8 +65,16 @@ class Fault:
             raise ValueError("need start ≥ 0, ramp ≥ 0 and end > start + ramp")
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
-        if not all(math.isfinite(x) for x in (self.value, self.amplitude, self.frequency)):
-            raise ValueError("value, amplitude and frequency must be finite")
+        if not all(math.isfinite(x) for x in (self.amplitude, self.frequency)):
+            raise ValueError("amplitude and frequency must be finite")
+        if not (math.isfinite(self.value) or (self.mode == "hold" and math.isnan(self.value))):
+            raise ValueError("value must be finite (NaN only for hold: frozen where it is)")
+        if self.mode == "sluggish" and not self.value > 0.0:
+            raise ValueError(f"a sluggish rotor's time-constant factor must be > 0, got {self.value!r}")
+        if self.mode == "delay" and not (self.value >= 1 and self.value == int(self.value)):
+            raise ValueError(f"a delay must be a whole number ≥ 1 of control steps, got {self.value!r}")
+        if self.mode == "damage" and (not self.value >= 0.0 or any(e == 0.0 for e in self.effectiveness)):
+            raise ValueError("a damaged propeller needs a thrust factor > 0 and a torque factor ≥ 0")
 
     def describe(self) -> str:
         """One line for the fault_start event."""
@@ -67,6 +84,17 @@ class Fault:
             return f"rotors {rotors}: thrust stuck at {self.value:g} N"
         if self.mode == "bias":
             return f"rotors {rotors}: thrust error of {self.value:+g} N"
+        if self.mode == "hold":
+            where = "where it is" if math.isnan(self.value) else f"at {self.value:g}"
+            return f"rotors {rotors}: motor stuck {where}"
+        if self.mode == "off":
+            return f"rotors {rotors}: motor off (coasting down)"
+        if self.mode == "sluggish":
+            return f"rotors {rotors}: motor time constants × {self.value:g}"
+        if self.mode == "delay":
+            return f"rotors {rotors}: commands delayed by {int(self.value)} control step(s)"
+        if self.mode == "damage":
+            return f"rotors {rotors}: propeller damaged: thrust × {values}, drag torque × {self.value:g}"
         if self.mode == "oscillate":
             return (f"rotors {rotors}: effectiveness oscillates around {values} by ±{self.amplitude:g} at "
                     f"{self.frequency:g} Hz")
@@ -79,17 +107,22 @@ class Fault:
             return tuple(r for r, e in zip(self.rotors, self.effectiveness, strict=True) if e == 0.0)
         if self.mode == "stuck" and self.value == 0.0:
             return self.rotors
+        if self.mode == "off":
+            return self.rotors
         return ()
 
 
 @njit(cache=True)
 def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np.ndarray, times: np.ndarray,
-                     shapes: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
-    """Λ(t) and the thrust offsets (N, newtons) of the R rotors (R = len(out)) from the fault table: kinds (n), masks
-    and targets (n×R), times (n×3: start, ramp, end) and shapes (n×3: value, amplitude, frequency). A stuck rotor
-    holds the value of the last active `stuck` entry (stuck faults do not add up); biases add on top."""
+                     shapes: np.ndarray, out: np.ndarray, offset: np.ndarray, motor: np.ndarray) -> None:
+    """Λ(t), the thrust offsets (N, newtons) and the motor faults (6 per rotor: hexarotor.physics.rotors) of the R
+    rotors (R = len(out)) from the fault table: kinds (n), masks and targets (n×R), times (n×3: start, ramp, end)
+    and shapes (n×3: value, amplitude, frequency). A stuck rotor holds the value of the last active `stuck` entry
+    (stuck faults do not add up); biases add on top; time-constant and torque factors multiply; the longest delay
+    and the last hold act."""
     for i in range(out.shape[0]):
         effectiveness, bias, held, stuck = 1.0, 0.0, 0.0, False
+        hold, hold_value, tau_factor, delay, torque, off = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0
         for k in range(kinds.shape[0]):
             start, ramp, end = times[k, 0], times[k, 1], times[k, 2]
             if masks[k, i] == 0.0 or t < start or t >= end:
@@ -103,16 +136,30 @@ def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np
                 effectiveness *= min(max(level, 0.0), 1.0)
             elif kind == 2:  # stuck
                 stuck, held = True, shapes[k, 0]
-            else:  # bias
+            elif kind == 3:  # bias
                 bias += shapes[k, 0]
+            elif kind == 4:  # hold the motor state
+                value = shapes[k, 0]
+                hold, hold_value = (1.0, 0.0) if math.isnan(value) else (2.0, value)
+            elif kind == 5:  # motor off
+                off = 1.0
+            elif kind == 6:  # sluggish
+                tau_factor *= shapes[k, 0]
+            elif kind == 7:  # delay
+                delay = max(delay, shapes[k, 0])
+            else:  # damaged propeller: thrust × target (Λ), torque × value: the torque's own factor is value / target
+                effectiveness *= targets[k, i]
+                torque *= shapes[k, 0] / targets[k, i]
         out[i] = 0.0 if stuck else effectiveness
         offset[i] = bias + held
+        m = motor[6 * i:6 * i + 6]
+        m[0], m[1], m[2], m[3], m[4], m[5] = hold, hold_value, tau_factor, delay, torque, off
 
 
 @njit(cache=True)
-def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray) -> None:
-    """Λ(t) and offsets (R = len(out) each) from a flat fault table p = [n, kinds (n), masks (R n), targets (R n),
-    times (3n), shapes (3n)], all row-major."""
+def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray, motor: np.ndarray) -> None:
+    """Λ(t), offsets (R = len(out) each) and motor faults (6R) from a flat fault table p = [n, kinds (n), masks
+    (R n), targets (R n), times (3n), shapes (3n)], all row-major."""
     n = int(p[0])
     rotors = out.shape[0]
     at = 1 + n
@@ -120,7 +167,7 @@ def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray) -
     effectiveness_at(t, p[1:at], p[at:at + width].reshape((n, rotors)),
                      p[at + width:at + 2 * width].reshape((n, rotors)),
                      p[at + 2 * width:at + 2 * width + 3 * n].reshape((n, 3)),
-                     p[at + 2 * width + 3 * n:at + 2 * width + 6 * n].reshape((n, 3)), out, offset)
+                     p[at + 2 * width + 3 * n:at + 2 * width + 6 * n].reshape((n, 3)), out, offset, motor)
 
 
 @dataclass(frozen=True)
@@ -153,6 +200,17 @@ class FaultSchedule:
         """True when a fault adds thrust of its own (stuck, bias): the engine then writes the actuator biases."""
         return any(f.mode in ("stuck", "bias") for f in self.faults)
 
+    @property
+    def delay_capacity(self) -> int:
+        """Control steps of commands the rotor stage keeps for the longest delay (0: no delay fault)."""
+        delays = [int(f.value) for f in self.faults if f.mode == "delay"]
+        return max(delays) + 1 if delays else 0
+
+    @property
+    def needs_aerodynamic_stage(self) -> bool:
+        """True when a fault adds a wrench of its own through xfrc (a damaged propeller's torque)."""
+        return any(f.mode == "damage" for f in self.faults)
+
     @classmethod
     def of(cls, faults: Sequence[Fault], rotor_count: int = 6) -> "FaultSchedule":
         """Schedule from a sequence of faults of a vehicle with `rotor_count` rotors."""
@@ -168,7 +226,8 @@ class FaultSchedule:
         return np.concatenate([[len(self.faults)], *(a.ravel() for a in self._table)])
 
     def kernel(self) -> KernelSpec:
-        """The engine's fault-stage kernel, f(t, p, effectiveness_out[N], offset_out[N]), and its table."""
+        """The engine's fault-stage kernel, f(t, p, effectiveness_out[N], offset_out[N], motor_out[6N]), and its
+        table."""
         return KernelSpec(fault_kernel, self.kernel_parameters())
 
     def effectiveness(self, t: float) -> np.ndarray:
@@ -178,8 +237,14 @@ class FaultSchedule:
     def effectiveness_and_offset(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Λ(t) and the thrust offsets (newtons), N values each."""
         out, offset = np.empty(self.rotor_count), np.empty(self.rotor_count)
-        effectiveness_at(t, *self._table, out, offset)
+        effectiveness_at(t, *self._table, out, offset, np.empty(6 * self.rotor_count))
         return out, offset
+
+    def motor_faults(self, t: float) -> np.ndarray:
+        """The motor-fault section at t (N × 6: hold mode, held value, τ factor, delay, torque factor, off)."""
+        out, offset, motor = np.empty(self.rotor_count), np.empty(self.rotor_count), np.empty(6 * self.rotor_count)
+        effectiveness_at(t, *self._table, out, offset, motor)
+        return motor.reshape(self.rotor_count, 6)
 
     def events(self) -> list[tuple[float, str, str]]:
         """(time_s, kind, message) for every fault start, ramp end and recovery, in time order."""

@@ -1,4 +1,4 @@
-"""Thrust limits between the allocator and MuJoCo's `ctrl`."""
+"""Thrust limits between the allocator and the motors (hexarotor.physics.rotors)."""
 
 import numpy as np
 from numba import njit
@@ -9,11 +9,12 @@ ABSURD_THRUST = 1e9
 
 @njit(cache=True)
 def apply_thrust(
-    thrust_command: np.ndarray, thrust_min: np.ndarray, thrust_max: np.ndarray, actuator_ids: np.ndarray,
-    ctrl: np.ndarray, saturated_out: np.ndarray,
+    thrust_command: np.ndarray, thrust_min: np.ndarray, thrust_max: np.ndarray, clipped_out: np.ndarray,
+    saturated_out: np.ndarray,
 ) -> int:
-    """ctrl[rotor] = command clipped to [min, max] (N); flags clipped rotors. Returns a bit mask of the saturated
-    rotors (bit i for rotor i + 1), or −1 if a command is not finite or absurdly large (nothing is written then)."""
+    """clipped_out[i] = rotor i's command clipped to [min, max] (N; what the motor is asked for); flags clipped
+    rotors. Returns a bit mask of the saturated rotors (bit i for rotor i + 1), or −1 if a command is not finite
+    or absurdly large (nothing is written then)."""
     for i in range(thrust_command.shape[0]):
         if not abs(thrust_command[i]) < ABSURD_THRUST:
             return -1
@@ -28,5 +29,5 @@ def apply_thrust(
         saturated_out[i] = 1.0 if clipped else 0.0
         if clipped:
             mask |= 1 << i
-        ctrl[actuator_ids[i]] = value
+        clipped_out[i] = value
     return mask

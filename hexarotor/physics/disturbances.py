@@ -4,10 +4,12 @@ of mass, written by the engine's step kernel at every control step.
 
 Each disturbance hands the engine a kernel (`kernel()` → KernelSpec) with the stage's signature
 
-    f(t, dt, true_state[12], draws, p, wrench_out[6]) -> None
+    f(t, dt, true_state[12], draws, p, wrench_out[9]) -> None
 
-and declares `draws`, the standard normals it needs per control step (taken from the vehicle's seed after the
-sensor model's). A kernel may keep state in a tail of its own parameter row and must restart it at t = 0.
+(the wrench in wrench_out[0:6]; a wind also writes its velocity, world frame m/s, in wrench_out[6:9], which the
+rotors' aerodynamics read; the engine zeroes it for the others) and declares `draws`, the standard normals it needs
+per control step (taken from the vehicle's seed after the sensor model's). A kernel may keep state in a tail of its
+own parameter row and must restart it at t = 0.
 
 Wind (`Wind`): a mean wind plus Dryden turbulence (MIL-HDBK-1797) plus a discrete 1 − cos gust, acting through a
 quadratic body drag F_b = −k ⊙ |v_rel,b| ⊙ v_rel,b on the air-relative velocity v_rel,b = Rᵀ(v − v_wind).
@@ -133,6 +135,9 @@ def wind_kernel(t: float, dt: float, true_state: np.ndarray, draws: np.ndarray, 
     for i in range(3):
         out[i] = r[3 * i] * drag[0] + r[3 * i + 1] * drag[1] + r[3 * i + 2] * drag[2]
         out[3 + i] = 0.0
+    if out.shape[0] >= 9:  # the wind itself, for the rotors' aerodynamics
+        for i in range(3):
+            out[6 + i] = wind[i]
 
 
 class Wind:

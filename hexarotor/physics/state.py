@@ -7,7 +7,6 @@ MuJoCo free joint: qpos = [x, y, z, qw, qx, qy, qz], qvel = [world linear veloci
 import math
 from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 from numba import njit
 
@@ -48,22 +47,19 @@ def quaternion_from_euler(eta: np.ndarray) -> np.ndarray:
     ], axis=-1)
 
 
-def write_initial_state(model: mujoco.MjModel, vehicle: "Vehicle", qpos: np.ndarray, qvel: np.ndarray,
-                        act: np.ndarray | None, gain: np.ndarray, bias: np.ndarray, position: np.ndarray,
-                        attitude: np.ndarray, velocity: np.ndarray, angular_velocity: np.ndarray) -> None:
-    """One vehicle at its start: pose (world, m; ZYX Euler, rad), velocities (world m/s, body rad/s), healthy
-    actuators (gain 1, bias 0: the fault stage rewrites them) and, with motor lag (`act`), motors at hover thrust.
-    qpos, qvel, act: that vehicle's MuJoCo arrays; gain, bias: its actuator_gainprm and actuator_biasprm."""
+def write_initial_state(vehicle: "Vehicle", qpos: np.ndarray, qvel: np.ndarray, gain: np.ndarray, bias: np.ndarray,
+                        position: np.ndarray, attitude: np.ndarray, velocity: np.ndarray,
+                        angular_velocity: np.ndarray) -> None:
+    """One vehicle at its start: pose (world, m; ZYX Euler, rad), velocities (world m/s, body rad/s) and healthy
+    actuators (gain 1, bias 0: the fault stage rewrites them). The motors start at hover thrust in the rotor
+    stage's row (hexarotor.physics.rotors). qpos, qvel: that vehicle's MuJoCo arrays; gain, bias: its
+    actuator_gainprm and actuator_biasprm."""
     qpos[0:3] = position
     qpos[3:7] = quaternion_from_euler(np.asarray(attitude))
     qvel[0:3] = velocity
     qvel[3:6] = angular_velocity
     gain[vehicle.actuator_ids, 0] = 1.0
     bias[vehicle.actuator_ids, 0] = 0.0
-    if act is not None:
-        lagged = model.actuator_actadr[vehicle.actuator_ids] >= 0  # rotors with a motor lag have a motor state
-        act[model.actuator_actadr[vehicle.actuator_ids][lagged]] = np.clip(
-            vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)[lagged]
 
 
 @njit(cache=True)

@@ -5,7 +5,7 @@ disturbances in the testbed. The docs' tables (scenarios/README.md) are generate
 """
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -29,6 +29,7 @@ from hexarotor.controllers.backstepping import BacksteppingController, Backstepp
 from hexarotor.controllers.geometric import GeometricController
 from hexarotor.controllers.geometric_cascade import CascadeGains, GeometricCascadeController
 from hexarotor.controllers.impedance import ImpedanceController, ImpedanceGains
+from hexarotor.controllers.open_loop import OpenLoopController
 from hexarotor.controllers.relaxed_hover import POSITION_DAMPING as RELAXED_DAMPING
 from hexarotor.controllers.relaxed_hover import POSITION_FREQUENCY as RELAXED_FREQUENCY
 from hexarotor.controllers.relaxed_hover import design as design_relaxed_hover
@@ -115,6 +116,53 @@ register(Plugin(
                                                          "of Lee et al.'s bound"),
         "c2": Field("number", default=None, low=0.0, doc="Lyapunov cross term c₂ of e_R·e_Ω; default half of Lee "
                                                          "et al.'s bound"),
+    },
+))
+def _open_loop(v: Mapping[str, Any], context: BuildContext) -> OpenLoopController:
+    """The schedule in newtons: `thrusts`, or `rotor_speeds` through k_T ω² (rotor-speed motors only)."""
+    vehicle = context.vehicle
+    n = vehicle.rotor_count
+    if v["thrusts"] is not None and v["rotor_speeds"] is not None:
+        raise OptionError("thrusts", "give thrusts (N) or rotor_speeds (rad/s), not both")
+    hover = np.clip(vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)
+    if v["thrusts"] is None and v["rotor_speeds"] is None:  # neither: the hover thrust, held open loop
+        return OpenLoopController(np.zeros(1), hover[None, :], hover)
+    key = "thrusts" if v["thrusts"] is not None else "rotor_speeds"
+    rows = v[key]
+    if len(rows) != len(v["times"]):
+        raise OptionError(key, f"needs one row per time: {len(v['times'])} times, {len(rows)} rows")
+    for k, row in enumerate(rows):
+        if len(row) != n:
+            raise OptionError(f"{key}[{k}]", f"must have one value per rotor ({n}), got {len(row)}")
+    times = np.asarray(v["times"], dtype=float)
+    if times.size and times[0] < 0.0:
+        raise OptionError("times", f"must be ≥ 0 s, got {times[0]!r}")
+    if not np.all(np.diff(times) > 0.0):
+        k = int(np.argmax(np.diff(times) <= 0.0)) + 1
+        raise OptionError(f"times[{k}]", f"{times[k]!r} s must be after times[{k - 1}] = {times[k - 1]!r} s (times "
+                                         "must increase)")
+    values = np.asarray(rows, dtype=float).reshape(len(rows), n)
+    if key == "rotor_speeds":
+        physics = vehicle.rotor_physics
+        slow = [i + 1 for i in range(n) if not physics.speed_rotors[i]]
+        if slow:
+            raise OptionError(key, f'rotor {slow[0]} has no rotor-speed motor (motor = "thrust_lag"): give thrusts')
+        values = physics.thrust_coefficient * values**2
+    return OpenLoopController(times, values, hover)
+
+
+register(Plugin(
+    "controller", "open_loop",
+    "no control law: the rotors follow a schedule (open-loop motor tests, system identification); row k of "
+    "`thrusts` or `rotor_speeds` from times[k] on, the hover thrust before times[0] (and without either); takes "
+    "no [allocation]",
+    _open_loop,
+    {
+        "times": Field("numbers", default=(0.0,), low=0.0, unit="s", doc="when each row begins (increasing)"),
+        "thrusts": Field("rows", default=None, low=-1e6, high=1e6, unit="N",
+                         doc="one row of N thrust commands per time"),
+        "rotor_speeds": Field("rows", default=None, low=0.0, high=1e5, unit="rad/s",
+                              doc='one row of N rotor speeds per time (motor = "speed" rotors)'),
     },
 ))
 register(Plugin(
@@ -603,14 +651,86 @@ register(Plugin(
 
 def _stuck(v: Mapping[str, Any], context: BuildContext) -> Fault:
     _after_start(v)
-    return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "stuck", v["thrust"])
+    if v["thrust"] is not None and v["speed"] is not None:
+        raise OptionError("speed", "give thrust (N) or speed (rad/s), not both")
+    if v["thrust"] is not None:
+        return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "stuck", v["thrust"])
+    value = math.nan if v["speed"] is None else v["speed"]
+    return Fault(v["rotors"], (1.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "hold", value)
 
 
 register(Plugin(
-    "fault", "stuck", "the rotors' thrust is frozen at `thrust` from `start` until `end`, whatever the command",
+    "fault", "stuck",
+    "from `start` until `end`, whatever the command: the thrust frozen at `thrust`, or the motor's speed held at "
+    "`speed`, or (neither given) the motor frozen where it is; at `end` the motor restarts from there",
     _stuck,
     {"rotors": ROTORS,
-     "thrust": Field("number", low=0.0, unit="N", doc="the frozen thrust, within the rotor's range"),
+     "thrust": Field("number", default=None, low=0.0, unit="N", doc="the frozen thrust, within the rotor's range"),
+     "speed": Field("number", default=None, low=0.0, unit="rad/s",
+                    doc='motor = "speed" rotors: the held rotor speed, within speed_min and speed_max'),
+     "start": START, "end": END},
+))
+
+
+def _timed(mode: str, value_key: str | None = None) -> Callable[[Mapping[str, Any], BuildContext], Fault]:
+    """A fault of `mode` on the listed rotors from `start` until `end`, its value from `value_key`."""
+
+    def build(v: Mapping[str, Any], context: BuildContext) -> Fault:
+        _after_start(v)
+        value = float(v[value_key]) if value_key else 0.0
+        return Fault(v["rotors"], (1.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], mode, value)
+
+    return build
+
+
+register(Plugin(
+    "fault", "motor_off",
+    "the motors switched off at `start`: their target speed (or thrust) is 0, so they coast down on τ_down; "
+    "on until `end`",
+    _timed("off"), {"rotors": ROTORS, "start": START, "end": END},
+))
+
+
+def _propeller_lost(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    _after_start(v)
+    return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"])
+
+
+register(Plugin(
+    "fault", "propeller_lost",
+    "the propellers fly off at `start`: thrust and drag torque 0 at once (the motor spins on); until `end`",
+    _propeller_lost, {"rotors": ROTORS, "start": START, "end": END},
+))
+
+register(Plugin(
+    "fault", "sluggish", "the motors' time constants multiplied by `factor` from `start` until `end`",
+    _timed("sluggish", "factor"),
+    {"rotors": ROTORS, "factor": Field("number", low=0.0, low_open=True, high=1e3, doc="τ → factor · τ"),
+     "start": START, "end": END},
+))
+
+register(Plugin(
+    "fault", "delayed", "the motors receive their commands `steps` control steps late, from `start` until `end`",
+    _timed("delay", "steps"),
+    {"rotors": ROTORS, "steps": Field("integer", low=1, high=1000, doc="the pure delay, in control steps"),
+     "start": START, "end": END},
+))
+
+
+def _propeller_damage(v: Mapping[str, Any], context: BuildContext) -> Fault:
+    _after_start(v)
+    return Fault(v["rotors"], (v["thrust_factor"],) * len(v["rotors"]), v["start"], 0.0, v["end"], "damage",
+                 v["torque_factor"])
+
+
+register(Plugin(
+    "fault", "propeller_damage",
+    "a damaged propeller from `start` until `end`: its thrust × thrust_factor (k_T) and its drag torque × "
+    "torque_factor (k_Q), apart",
+    _propeller_damage,
+    {"rotors": ROTORS,
+     "thrust_factor": Field("number", low=0.0, low_open=True, high=1.0, doc="k_T → factor · k_T"),
+     "torque_factor": Field("number", low=0.0, high=2.0, doc="k_Q → factor · k_Q"),
      "start": START, "end": END},
 ))
 

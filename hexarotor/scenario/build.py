@@ -1,5 +1,7 @@
 """Assemble a runnable Simulation from a Scenario: model + controller + allocator + references + faults."""
 
+import math
+
 import mujoco
 
 from hexarotor.engine.simulation import InitialState, Simulation, SimulationSettings
@@ -64,6 +66,17 @@ def _check_faults(model: mujoco.MjModel, scenario: Scenario) -> None:
         if fault.mode == "oscillate" and fault.frequency >= nyquist:  # at half the rate, sin(πk) = 0 at every step
             raise ScenarioError(f"{scenario.source}: faults[{n}].frequency: {fault.frequency!r} Hz is not below half "
                                 f"the control rate ({nyquist!r} Hz; simulation.control_rate)")
+        if fault.mode == "hold" and not math.isnan(fault.value):
+            vehicle = read_vehicle(model) if vehicle is None else vehicle
+            physics = vehicle.rotor_physics
+            for rotor in fault.rotors:
+                if not physics.speed_rotors[rotor - 1]:
+                    raise ScenarioError(f"{scenario.source}: faults[{n}].speed: rotor {rotor} has no rotor-speed "
+                                        'motor (its airframe\'s motor is "thrust_lag"); give thrust (N) instead')
+                low, high = physics.speed_min[rotor - 1], physics.speed_max[rotor - 1]
+                if not low <= fault.value <= high:
+                    raise ScenarioError(f"{scenario.source}: faults[{n}].speed: {fault.value!r} rad/s is outside "
+                                        f"rotor {rotor}'s range {float(low)!r} to {float(high)!r} rad/s")
         if fault.mode != "stuck":
             continue
         vehicle = read_vehicle(model) if vehicle is None else vehicle
@@ -99,8 +112,11 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
         controller = plugin("controller", scenario.controller).build(
             options_for("controller", scenario.controller, scenario.controller_options), context)
         stage = "allocation"
-        allocator = plugin("allocation", scenario.allocation).build(
-            options_for("allocation", scenario.allocation, scenario.allocation_options), context)
+        if hasattr(controller, "allocator"):  # an open-loop schedule commands the rotors itself
+            allocator = controller.allocator()
+        else:
+            allocator = plugin("allocation", scenario.allocation).build(
+                options_for("allocation", scenario.allocation, scenario.allocation_options), context)
     except OptionError as error:
         raise ScenarioError(f"{scenario.source}: {stage}.{error.key}: {error.reason}") from None
     return Simulation(

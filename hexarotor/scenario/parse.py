@@ -289,6 +289,9 @@ def parse_scenario(
     controller, controller_options = _plugin_table(check, document, "controller",
                                                    FLAT_CONTROLLER if _flat(airframe, vehicle) else None)
     allocation, allocation_options = _plugin_table(check, document, "allocation")
+    if controller == "open_loop" and "allocation" in document:
+        check.fail("allocation", 'an open-loop controller commands the rotors itself: remove [allocation] (or the '
+                                 'controller\'s type = "open_loop")')
     if "reference" not in document:
         check.fail("reference", "missing; a [reference] table with a type is required")
     position_reference = _built(check, "reference", *_plugin_table(check, document, "reference"))

@@ -64,6 +64,7 @@ class Field:
             "vector": f"a list of {self.length} numbers" + (" or one number" if self.scalar_ok else ""),
             "numbers": "a list of numbers",
             "vectors": f"a list of lists of {self.length} numbers",
+            "rows": "a list of lists of numbers, one per rotor",
             "strings": "a list of strings",
             "rotors": '"all" or a list of rotor numbers 1 to N (N: the airframe\'s rotors)',
             "number_or_numbers": "a number or a list of numbers",
@@ -172,6 +173,10 @@ class Validator:
             items = self._list(value, key, spec)
             vector = Field("vector", length=spec.length, low=spec.low, high=spec.high)
             return tuple(self.value(v, f"{key}[{i}]", vector) for i, v in enumerate(items))
+        if kind == "rows":
+            items = self._list(value, key, spec)
+            row = Field("numbers", low=spec.low, high=spec.high)
+            return tuple(self.value(v, f"{key}[{i}]", row) for i, v in enumerate(items))
         if kind == "number_or_numbers":
             if isinstance(value, list):
                 return tuple(self._number(v, f"{key}[{i}]", _element(spec)) for i, v in enumerate(value))

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexarotor.physics.rotors import MOTORS
 from hexarotor.scenario.schema import Field, ScenarioError, Validator, read_toml
 
 #: The shipped airframes (the repository's models/airframes/, installed as package data).
@@ -52,10 +53,38 @@ ROTOR_FIELDS = {
     "torque_ratio": Field("number", default=0.016, low=0.0, high=MAX_TORQUE_RATIO, unit="m",
                           doc="drag torque per newton of thrust (k_Q / k_T)"),
     "time_constant": Field("number", default=0.02, low=0.0, high=10.0, unit="s",
-                           doc="first-order motor lag of the thrust; 0: none"),
+                           doc="motor = \"thrust_lag\": first-order lag of the thrust; 0: none"),
     "propeller_radius": Field("number", default=0.115, low=0.0, low_open=True, high=100.0, unit="m",
-                              doc="drawn disc (visual only)"),
+                              doc="the drawn disc, and the radius R of the ground effect"),
+    "motor": Field("string", default="thrust_lag", choices=MOTORS,
+                   doc="thrust_lag: one lag in thrust (time_constant); speed: the rotor speed ω with k_T ω² thrust"),
+    "thrust_coefficient": Field("number", default=None, low=0.0, low_open=True, high=1.0, unit="N/(rad/s)^2",
+                                doc="motor = \"speed\": k_T, thrust k_T ω²"),
+    "torque_coefficient": Field("number", default=None, low=0.0, low_open=True, high=1.0, unit="N m/(rad/s)^2",
+                                doc="motor = \"speed\": k_Q, drag torque k_Q ω² (torque_ratio = k_Q / k_T)"),
+    "time_constant_up": Field("number", default=None, low=0.0, low_open=True, high=10.0, unit="s",
+                              doc="motor = \"speed\": τ while the speed rises"),
+    "time_constant_down": Field("number", default=None, low=0.0, low_open=True, high=10.0, unit="s",
+                                doc="motor = \"speed\": τ while it falls"),
+    "speed_min": Field("number", default=0.0, low=0.0, high=1e5, unit="rad/s",
+                       doc="motor = \"speed\": lowest commanded speed (thrust_min = k_T speed_min²)"),
+    "speed_max": Field("number", default=None, low=0.0, low_open=True, high=1e5, unit="rad/s",
+                       doc="motor = \"speed\": highest speed (thrust_max = k_T speed_max²)"),
+    "rotor_inertia": Field("number", default=0.0, low=0.0, high=1.0, unit="kg m^2",
+                           doc="motor = \"speed\": the spinning parts' inertia about the axis: the reaction torque of "
+                               "ω̇ and the gyroscopic torque (0: none)"),
+    "rotor_drag_coefficient": Field("number", default=0.0, low=0.0, high=1.0, unit="N s/m",
+                                    doc="motor = \"speed\": H-force −k_D ω P v_air at the hub (PX4's "
+                                        "rotorDragCoefficient; 0: none)"),
+    "rolling_moment_coefficient": Field("number", default=0.0, low=0.0, high=1.0, unit="N s",
+                                        doc="motor = \"speed\": rolling moment −k_roll ω P v_air (PX4's "
+                                            "rollingMomentCoefficient; 0: none)"),
 }
+#: Keys only a rotor-speed motor reads, and the one only the thrust lag reads.
+SPEED_KEYS = ("thrust_coefficient", "torque_coefficient", "time_constant_up", "time_constant_down", "speed_min",
+              "speed_max", "rotor_inertia", "rotor_drag_coefficient", "rolling_moment_coefficient")
+#: A derived thrust_min, thrust_max or torque_ratio may differ from a given one by this (relative) and agree.
+DERIVED_TOLERANCE = 1e-6
 BODY_FIELDS = {
     "mass": Field("number", low=MIN_MASS, high=1e6, unit="kg"),
     "inertia": Field("numbers", low=-1e6, high=1e6, unit="kg m^2",
@@ -63,6 +92,13 @@ BODY_FIELDS = {
     "angular_damping": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, high=MAX_ANGULAR_DAMPING, unit="N m s/rad",
                              doc="aerodynamic damping of the body rates: torque −D ω (body frame, per axis); the yaw "
                                  "damping a spinning vehicle without a rotor needs"),
+    "drag_linear": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, high=1e3, unit="N s/m",
+                         doc="body drag −D ⊙ v_b on the body-frame air velocity (per axis)"),
+    "drag_quadratic": Field("vector", default=(0.0, 0.0, 0.0), low=0.0, high=1e3, unit="N s^2/m^2",
+                            doc="body drag −D ⊙ |v_b| ⊙ v_b on the body-frame air velocity (per axis)"),
+    "ground_effect": Field("bool", default=False,
+                           doc="Cheeseman–Bennett ground effect: thrust × 1/(1 − (R/4z)²) at hub height z above the "
+                               "floor (z = 0), R = propeller_radius"),
 }
 VISUAL_FIELDS = {
     "hub_radius": Field("number", default=0.08, low=0.0, low_open=True, high=100.0, unit="m"),
@@ -96,6 +132,9 @@ class Rotor:
     thrust_min, thrust_max: N (thrust_min < 0: reversible). torque_ratio: m, drag torque per newton.
     time_constant: s (0: no motor lag). tilt_deg: the tilt about the arm the axis came from, if the file gave one
     (the MJCF then states that rotation, so a table with tilts compiles to the hand-written thesis model exactly).
+    motor: "thrust_lag" (time_constant) or "speed" (thrust_coefficient k_T N/(rad/s)², time constants up and down
+    s, speed limits rad/s; thrust_min, thrust_max and torque_ratio then follow from them). rotor_inertia kg·m²,
+    rotor_drag_coefficient N·s/m, rolling_moment_coefficient N·s: the speed motor's aerodynamics (0: none).
     """
 
     position: tuple[float, float, float]
@@ -107,6 +146,15 @@ class Rotor:
     time_constant: float = 0.02
     tilt_deg: float | None = None
     propeller_radius: float = 0.115
+    motor: str = "thrust_lag"
+    thrust_coefficient: float = 0.0
+    time_constant_up: float = 0.0
+    time_constant_down: float = 0.0
+    speed_min: float = 0.0
+    speed_max: float = 0.0
+    rotor_inertia: float = 0.0
+    rotor_drag_coefficient: float = 0.0
+    rolling_moment_coefficient: float = 0.0
 
     @property
     def spin_sign(self) -> float:
@@ -137,6 +185,9 @@ class Airframe:
     thrust_limits: bool = True
     source: str = ""
     angular_damping: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    drag_linear: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    drag_quadratic: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ground_effect: bool = False
 
     @property
     def rotor_count(self) -> int:
@@ -232,6 +283,11 @@ def _rotor(check: Validator, table: dict, key: str) -> Rotor:
         if not norm > 1e-9:
             check.fail(f"{key}.axis", f"must not be zero (a thrust direction), got {list(values['axis'])}")
         axis = tuple(float(x) for x in raw / norm)
+    if values["motor"] == "speed":
+        return _speed_rotor(check, table, key, values, position, axis)
+    given = [name for name in SPEED_KEYS if name in table]
+    if given:
+        check.fail(f"{key}.{given[0]}", 'is a key of the rotor-speed model: add motor = "speed" (or leave it out)')
     if not values["thrust_min"] < values["thrust_max"]:
         check.fail(f"{key}.thrust_min", f"{values['thrust_min']!r} N must be below thrust_max "
                                         f"({values['thrust_max']!r} N)")
@@ -239,6 +295,42 @@ def _rotor(check: Validator, table: dict, key: str) -> Rotor:
                  thrust_max=values["thrust_max"], torque_ratio=values["torque_ratio"],
                  time_constant=values["time_constant"], tilt_deg=values["tilt_deg"],
                  propeller_radius=values["propeller_radius"])
+
+
+def _speed_rotor(check: Validator, table: dict, key: str, values: dict, position: tuple[float, float, float],
+                 axis: tuple[float, float, float]) -> Rotor:
+    """A rotor-speed motor: its coefficients and limits given, thrust limits and torque ratio derived from them (a
+    given one that contradicts them is refused)."""
+    for name in ("thrust_coefficient", "torque_coefficient", "time_constant_up", "time_constant_down", "speed_max"):
+        if values[name] is None:
+            check.fail(f"{key}.{name}", f'missing; motor = "speed" needs it ({ROTOR_FIELDS[name].describe()})')
+    if "time_constant" in table:
+        check.fail(f"{key}.time_constant", 'is the thrust lag\'s; motor = "speed" takes time_constant_up and '
+                                           "time_constant_down")
+    if not values["speed_min"] < values["speed_max"]:
+        check.fail(f"{key}.speed_min", f"{values['speed_min']!r} rad/s must be below speed_max "
+                                       f"({values['speed_max']!r} rad/s)")
+    k_t = values["thrust_coefficient"]
+    derived = {"thrust_min": k_t * values["speed_min"] ** 2, "thrust_max": k_t * values["speed_max"] ** 2,
+               "torque_ratio": values["torque_coefficient"] / k_t}
+    units = {"thrust_min": "N", "thrust_max": "N", "torque_ratio": "m"}
+    formulas = {"thrust_min": "k_T speed_min²", "thrust_max": "k_T speed_max²", "torque_ratio": "k_Q / k_T"}
+    for name, value in derived.items():
+        if name in table and abs(values[name] - value) > DERIVED_TOLERANCE * max(abs(value), 1e-12):
+            check.fail(f"{key}.{name}", f"{values[name]!r} {units[name]} contradicts {formulas[name]} = {value:.6g} "
+                                        f"{units[name]}; leave it out (it follows from the motor)")
+    if derived["torque_ratio"] > MAX_TORQUE_RATIO:
+        check.fail(f"{key}.torque_coefficient", f"gives torque_ratio {derived['torque_ratio']:g} m > "
+                                                f"{MAX_TORQUE_RATIO:g} m")
+    return Rotor(position=position, axis=axis, spin=values["spin"], thrust_min=derived["thrust_min"],
+                 thrust_max=derived["thrust_max"], torque_ratio=derived["torque_ratio"],
+                 time_constant=0.5 * (values["time_constant_up"] + values["time_constant_down"]),
+                 tilt_deg=values["tilt_deg"], propeller_radius=values["propeller_radius"], motor="speed",
+                 thrust_coefficient=k_t, time_constant_up=values["time_constant_up"],
+                 time_constant_down=values["time_constant_down"], speed_min=values["speed_min"],
+                 speed_max=values["speed_max"], rotor_inertia=values["rotor_inertia"],
+                 rotor_drag_coefficient=values["rotor_drag_coefficient"],
+                 rolling_moment_coefficient=values["rolling_moment_coefficient"])
 
 
 def _ring(check: Validator, ring: dict, defaults: dict) -> list[dict]:
@@ -308,7 +400,8 @@ def parse_airframe(text: str, where: str, default_name: str = "airframe") -> Air
     visual = Visual(**check.section(check.table(document.get("visual"), "visual"), "visual.", VISUAL_FIELDS))
     return Airframe(name=top["name"] or default_name, mass=body_values["mass"], inertia=inertia, rotors=rotors,
                     description=top["description"], visual=visual, source=where,
-                    angular_damping=body_values["angular_damping"])
+                    angular_damping=body_values["angular_damping"], drag_linear=body_values["drag_linear"],
+                    drag_quadratic=body_values["drag_quadratic"], ground_effect=body_values["ground_effect"])
 
 
 def shipped_airframes() -> dict[str, Path]:

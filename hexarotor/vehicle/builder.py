@@ -2,10 +2,13 @@
 
 One body (`vehicle`) with a free joint (`root`) and an explicit inertial; per rotor i a site `rotor_i` whose z axis
 is the thrust axis, a `general` actuator `thrust_i` on it (force along site z, drag torque about it: gear
-[0, 0, 1, 0, 0, ∓torque_ratio]; first-order motor lag as `filterexact` with `actearly`; thrust range by
-`ctrlrange` and `forcerange`) and visual geoms that carry no mass and never collide; an IMU site at the centre of
-mass with gyro, accelerometer and orientation sensors; a hover keyframe. The scene adds a floor (no collisions),
-light, a tracking camera and the options the testbed flies with (RK4 at 1 ms, no fluid drag).
+[0, 0, 1, 0, 0, ∓torque_ratio]; no dynamics of its own: the testbed's rotor stage, hexarotor.physics.rotors,
+integrates the motor and sets `ctrl` to each physics step's mean thrust; thrust range by `ctrlrange` and
+`forcerange`), the motor's and the aerodynamics' parameters as custom numerics (`rotor_i_physics`,
+`body_aerodynamics`: see ROTOR_PHYSICS and BODY_AERODYNAMICS) and visual geoms that carry no mass and never
+collide; an IMU site at the centre of mass with gyro, accelerometer and orientation sensors; a hover keyframe.
+The scene adds a floor (no collisions), light, a tracking camera and the options the testbed flies with (RK4 at 1 ms,
+no fluid drag).
 """
 
 import math
@@ -13,6 +16,7 @@ import math
 import mujoco
 import numpy as np
 
+from hexarotor.physics.rotors import MOTORS
 from hexarotor.vehicle.airframe import Airframe, Rotor, arm_direction
 
 VEHICLE_BODY = "vehicle"
@@ -31,6 +35,31 @@ def rotor_site(i: int) -> str:
 def rotor_actuator(i: int) -> str:
     """Name of rotor i's thrust actuator (i = 1…N)."""
     return f"thrust_{i}"
+
+
+def rotor_physics_numeric(i: int) -> str:
+    """Name of the custom numeric holding rotor i's motor and aerodynamic parameters (ROTOR_PHYSICS)."""
+    return f"rotor_{i}_physics"
+
+
+#: The entries of a rotor's numeric: motor (0 thrust_lag, 1 speed), τ up and τ down (s; the thrust lag's τ twice),
+#: k_T (N/(rad/s)², 0 for thrust_lag), speed limits (rad/s), rotor inertia (kg·m²), rotor drag (N·s/m), rolling
+#: moment (N·s), propeller radius (m), spin (+1 ccw, −1 cw), the commanded thrust range (N).
+ROTOR_PHYSICS = ("motor", "time_constant_up", "time_constant_down", "thrust_coefficient", "speed_min", "speed_max",
+                 "rotor_inertia", "rotor_drag_coefficient", "rolling_moment_coefficient", "propeller_radius", "spin",
+                 "thrust_min", "thrust_max")
+#: The body numeric: linear drag (3, N·s/m), quadratic drag (3, N·s²/m²), ground effect (1 on, 0 off).
+BODY_AERODYNAMICS = "body_aerodynamics"
+
+
+def rotor_physics_values(rotor: Rotor) -> list[float]:
+    """A rotor's ROTOR_PHYSICS entries."""
+    speed = rotor.motor == "speed"
+    up = rotor.time_constant_up if speed else rotor.time_constant
+    down = rotor.time_constant_down if speed else rotor.time_constant
+    return [float(MOTORS.index(rotor.motor)), up, down, rotor.thrust_coefficient, rotor.speed_min, rotor.speed_max,
+            rotor.rotor_inertia, rotor.rotor_drag_coefficient, rotor.rolling_moment_coefficient,
+            rotor.propeller_radius, rotor.spin_sign, rotor.thrust_min, rotor.thrust_max]
 
 
 def _orientation(rotor: Rotor) -> dict:
@@ -111,18 +140,16 @@ def add_vehicle(spec: mujoco.MjSpec, airframe: Airframe) -> None:
 
     limited = mujoco.mjtLimited.mjLIMITED_TRUE if airframe.thrust_limits else mujoco.mjtLimited.mjLIMITED_FALSE
     for i, rotor in enumerate(airframe.rotors, start=1):
-        lagged = rotor.time_constant > 0.0
         spec.add_actuator(
             name=rotor_actuator(i), target=rotor_site(i), trntype=mujoco.mjtTrn.mjTRN_SITE,
             gear=[0.0, 0.0, 1.0, 0.0, 0.0, -rotor.spin_sign * rotor.torque_ratio],
-            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT if lagged else mujoco.mjtDyn.mjDYN_NONE,
-            dynprm=[rotor.time_constant if lagged else 1.0, *[0.0] * 9],
-            actearly=lagged,
+            dyntype=mujoco.mjtDyn.mjDYN_NONE,
             gaintype=mujoco.mjtGain.mjGAIN_FIXED, gainprm=[1.0, *[0.0] * 9],
             biastype=mujoco.mjtBias.mjBIAS_AFFINE, biasprm=[0.0] * 10,
-            # the force range includes 0: a faulty rotor delivers Λ × its command, down to 0 when lost (a range
-            # [T_min > 0, T_max] would hold a lost rotor at T_min)
-            ctrlrange=[rotor.thrust_min, rotor.thrust_max],
+            # both ranges include 0: a faulty rotor delivers Λ × its command, down to 0 when lost, and a motor
+            # switched off coasts below T_min (a range [T_min > 0, T_max] would hold them at T_min). The commanded
+            # range [T_min, T_max] is the rotor numeric's (the allocators read it there).
+            ctrlrange=[min(rotor.thrust_min, 0.0), max(rotor.thrust_max, 0.0)],
             forcerange=[min(rotor.thrust_min, 0.0), max(rotor.thrust_max, 0.0)],
             ctrllimited=limited, forcelimited=limited,
         )
@@ -132,10 +159,12 @@ def add_vehicle(spec: mujoco.MjSpec, airframe: Airframe) -> None:
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname="imu")
     spec.add_sensor(name="body_quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=mujoco.mjtObj.mjOBJ_SITE,
                     objname="imu")
+    for i, rotor in enumerate(airframe.rotors, start=1):
+        spec.add_numeric(name=rotor_physics_numeric(i), data=rotor_physics_values(rotor))
+    spec.add_numeric(name=BODY_AERODYNAMICS, data=[*airframe.drag_linear, *airframe.drag_quadratic,
+                                                   1.0 if airframe.ground_effect else 0.0])
     hover = _hover_thrust(airframe)
-    lagged = [r.time_constant > 0.0 for r in airframe.rotors]
-    spec.add_key(name="hover", qpos=[0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0], ctrl=hover.tolist(),
-                 act=[float(f) for f, lag in zip(hover, lagged, strict=True) if lag])
+    spec.add_key(name="hover", qpos=[0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0], ctrl=hover.tolist())
 
 
 def _add_options(spec: mujoco.MjSpec) -> None:

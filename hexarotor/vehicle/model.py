@@ -108,6 +108,15 @@ def apply_overrides(airframe: Airframe, overrides: VehicleOverrides) -> Airframe
         rotors = [replace(r, tilt_deg=math.copysign(overrides.tilt_deg, r.tilt_deg)) for r in rotors]
     if overrides.arm_length is not None:
         rotors = [at_distance(r, overrides.arm_length) for r in rotors]
+    speed = [i + 1 for i, r in enumerate(rotors) if r.motor == "speed"]
+    for key, value, where in (("max_thrust", overrides.max_thrust, "speed_max"),
+                              ("drag_coefficient", overrides.drag_coefficient, "torque_coefficient"),
+                              ("motor_time_constant", overrides.motor_time_constant,
+                               "time_constant_up and time_constant_down"),
+                              ("thrust_limits", False if overrides.thrust_limits is False else None, "speed_max")):
+        if value is not None and speed:
+            raise VehicleError(key, f"airframe {airframe.name!r} has rotor-speed motors (rotor {speed[0]}), whose "
+                                    f"value follows from the motor: edit {where} in the airframe's table")
     changes = {}
     if overrides.drag_coefficient is not None:
         changes["torque_ratio"] = overrides.drag_coefficient

@@ -87,4 +87,4 @@ def believed_vehicle(model: mujoco.MjModel, airframe: Airframe, error: ModelErro
     return replace(vehicle, allocation_matrix=matrix, rotor_positions=vehicle.rotor_positions - offset,
                    thrust_min=truth.thrust_min, thrust_max=truth.thrust_max,
                    motor_time_constant=truth.motor_time_constant, motor_time_constants=truth.motor_time_constants,
-                   gravity=truth.gravity)
+                   gravity=truth.gravity, rotor_physics=truth.rotor_physics)

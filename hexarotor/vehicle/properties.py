@@ -7,7 +7,16 @@ import mujoco
 import numpy as np
 
 from hexarotor.controllers.allocation.base import ALL_AXES, FLAT_AXES, actuated_axes
-from hexarotor.vehicle.builder import ROOT_JOINT, VEHICLE_BODY, rotor_actuator, rotor_count_of
+from hexarotor.physics.rotors import RotorPhysics
+from hexarotor.vehicle.builder import (
+    BODY_AERODYNAMICS,
+    ROOT_JOINT,
+    ROTOR_PHYSICS,
+    VEHICLE_BODY,
+    rotor_actuator,
+    rotor_count_of,
+    rotor_physics_numeric,
+)
 
 #: Standard gravity (m/s²): the model's option, and the value a test compares with.
 GRAVITY = 9.81
@@ -37,6 +46,8 @@ class VehicleProperties:
     motor_time_constants: np.ndarray | None = None
     #: Aerodynamic damping of the body rates, torque −D ω (N·m·s/rad, body axes x, y, z).
     angular_damping: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    #: The motors and aerodynamics the rotor stage integrates (the simulator's; a controller may read it).
+    rotor_physics: RotorPhysics | None = None
 
     @property
     def rotor_count(self) -> int:
@@ -159,6 +170,41 @@ def allocation_matrix_formula(arm_length: float, tilt: float, drag_coefficient: 
     return matrix
 
 
+def _commanded_range(model: mujoco.MjModel, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each rotor's commanded thrust range (N): its numeric's (the builder's MJCF), else the actuator's ctrlrange."""
+    try:
+        values = np.array([model.numeric(rotor_physics_numeric(i + 1)).data for i in range(ids.size)])
+    except KeyError:
+        return model.actuator_ctrlrange[ids, 0].copy(), model.actuator_ctrlrange[ids, 1].copy()
+    at = ROTOR_PHYSICS.index("thrust_min")
+    return values[:, at].copy(), values[:, at + 1].copy()
+
+
+def _rotor_physics(model: mujoco.MjModel, ids: np.ndarray, positions: np.ndarray,
+                   axes: np.ndarray) -> RotorPhysics:
+    """The rotor stage's parameters from the model's custom numerics (hexarotor.vehicle.builder). A model without
+    them (an MJCF not written by the builder) has thrust-lag rotors with its actuators' filter time constants."""
+    gear = model.actuator_gear[ids]
+    torque_ratio, spin = np.abs(gear[:, 5]), np.where(gear[:, 5] <= 0.0, 1.0, -1.0)
+    try:
+        values = np.array([model.numeric(rotor_physics_numeric(i + 1)).data for i in range(ids.size)])
+    except KeyError:
+        filtered = model.actuator_dyntype[ids] != mujoco.mjtDyn.mjDYN_NONE
+        return RotorPhysics.ideal(positions, axes, torque_ratio, spin,
+                                  np.where(filtered, model.actuator_dynprm[ids, 0], 0.0))
+    if values.shape[1] != len(ROTOR_PHYSICS):
+        raise ValueError(f"numeric {rotor_physics_numeric(1)} must hold {len(ROTOR_PHYSICS)} values "
+                         f"({', '.join(ROTOR_PHYSICS)})")
+    columns = {name: values[:, k].copy() for k, name in enumerate(ROTOR_PHYSICS)
+               if name not in ("thrust_min", "thrust_max")}
+    try:
+        body = model.numeric(BODY_AERODYNAMICS).data
+    except KeyError:
+        body = np.zeros(7)
+    return RotorPhysics(**columns, torque_ratio=torque_ratio, positions=positions, axes=axes,
+                        drag_linear=body[0:3].copy(), drag_quadratic=body[3:6].copy(), ground_effect=bool(body[6]))
+
+
 def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
     """Everything a controller may know about the vehicle, from the compiled model."""
     body = model.body(VEHICLE_BODY)
@@ -170,11 +216,12 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
     if ids.size == 0:
         raise ValueError("the model has no rotor actuators (thrust_1 …)")
     limited = model.actuator_ctrllimited[ids].astype(bool)
-    thrust_min = np.where(limited, model.actuator_ctrlrange[ids, 0], -np.inf)
-    thrust_max = np.where(limited, model.actuator_ctrlrange[ids, 1], np.inf)
-    lagged = model.actuator_dyntype[ids] != mujoco.mjtDyn.mjDYN_NONE
-    time_constants = np.where(lagged, model.actuator_dynprm[ids, 0], 0.0)
+    commanded = _commanded_range(model, ids)
+    thrust_min = np.where(limited, commanded[0], -np.inf)
+    thrust_max = np.where(limited, commanded[1], np.inf)
     positions, axes = rotor_frames(model)
+    physics = _rotor_physics(model, ids, positions, axes)
+    time_constants = physics.motor_time_constants()
     gravity = np.asarray(model.opt.gravity, dtype=float)
     if gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] > 0.0:
         raise ValueError(f"gravity must point along −z of the world, got {gravity.tolist()}")
@@ -187,6 +234,7 @@ def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
         motor_time_constant=float(time_constants[0]),
         motor_time_constants=time_constants,
         angular_damping=model.dof_damping[model.joint(ROOT_JOINT).dofadr[0] + 3:][:3].copy(),
+        rotor_physics=physics,
         actuator_ids=ids,
         rotor_positions=positions,
         rotor_axes=axes,

@@ -1,0 +1,357 @@
+"""The rotor stage (hexarotor.physics.rotors) against independent expected values: closed-form step responses,
+speed limits, the impulse MuJoCo applies, drag torque and H-force from the formulas, terminal velocity, ground
+effect, angular momentum with rotor inertia, and each fault on the motor.
+
+Every check steps MuJoCo itself: the stage sets ctrl (and xfrc) before each mj_step, as the engine does.
+"""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from hexarotor.physics import rotors
+from hexarotor.physics.rotors import (
+    F_DELAY,
+    F_HOLD,
+    F_HOLD_VALUE,
+    F_OFF,
+    F_TAU_FACTOR,
+    F_TORQUE,
+    MOTOR_FAULTS,
+    delivered_mean,
+    faults_at,
+    rotor_control_step,
+    rotor_physics_step,
+    state_at,
+)
+from hexarotor.vehicle import read_vehicle
+from hexarotor.vehicle.airframe import parse_airframe
+from hexarotor.vehicle.model import VehicleOverrides, build_model
+
+H = 0.001  # s, the models' physics step
+K_T, K_Q = 8.54858e-06, 1.367773e-07  # PX4 gz x500 (k_Q = 0.016 k_T)
+TAU_UP, TAU_DOWN = 0.0125, 0.025
+SPEED_MIN, SPEED_MAX = 100.0, 1000.0
+
+QUAD = """
+name = "speed_quad"
+[body]
+mass = 2.0
+inertia = [0.0216667, 0.0216667, 0.04]
+{body}
+[defaults]
+motor = "speed"
+thrust_coefficient = 8.54858e-06
+torque_coefficient = 1.367773e-07
+time_constant_up = 0.0125
+time_constant_down = 0.025
+speed_min = 100.0
+speed_max = 1000.0
+propeller_radius = 0.127
+{defaults}
+[[rotor]]
+position = [0.174, -0.174, 0.0]
+spin = "ccw"
+[[rotor]]
+position = [-0.174, 0.174, 0.0]
+spin = "ccw"
+[[rotor]]
+position = [0.174, 0.174, 0.0]
+spin = "cw"
+[[rotor]]
+position = [-0.174, -0.174, 0.0]
+spin = "cw"
+"""
+
+
+class Bench:
+    """A vehicle in MuJoCo with the rotor stage in front of each step, gravity optional."""
+
+    def __init__(self, body: str = "", defaults: str = "", gravity: bool = False, capacity: int = 0,
+                 text: str | None = None, initial_speed: float = 0.0) -> None:
+        airframe = parse_airframe(text or QUAD.format(body=body, defaults=defaults), "test.toml")
+        self.model = build_model(VehicleOverrides(), airframe)
+        if not gravity:
+            self.model.opt.gravity[:] = 0.0
+        self.data = mujoco.MjData(self.model)
+        self.vehicle = read_vehicle(self.model)
+        self.physics = self.vehicle.rotor_physics
+        self.n = self.vehicle.rotor_count
+        self.data.qpos[:7] = [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+        mujoco.mj_forward(self.model, self.data)
+        initial = np.full(self.n, K_T * initial_speed**2)
+        self.row = self.physics.row(H, self.vehicle.thrust_min, self.vehicle.thrust_max, initial, capacity)
+        self.body = self.model.body("vehicle").id
+        self.speed = np.empty(self.n)
+        self.delivered = np.empty(self.n)
+        self.disturbance = np.zeros(9)
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.row[state_at(self.n):state_at(self.n) + self.n]
+
+    def motor(self, rotor: int) -> np.ndarray:
+        """Rotor `rotor`'s (0-based) motor-fault entries."""
+        at = faults_at(self.n) + MOTOR_FAULTS * rotor
+        return self.row[at:at + MOTOR_FAULTS]
+
+    def step(self, command: np.ndarray, steps: int = 1) -> None:
+        """Control steps of one physics step each with these thrust commands (N)."""
+        command = np.asarray(command, dtype=float)
+        for _ in range(steps):
+            rotor_control_step(self.row, command, self.speed)
+            rotor_physics_step(self.row, command, self.data.qpos, self.data.qvel, self.data.ctrl,
+                               self.model.actuator_gainprm, self.model.actuator_biasprm, self.vehicle.actuator_ids,
+                               self.data.xfrc_applied[self.body], self.disturbance)
+            mujoco.mj_step(self.model, self.data)
+            delivered_mean(self.row, self.delivered)
+
+
+def test_step_up_and_down_follow_the_closed_form():
+    """ω(t) = ω_c + (ω₀ − ω_c) e^(−t/τ) with τ_up rising and τ_down falling; the fitted time constant is τ to
+    1e-6."""
+    bench = Bench()
+    bench.state[:] = 200.0
+    target = 800.0
+    bench.step([K_T * target**2] * 4, 50)
+    t = 50 * H
+    expected = target + (200.0 - target) * math.exp(-t / TAU_UP)
+    np.testing.assert_allclose(bench.state, expected, rtol=1e-12)
+    fitted = -t / math.log((bench.state[0] - target) / (200.0 - target))
+    assert abs(fitted - TAU_UP) < 1e-6 * TAU_UP
+    start = bench.state[0]
+    bench.step([K_T * 300.0**2] * 4, 30)
+    expected = 300.0 + (start - 300.0) * math.exp(-30 * H / TAU_DOWN)
+    np.testing.assert_allclose(bench.state, expected, rtol=1e-12)
+    fitted = -30 * H / math.log((bench.state[0] - 300.0) / (start - 300.0))
+    assert abs(fitted - TAU_DOWN) < 1e-6 * TAU_DOWN
+
+
+def test_thrust_lag_time_constant_is_exact():
+    """The corrected thrust lag: a 0 → 10 N step reaches 10 (1 − e^(−t/τ)), the effective τ equal to τ to 1e-6
+    (MuJoCo's filterexact under RK4 gave τ + h/2 = 20.5 ms)."""
+    text = QUAD.format(body="", defaults="").replace('motor = "speed"', 'motor = "thrust_lag"\ntime_constant = 0.02')
+    for key in ("thrust_coefficient", "torque_coefficient", "time_constant_up", "time_constant_down", "speed_min",
+                "speed_max"):
+        text = "\n".join(line for line in text.splitlines() if not line.startswith(key))
+    bench = Bench(text=text)
+    bench.step([10.0] * 4, 20)
+    fitted = -20 * H / math.log(1.0 - bench.state[0] / 10.0)
+    assert abs(fitted - 0.02) < 1e-6 * 0.02
+    assert np.isnan(bench.speed).all()  # a thrust-lag rotor has no speed
+
+
+def test_applied_impulse_is_the_exact_mean_of_k_t_omega_squared():
+    """Gravity off, four equal rotors (no moment): m Δv_z over one step equals the integral of Σ k_T ω(t)² dt,
+    computed here by quadrature, and the logged delivered thrust is that impulse over h."""
+    bench = Bench()
+    bench.state[:] = 150.0
+    target = 900.0
+    for _ in range(3):
+        omega0 = bench.state[0]
+        before = bench.data.qvel[2]
+        bench.step([K_T * target**2] * 4)
+        impulse = 4 * quad(lambda t, w=omega0: K_T * (target + (w - target) * math.exp(-t / TAU_UP)) ** 2, 0, H,
+                           epsabs=1e-15, epsrel=1e-13)[0]
+        assert bench.data.qvel[2] - before == pytest.approx(impulse / 2.0, rel=1e-10)
+        np.testing.assert_allclose(bench.delivered, impulse / 4 / H, rtol=1e-10)
+    np.testing.assert_array_equal(bench.data.qvel[3:6], 0.0)
+
+
+def test_speed_limits_saturate_both_ways():
+    bench = Bench()
+    bench.step([100.0] * 4, 500)  # far above k_T ω_max² = 8.55 N
+    np.testing.assert_allclose(bench.state, SPEED_MAX, rtol=1e-9)
+    np.testing.assert_allclose(bench.delivered, K_T * SPEED_MAX**2, rtol=1e-9)
+    bench.step([0.0] * 4, 1000)
+    np.testing.assert_allclose(bench.state, SPEED_MIN, rtol=1e-9)
+    np.testing.assert_allclose(bench.delivered, K_T * SPEED_MIN**2, rtol=1e-9)
+    assert bench.vehicle.thrust_max == pytest.approx([K_T * SPEED_MAX**2] * 4)
+    assert bench.vehicle.thrust_min == pytest.approx([K_T * SPEED_MIN**2] * 4)
+
+
+def test_drag_torque_from_qacc_one_rotor_on():
+    """Gravity off, rotor 1 alone held at 600 rad/s: J Ω̇ = r × f + k_Q ω² (−s a), with MuJoCo's angular
+    acceleration at rest."""
+    bench = Bench()
+    omega = 600.0
+    bench.motor(0)[F_HOLD], bench.motor(0)[F_HOLD_VALUE] = 2.0, omega
+    for i in (1, 2, 3):
+        bench.motor(i)[F_OFF] = 1.0
+        bench.state[i] = 0.0
+    rotor_physics_step(bench.row, np.zeros(4), bench.data.qpos, bench.data.qvel, bench.data.ctrl,
+                       bench.model.actuator_gainprm, bench.model.actuator_biasprm, bench.vehicle.actuator_ids,
+                       bench.data.xfrc_applied[bench.body], bench.disturbance)
+    mujoco.mj_forward(bench.model, bench.data)
+    thrust = K_T * omega**2
+    position = np.array([0.174, -0.174, 0.0])
+    axis = np.array([0.0, 0.0, 1.0])
+    moment = np.cross(position, thrust * axis) + K_Q * omega**2 * (-1.0) * axis  # rotor 1 is ccw: s = +1
+    inertia = np.diag([0.0216667, 0.0216667, 0.04])
+    np.testing.assert_allclose(inertia @ bench.data.qacc[3:6], moment, rtol=1e-9, atol=1e-12)
+    assert bench.data.qacc[2] == pytest.approx(thrust / 2.0, rel=1e-12)
+
+
+def _rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    quat = np.empty(4)
+    mujoco.mju_euler2Quat(quat, np.array([roll, pitch, yaw]), "XYZ")
+    return quat
+
+
+def test_h_force_and_rolling_moment_from_the_formula_per_rotor():
+    """In forward flight with a wind and body rates, the stage's aerodynamic wrench equals Σ over rotors of
+    −k_D ω P v_air (at the hub) and −k_roll ω P v_air, with v_air = Rᵀ(v − w) + Ω × r, computed here apart."""
+    k_d, k_roll = 8.06428e-05, 1e-06
+    bench = Bench(defaults=f"rotor_drag_coefficient = {k_d}\nrolling_moment_coefficient = {k_roll}")
+    speeds = np.array([500.0, 600.0, 700.0, 800.0])
+    for i in range(4):
+        bench.motor(i)[F_HOLD], bench.motor(i)[F_HOLD_VALUE] = 2.0, speeds[i]
+    quat = _rotation(0.1, -0.2, 0.7)
+    bench.data.qpos[3:7] = quat
+    bench.data.qvel[:] = [5.0, -1.0, 0.5, 0.3, -0.2, 0.4]
+    wind = np.array([1.0, 2.0, -0.3])
+    bench.disturbance[6:9] = wind
+    rotor_physics_step(bench.row, np.zeros(4), bench.data.qpos, bench.data.qvel, bench.data.ctrl,
+                       bench.model.actuator_gainprm, bench.model.actuator_biasprm, bench.vehicle.actuator_ids,
+                       bench.data.xfrc_applied[bench.body], bench.disturbance)
+    rotation = np.empty(9)
+    mujoco.mju_quat2Mat(rotation, quat)
+    rotation = rotation.reshape(3, 3)
+    rates = bench.data.qvel[3:6]
+    force, moment = np.zeros(3), np.zeros(3)
+    for i, position in enumerate(bench.vehicle.rotor_positions):
+        axis = bench.vehicle.rotor_axes[i]
+        v_air = rotation.T @ (bench.data.qvel[0:3] - wind) + np.cross(rates, position)
+        across = v_air - axis * (axis @ v_air)
+        h_force = -k_d * speeds[i] * across
+        force += h_force
+        moment += np.cross(position, h_force) - k_roll * speeds[i] * across
+    np.testing.assert_allclose(bench.data.xfrc_applied[bench.body, 0:3], rotation @ force, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(bench.data.xfrc_applied[bench.body, 3:6], rotation @ moment, rtol=1e-12, atol=1e-15)
+
+
+def test_free_fall_reaches_the_quadratic_drag_terminal_velocity():
+    """Rotors at their lowest thrust balanced out by nothing: with D_quad on body z only and gravity, the fall
+    follows v(t) = −v_t tanh(g' t / v_t), v_t = √(m g' / D) with g' = g − 4 k_T ω_min²/m."""
+    drag = 0.2
+    bench = Bench(body=f"drag_quadratic = [0.0, 0.0, {drag}]", gravity=True)
+    bench.state[:] = SPEED_MIN
+    g = 9.81 - 4 * K_T * SPEED_MIN**2 / 2.0
+    terminal = math.sqrt(2.0 * g / drag)
+    bench.step([0.0] * 4, 3000)
+    # (the drag is held over each 1 ms step: 1e-4 in the transient, exact at the terminal velocity)
+    assert bench.data.qvel[2] == pytest.approx(-terminal * math.tanh(g * 3.0 / terminal), rel=1e-4)
+    bench.step([0.0] * 4, 7000)
+    assert bench.data.qvel[2] == pytest.approx(-terminal, rel=1e-5)
+
+
+def test_ground_effect_thrust_ratio_at_a_known_height():
+    """At hub height z = 2R: T/T∞ = 1/(1 − (1/8)²) = 64/63 (Cheeseman & Bennett)."""
+    bench = Bench(body="ground_effect = true")
+    radius = 0.127
+    bench.data.qpos[2] = 2.0 * radius
+    for i in range(4):
+        bench.motor(i)[F_HOLD], bench.motor(i)[F_HOLD_VALUE] = 2.0, 700.0
+    bench.step([0.0] * 4)
+    thrust = 4 * K_T * 700.0**2
+    extra = bench.data.xfrc_applied[bench.body, 2]
+    assert (thrust + extra) / thrust == pytest.approx(64.0 / 63.0, rel=1e-12)
+    bench.data.qpos[2] = 5.0  # far from the floor: ratio 1 + 4e-5
+    bench.step([0.0] * 4)
+    ratio = 1.0 / (1.0 - (radius / 20.0) ** 2)
+    assert (thrust + bench.data.xfrc_applied[bench.body, 2]) / thrust == pytest.approx(ratio, rel=1e-12)
+
+
+def test_angular_momentum_is_conserved_with_rotor_inertia():
+    """Gravity off, no drag torque (k_Q → tiny), rotors spun up unevenly while the body rotates: the body's I Ω
+    plus the rotors' Σ s J_r ω a (world frame) stays what it was, to the stage's step-mean accuracy."""
+    inertia_r = 1e-4
+    text = QUAD.format(body="", defaults=f"rotor_inertia = {inertia_r}").replace(
+        "torque_coefficient = 1.367773e-07", "torque_coefficient = 1e-15")
+    # rotors through the centre of mass so that the thrust has no moment
+    for position in ("[0.174, -0.174, 0.0]", "[-0.174, 0.174, 0.0]", "[0.174, 0.174, 0.0]", "[-0.174, -0.174, 0.0]"):
+        text = text.replace(position, position.replace("0.174", "0.0001"))
+    bench = Bench(text=text)
+    bench.state[:] = [300.0, 300.0, 300.0, 300.0]
+    bench.data.qvel[3:6] = [0.5, -0.3, 0.2]
+
+    def momentum() -> np.ndarray:
+        rotation = bench.data.xmat[bench.body].reshape(3, 3)
+        body = rotation @ (np.diag([0.0216667, 0.0216667, 0.04]) @ bench.data.qvel[3:6])
+        spin = bench.physics.spin * inertia_r * bench.state
+        return body + rotation @ (bench.vehicle.rotor_axes.T @ spin)
+
+    mujoco.mj_forward(bench.model, bench.data)
+    start = momentum()
+    bench.step(K_T * np.array([900.0, 900.0, 200.0, 200.0]) ** 2, 300)  # ccw up, cw down
+    transferred = np.linalg.norm(bench.physics.spin * inertia_r * (bench.state - 300.0))  # 0.14 N·m·s
+    assert np.linalg.norm(bench.data.qvel[3:6] - [0.5, -0.3, 0.2]) > 1.0  # the spin-up turned the body
+    # The world-frame torque is held over each 1 ms step while the body turns: O(h |Ω|) of what moved
+    np.testing.assert_allclose(momentum(), start, atol=1e-3 * transferred)
+
+
+def test_motor_off_coasts_down_while_a_lost_propeller_stops_at_once():
+    bench = Bench()
+    bench.state[:] = 800.0
+    bench.motor(0)[F_OFF] = 1.0
+    bench.model.actuator_gainprm[bench.vehicle.actuator_ids[1], 0] = 0.0  # propeller lost: Λ = 0
+    bench.step([K_T * 800.0**2] * 4, 10)
+    assert bench.state[0] == pytest.approx(800.0 * math.exp(-10 * H / TAU_DOWN), rel=1e-12)  # towards 0, not ω_min
+    before = 800.0 * math.exp(-9 * H / TAU_DOWN)  # the last step's mean of k_T ω²
+    mean_square = before**2 * (TAU_DOWN / (2 * H)) * (1.0 - math.exp(-2 * H / TAU_DOWN))
+    assert bench.delivered[0] == pytest.approx(K_T * mean_square, rel=1e-12)
+    assert bench.delivered[1] == 0.0
+    assert bench.state[1] == pytest.approx(800.0, rel=1e-12)  # its motor still runs
+
+
+def test_stuck_rotor_holds_its_speed_and_restarts_from_there():
+    bench = Bench()
+    bench.state[:] = 400.0
+    bench.motor(2)[F_HOLD] = 1.0  # frozen where it is
+    bench.step([K_T * 900.0**2] * 4, 20)
+    assert bench.state[2] == 400.0
+    assert bench.delivered[2] == pytest.approx(K_T * 400.0**2, rel=1e-12)
+    bench.motor(2)[F_HOLD] = 0.0  # recovery
+    bench.step([K_T * 900.0**2] * 4, 10)
+    assert bench.state[2] == pytest.approx(900.0 + (400.0 - 900.0) * math.exp(-10 * H / TAU_UP), rel=1e-12)
+
+
+def test_sluggish_and_delayed_rotors():
+    bench = Bench(capacity=6, initial_speed=500.0)
+    bench.motor(0)[F_TAU_FACTOR] = 3.0
+    bench.motor(1)[F_DELAY] = 5.0
+    bench.step([K_T * 500.0**2] * 4, 10)  # history of the old command
+    bench.step([K_T * 800.0**2] * 4, 20)
+    assert bench.state[0] == pytest.approx(800.0 - 300.0 * math.exp(-20 * H / (3 * TAU_UP)), rel=1e-12)
+    # delayed by 5 control steps: 15 steps of response
+    assert bench.state[1] == pytest.approx(800.0 - 300.0 * math.exp(-15 * H / TAU_UP), rel=1e-12)
+    assert bench.state[2] == pytest.approx(800.0 - 300.0 * math.exp(-20 * H / TAU_UP), rel=1e-12)
+
+
+def test_damaged_propeller_scales_thrust_and_torque_apart():
+    """Thrust × 0.8 (Λ) and drag torque × 0.5: MuJoCo's qacc at rest shows both."""
+    bench = Bench()
+    omega = 700.0
+    for i in range(4):
+        bench.motor(i)[F_HOLD], bench.motor(i)[F_HOLD_VALUE] = 2.0, omega
+    bench.row[rotors.body_at(4) + rotors.B_EXTRAS] = 1.0  # the engine sets it for a damage fault
+    bench.model.actuator_gainprm[bench.vehicle.actuator_ids[0], 0] = 0.8
+    bench.motor(0)[F_TORQUE] = 0.5 / 0.8
+    rotor_physics_step(bench.row, np.zeros(4), bench.data.qpos, bench.data.qvel, bench.data.ctrl,
+                       bench.model.actuator_gainprm, bench.model.actuator_biasprm, bench.vehicle.actuator_ids,
+                       bench.data.xfrc_applied[bench.body], bench.disturbance)
+    mujoco.mj_forward(bench.model, bench.data)
+    thrust = K_T * omega**2
+    factors = [0.8, 1.0, 1.0, 1.0]
+    torques = [0.5, 1.0, 1.0, 1.0]
+    moment = np.zeros(3)
+    for i, position in enumerate(bench.vehicle.rotor_positions):
+        spin = bench.physics.spin[i]
+        moment += np.cross(position, [0.0, 0.0, factors[i] * thrust])
+        moment += -spin * K_Q * omega**2 * torques[i] * np.array([0.0, 0.0, 1.0])
+    inertia = np.diag([0.0216667, 0.0216667, 0.04])
+    np.testing.assert_allclose(inertia @ bench.data.qacc[3:6], moment, rtol=1e-9, atol=1e-12)
+    assert 2.0 * bench.data.qacc[2] == pytest.approx(3.8 * thrust, rel=1e-12)

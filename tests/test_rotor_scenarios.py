@@ -1,0 +1,196 @@
+"""The rotor physics through the whole testbed: open-loop schedules, faults on the motors from scenario files, the
+time-series log, batches and several physics steps per control step."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from conftest import KeepLog, fly, scenario_from
+
+from hexarotor.engine.flight import BatchFlight
+from hexarotor.scenario.build import build_simulation
+from hexarotor.scenario.schema import ScenarioError
+
+K_T = 8.54858e-06
+TAU_UP, TAU_DOWN = 0.0125, 0.025
+
+OPEN_LOOP = """
+name = "x500_motor_test"
+duration = {duration}
+[simulation]
+control_rate = {rate}
+[vehicle]
+airframe = "x500"
+[reference]
+type = "hover"
+[controller]
+type = "open_loop"
+times = [0.0, 0.1]
+rotor_speeds = [[600.0, 600.0, 600.0, 600.0], [900.0, 900.0, 600.0, 600.0]]
+{faults}
+"""
+
+
+def open_loop(duration: float = 0.3, rate: float = 1000.0, faults: str = "") -> str:
+    return OPEN_LOOP.format(duration=duration, rate=rate, faults=faults)
+
+
+def test_open_loop_speed_steps_follow_the_closed_form_in_the_log():
+    """The log's rotor speed at t = 0.1 + k h: ω = 900 − (900 − ω(0.1)) e^(−k h/τ_up) for rotors 1 and 2, and the
+    delivered thrust is k_T times the step's mean of ω²."""
+    _, log = fly(scenario_from(open_loop()))
+    speed, time = log.rotor_speed, log.time
+    start = np.searchsorted(time, 0.1 - 1e-9)
+    omega0 = speed[start, 0]
+    for k in (1, 10, 50, 150):
+        expected = 900.0 + (omega0 - 900.0) * math.exp(-k * 0.001 / TAU_UP)
+        assert speed[start + k, 0] == pytest.approx(expected, rel=1e-12)
+        assert speed[start + k, 1] == pytest.approx(expected, rel=1e-12)
+    last = len(time) - 1  # rotor 3 falls from hover speed to 600 rad/s on τ_down from t = 0
+    assert speed[last, 2] == pytest.approx(600.0 + (speed[0, 2] - 600.0) * math.exp(-last * 0.001 / TAU_DOWN),
+                                           rel=1e-12)
+    a = math.exp(-0.001 / TAU_UP)
+    m1, m2 = (TAU_UP / 0.001) * (1 - a), (TAU_UP / 0.002) * (1 - a * a)
+    e = omega0 - 900.0
+    assert log.thrust_delivered[start, 0] == pytest.approx(K_T * (900.0**2 + 2 * 900.0 * e * m1 + e * e * m2),
+                                                           rel=1e-12)
+    assert log.thrust_command[start, 0] == pytest.approx(K_T * 900.0**2, rel=1e-12)
+
+
+def test_several_physics_steps_per_control_step_integrate_each_one():
+    """At 250 Hz control (4 physics steps each) the speeds are the same closed form: the stage runs before every
+    physics step, and the logged delivered thrust is the mean of the four steps' means."""
+    _, log = fly(scenario_from(open_loop(rate=250.0)))
+    start = np.searchsorted(log.time, 0.1 - 1e-9)
+    omega0 = log.rotor_speed[start, 0]
+    for k in (1, 5, 20):
+        expected = 900.0 + (omega0 - 900.0) * math.exp(-k * 0.004 / TAU_UP)
+        assert log.rotor_speed[start + k, 0] == pytest.approx(expected, rel=1e-12)
+    a = math.exp(-0.004 / TAU_UP)
+    m1, m2 = (TAU_UP / 0.004) * (1 - a), (TAU_UP / 0.008) * (1 - a * a)
+    e = omega0 - 900.0
+    assert log.thrust_delivered[start, 0] == pytest.approx(K_T * (900.0**2 + 2 * 900.0 * e * m1 + e * e * m2),
+                                                           rel=1e-12)
+
+
+@pytest.mark.parametrize("faults, rotor, check", [
+    ('[[faults]]\ntype = "motor_off"\nrotors = [1]\nstart = 0.15', 0,
+     lambda w, w0, k: w == pytest.approx(w0 * math.exp(-k * 0.001 / TAU_DOWN), rel=1e-12)),
+    ('[[faults]]\ntype = "stuck"\nrotors = [1]\nstart = 0.15', 0, lambda w, w0, k: w == w0),
+    ('[[faults]]\ntype = "stuck"\nrotors = [3]\nspeed = 800.0\nstart = 0.15', 2, lambda w, w0, k: w == 800.0),
+    ('[[faults]]\ntype = "sluggish"\nrotors = [1]\nfactor = 4.0\nstart = 0.1', 0, None),
+])
+def test_motor_faults_from_scenario_files(faults, rotor, check):
+    _, log = fly(scenario_from(open_loop(faults=faults)))
+    at = np.searchsorted(log.time, 0.15 - 1e-9)
+    w0 = log.rotor_speed[at, rotor]
+    if check is None:  # sluggish from the step at 0.1 s: τ_up × 4
+        start = np.searchsorted(log.time, 0.1 - 1e-9)
+        first = log.rotor_speed[start, 0]
+        expected = 900.0 + (first - 900.0) * math.exp(-50 * 0.001 / (4 * TAU_UP))
+        assert log.rotor_speed[start + 50, 0] == pytest.approx(expected, rel=1e-12)
+        return
+    for k in (1, 20, 100):
+        assert check(log.rotor_speed[at + k, rotor], w0, k)
+
+
+def test_delayed_rotor_answers_whole_steps_late():
+    _, plain = fly(scenario_from(open_loop()))
+    delayed = '[[faults]]\ntype = "delayed"\nrotors = [1]\nsteps = 7\nstart = 0.05'
+    _, late = fly(scenario_from(open_loop(faults=delayed)))
+    start = np.searchsorted(plain.time, 0.1 - 1e-9)
+    assert plain.rotor_speed[start + 1, 0] > plain.rotor_speed[start, 0]  # answers the 0.1 s step at once
+    speed = late.rotor_speed[:, 0]
+    assert np.all(np.diff(speed[start:start + 8]) < 0.0)  # still falling towards 600 rad/s for 7 steps
+    for k in (1, 10, 60):  # then the closed-form rise from where it was
+        expected = 900.0 + (speed[start + 7] - 900.0) * math.exp(-k * 0.001 / TAU_UP)
+        assert speed[start + 7 + k] == pytest.approx(expected, rel=1e-12)
+    np.testing.assert_array_equal(late.rotor_speed[:, 1], plain.rotor_speed[:, 1])
+
+
+def test_propeller_lost_and_damaged_in_the_log():
+    text = open_loop(faults='[[faults]]\ntype = "propeller_lost"\nrotors = [2]\nstart = 0.2\n'
+                            '[[faults]]\ntype = "propeller_damage"\nrotors = [3]\nthrust_factor = 0.7\n'
+                            'torque_factor = 0.4\nstart = 0.2')
+    _, log = fly(scenario_from(text))
+    _, plain = fly(scenario_from(open_loop()))
+    at = np.searchsorted(log.time, 0.2 - 1e-9)
+    assert log.thrust_delivered[at, 1] == 0.0 and log.thrust_delivered[at - 1, 1] > 5.0
+    np.testing.assert_array_equal(log.rotor_speed, plain.rotor_speed)  # the motors spin on as before
+    np.testing.assert_allclose(log.thrust_delivered[at:, 2], 0.7 * plain.thrust_delivered[at:, 2], rtol=1e-14)
+    assert log.effectiveness[at, 1] == 0.0 and log.effectiveness[at, 2] == 0.7
+
+
+def test_batch_and_single_flights_are_bit_identical_with_rotor_physics():
+    """Speed motors, aerodynamics and motor faults: each vehicle of a batch flies exactly its single flight."""
+    texts = [open_loop(faults=f) for f in (
+        "", '[[faults]]\ntype = "motor_off"\nrotors = [2]\nstart = 0.12',
+        '[[faults]]\ntype = "delayed"\nrotors = [4]\nsteps = 3\nstart = 0.05')]
+    singles = [fly(scenario_from(t))[1] for t in texts]
+    simulations = [build_simulation(scenario_from(t)) for t in texts]
+    keeps = [KeepLog() for _ in texts]
+    BatchFlight(simulations).run([[k] for k in keeps])
+    for single, keep in zip(singles, keeps, strict=True):
+        np.testing.assert_array_equal(keep.log.data, single.data)
+
+
+def test_closed_loop_x500_hovers_with_its_motor_model():
+    text = """
+name = "x500_hover"
+duration = 6.0
+[vehicle]
+airframe = "x500"
+[reference]
+type = "steps"
+"""
+    _, log = fly(scenario_from(text.replace('type = "steps"', 'type = "hover"')))
+    error = np.linalg.norm(log.position[-1000:] - log.reference_position[-1000:], axis=1)
+    assert error.max() < 0.01
+    assert np.all(np.isfinite(log.rotor_speed)) and np.all(log.rotor_speed <= 1000.0)
+
+
+@pytest.mark.parametrize("text, message", [
+    (open_loop().replace("times = [0.0, 0.1]", "times = [0.1, 0.1]"), "controller.times[1]"),
+    (open_loop().replace("[900.0, 900.0, 600.0, 600.0]", "[900.0, 900.0, 600.0]"), "controller.rotor_speeds[1]"),
+    (open_loop().replace("times = [0.0, 0.1]", "times = [0.0]"), "one row per time"),
+    (open_loop().replace('airframe = "x500"', 'airframe = "quadrotor_x"'), "rotor-speed motor"),
+    (open_loop() + "\n[allocation]\ntype = \"nominal\"\n", "allocation"),
+    (open_loop(faults='[[faults]]\ntype = "stuck"\nrotors = [1]\nspeed = 2000.0\nstart = 0.1'), "speed"),
+    (open_loop(faults='[[faults]]\ntype = "delayed"\nrotors = [1]\nsteps = 0\nstart = 0.1'), "steps"),
+    (open_loop(faults='[[faults]]\ntype = "sluggish"\nrotors = [1]\nfactor = 0.0\nstart = 0.1'), "factor"),
+])
+def test_bad_open_loop_and_motor_fault_input_is_one_line(text, message):
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")) as error:
+        build_simulation(scenario_from(text))
+    assert "\n" not in str(error.value)
+
+
+def test_run_log_writes_every_control_step(tmp_path):
+    scenario = tmp_path / "motor.toml"
+    scenario.write_text(open_loop(duration=0.2))
+    target = tmp_path / "flight.parquet"
+    command = [sys.executable, "-m", "hexarotor", "run", str(scenario), "--no-record", "--summary",
+               str(tmp_path / "s.json"), "--log", str(target)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    table = pq.read_table(target)
+    assert table.num_rows == 200
+    names = table.column_names
+    for column in ("time", "x", "vz", "roll", "body_rate_z", "rotor_speed_4", "thrust_command_1",
+                   "thrust_delivered_4", "wrench_desired_mz", "wrench_delivered_fz", "effectiveness_estimate_2"):
+        assert column in names
+    np.testing.assert_allclose(table.column("time").to_numpy(), np.arange(200) * 0.001, atol=1e-12)
+    _, log = fly(scenario_from(open_loop(duration=0.2)))
+    np.testing.assert_array_equal(table.column("rotor_speed_1").to_numpy(), log.rotor_speed[:, 0])
+    np.testing.assert_array_equal(table.column("thrust_delivered_3").to_numpy(), log.thrust_delivered[:, 2])
+    # an existing file is not replaced without --force; a missing folder is refused; both one line, exit 2
+    before = target.read_bytes()
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 2 and "already exists" in again.stderr and target.read_bytes() == before
+    missing = [*command[:-1], str(tmp_path / "nowhere" / "f.parquet")]
+    refused = subprocess.run(missing, capture_output=True, text=True, timeout=600)
+    assert refused.returncode == 2 and "does not exist" in refused.stderr
+    assert len(refused.stderr.strip().splitlines()) == 1
