@@ -137,7 +137,7 @@ def test_a_flight_gives_the_model_back_as_it_was() -> None:
     from hexarotor.scenario.build import build_model_for, build_simulation
     from hexarotor.scenario.parse import load_scenario
 
-    scenario = load_scenario("stuck_rotor").with_duration(13.0)  # a stuck rotor: gains and biases both change
+    scenario = load_scenario("stuck_rotor").with_duration(13.0)  # a stuck rotor: Λ and offsets both change
     model = build_model_for(scenario)
     gains, biases = model.actuator_gainprm.copy(), model.actuator_biasprm.copy()
     build_simulation(scenario, model).run()

@@ -243,3 +243,21 @@ def test_a_viewer_lost_during_the_flight_costs_nothing_but_the_stream(tmp_path: 
                      "--summary", str(summary)])
     assert code == 2
     assert json.loads(summary.read_text())["status"] == "completed"  # written before the stream was closed
+
+
+def test_rotor_speed_plot_for_rotor_speed_motors(tmp_path: Path, single) -> None:
+    """A vehicle with rotor-speed motors gets …/plots/rotor_speed, one row per control step, equal to the log's
+    speeds; a thrust-lag vehicle has no such entity."""
+    path = tmp_path / "x500.rrd"
+    scenario = load_scenario("x500_motor_steps").with_duration(0.3)
+    keep = KeepLog()
+    with Recording(scenario, ["open_loop"], path=path) as recording:
+        simulation = build_simulation(scenario)
+        recorder = recording.run("open_loop", simulation.model, scenario.control_rate)
+        result = simulation.run([recorder, keep])
+        recorder.finish(run_summary(scenario, result))
+    recorded = Recorded(path)
+    assert recorded.rows("/runs/open_loop/plots/rotor_speed") == 300
+    _, values = recorded.column("/runs/open_loop/plots/rotor_speed", "Scalars:scalars")
+    np.testing.assert_array_equal(np.array(values), keep.log.rotor_speed)
+    assert "/runs/adaptive/plots/rotor_speed" not in single[0].chunks  # the thesis vehicle's motors have no speed

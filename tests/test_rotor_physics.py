@@ -88,6 +88,13 @@ class Bench:
         self.speed = np.empty(self.n)
         self.delivered = np.empty(self.n)
         self.disturbance = np.zeros(9)
+        self.effectiveness, self.offset = np.ones(self.n), np.zeros(self.n)  # the fault stage's Λ and offsets
+
+    def physics_step(self, command: np.ndarray) -> None:
+        """The rotor stage before one physics step (sets ctrl and, with aerodynamics, xfrc), without stepping."""
+        rotor_physics_step(self.row, np.asarray(command, dtype=float), self.effectiveness, self.offset,
+                           self.data.qpos, self.data.qvel, self.data.ctrl, self.vehicle.actuator_ids,
+                           self.data.qfrc_applied[0:6], self.disturbance)
 
     @property
     def state(self) -> np.ndarray:
@@ -103,9 +110,7 @@ class Bench:
         command = np.asarray(command, dtype=float)
         for _ in range(steps):
             rotor_control_step(self.row, command, self.speed)
-            rotor_physics_step(self.row, command, self.data.qpos, self.data.qvel, self.data.ctrl,
-                               self.model.actuator_gainprm, self.model.actuator_biasprm, self.vehicle.actuator_ids,
-                               self.data.xfrc_applied[self.body], self.disturbance)
+            self.physics_step(command)
             mujoco.mj_step(self.model, self.data)
             delivered_mean(self.row, self.delivered)
 
@@ -182,9 +187,7 @@ def test_drag_torque_from_qacc_one_rotor_on():
     for i in (1, 2, 3):
         bench.motor(i)[F_OFF] = 1.0
         bench.state[i] = 0.0
-    rotor_physics_step(bench.row, np.zeros(4), bench.data.qpos, bench.data.qvel, bench.data.ctrl,
-                       bench.model.actuator_gainprm, bench.model.actuator_biasprm, bench.vehicle.actuator_ids,
-                       bench.data.xfrc_applied[bench.body], bench.disturbance)
+    bench.physics_step(np.zeros(4))
     mujoco.mj_forward(bench.model, bench.data)
     thrust = K_T * omega**2
     position = np.array([0.174, -0.174, 0.0])
@@ -214,9 +217,7 @@ def test_h_force_and_rolling_moment_from_the_formula_per_rotor():
     bench.data.qvel[:] = [5.0, -1.0, 0.5, 0.3, -0.2, 0.4]
     wind = np.array([1.0, 2.0, -0.3])
     bench.disturbance[6:9] = wind
-    rotor_physics_step(bench.row, np.zeros(4), bench.data.qpos, bench.data.qvel, bench.data.ctrl,
-                       bench.model.actuator_gainprm, bench.model.actuator_biasprm, bench.vehicle.actuator_ids,
-                       bench.data.xfrc_applied[bench.body], bench.disturbance)
+    bench.physics_step(np.zeros(4))
     rotation = np.empty(9)
     mujoco.mju_quat2Mat(rotation, quat)
     rotation = rotation.reshape(3, 3)
@@ -229,8 +230,9 @@ def test_h_force_and_rolling_moment_from_the_formula_per_rotor():
         h_force = -k_d * speeds[i] * across
         force += h_force
         moment += np.cross(position, h_force) - k_roll * speeds[i] * across
-    np.testing.assert_allclose(bench.data.xfrc_applied[bench.body, 0:3], rotation @ force, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(bench.data.xfrc_applied[bench.body, 3:6], rotation @ moment, rtol=1e-12, atol=1e-15)
+    # the free joint's generalised forces: the world force, the body-frame torque
+    np.testing.assert_allclose(bench.data.qfrc_applied[0:3], rotation @ force, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(bench.data.qfrc_applied[3:6], moment, rtol=1e-12, atol=1e-15)
 
 
 def test_free_fall_reaches_the_quadratic_drag_terminal_velocity():
@@ -257,12 +259,12 @@ def test_ground_effect_thrust_ratio_at_a_known_height():
         bench.motor(i)[F_HOLD], bench.motor(i)[F_HOLD_VALUE] = 2.0, 700.0
     bench.step([0.0] * 4)
     thrust = 4 * K_T * 700.0**2
-    extra = bench.data.xfrc_applied[bench.body, 2]
+    extra = bench.data.qfrc_applied[2]
     assert (thrust + extra) / thrust == pytest.approx(64.0 / 63.0, rel=1e-12)
     bench.data.qpos[2] = 5.0  # far from the floor: ratio 1 + 4e-5
     bench.step([0.0] * 4)
     ratio = 1.0 / (1.0 - (radius / 20.0) ** 2)
-    assert (thrust + bench.data.xfrc_applied[bench.body, 2]) / thrust == pytest.approx(ratio, rel=1e-12)
+    assert (thrust + bench.data.qfrc_applied[2]) / thrust == pytest.approx(ratio, rel=1e-12)
 
 
 def test_angular_momentum_is_conserved_with_rotor_inertia():
@@ -297,7 +299,7 @@ def test_motor_off_coasts_down_while_a_lost_propeller_stops_at_once():
     bench = Bench()
     bench.state[:] = 800.0
     bench.motor(0)[F_OFF] = 1.0
-    bench.model.actuator_gainprm[bench.vehicle.actuator_ids[1], 0] = 0.0  # propeller lost: Λ = 0
+    bench.effectiveness[1] = 0.0  # propeller lost: Λ = 0
     bench.step([K_T * 800.0**2] * 4, 10)
     assert bench.state[0] == pytest.approx(800.0 * math.exp(-10 * H / TAU_DOWN), rel=1e-12)  # towards 0, not ω_min
     before = 800.0 * math.exp(-9 * H / TAU_DOWN)  # the last step's mean of k_T ω²
@@ -338,11 +340,9 @@ def test_damaged_propeller_scales_thrust_and_torque_apart():
     for i in range(4):
         bench.motor(i)[F_HOLD], bench.motor(i)[F_HOLD_VALUE] = 2.0, omega
     bench.row[rotors.body_at(4) + rotors.B_EXTRAS] = 1.0  # the engine sets it for a damage fault
-    bench.model.actuator_gainprm[bench.vehicle.actuator_ids[0], 0] = 0.8
+    bench.effectiveness[0] = 0.8
     bench.motor(0)[F_TORQUE] = 0.5 / 0.8
-    rotor_physics_step(bench.row, np.zeros(4), bench.data.qpos, bench.data.qvel, bench.data.ctrl,
-                       bench.model.actuator_gainprm, bench.model.actuator_biasprm, bench.vehicle.actuator_ids,
-                       bench.data.xfrc_applied[bench.body], bench.disturbance)
+    bench.physics_step(np.zeros(4))
     mujoco.mj_forward(bench.model, bench.data)
     thrust = K_T * omega**2
     factors = [0.8, 1.0, 1.0, 1.0]
@@ -355,3 +355,59 @@ def test_damaged_propeller_scales_thrust_and_torque_apart():
     inertia = np.diag([0.0216667, 0.0216667, 0.04])
     np.testing.assert_allclose(inertia @ bench.data.qacc[3:6], moment, rtol=1e-9, atol=1e-12)
     assert 2.0 * bench.data.qacc[2] == pytest.approx(3.8 * thrust, rel=1e-12)
+
+
+SPEED_TABLE = QUAD.format(body="", defaults="")
+
+
+@pytest.mark.parametrize("change, key, words", [
+    (("thrust_coefficient = 8.54858e-06", "thrust_coefficient = 0.0"), "thrust_coefficient", "must be"),
+    (("thrust_coefficient = 8.54858e-06", "thrust_coefficient = -1e-6"), "thrust_coefficient", "must be"),
+    (("torque_coefficient = 1.367773e-07", "torque_coefficient = 0"), "torque_coefficient", "must be"),
+    (("time_constant_up = 0.0125", "time_constant_up = 0.0"), "time_constant_up", "must be"),
+    (("time_constant_down = 0.025", "time_constant_down = -0.01"), "time_constant_down", "must be"),
+    (("speed_min = 100.0", "speed_min = 1200.0"), "speed_min", "must be below speed_max"),
+    (("speed_max = 1000.0", "speed_max = 0.0"), "speed_max", "must be"),
+    (("speed_max = 1000.0\n", ""), "speed_max", "missing"),
+    (("speed_max = 1000.0", "speed_max = 1000.0\nthrust_max = 10.0"), "thrust_max", "contradicts k_T speed_max²"),
+    (("speed_max = 1000.0", "speed_max = 1000.0\ntorque_ratio = 0.02"), "torque_ratio", "contradicts k_Q / k_T"),
+    (("speed_max = 1000.0", "speed_max = 1000.0\ntime_constant = 0.02"), "time_constant", "time_constant_up"),
+    (('motor = "speed"', 'motor = "thrust_lag"'), "thrust_coefficient", 'add motor = "speed"'),
+    (('motor = "speed"', 'motor = "turbine"'), "motor", "must be one of"),
+])
+def test_bad_motor_tables_are_one_line_errors(change, key, words):
+    from hexarotor.scenario.schema import ScenarioError
+
+    text = SPEED_TABLE.replace(*change)
+    with pytest.raises(ScenarioError) as error:
+        parse_airframe(text, "bad.toml")
+    message = str(error.value)
+    assert message.startswith("bad.toml: ") and key in message and words in message and "\n" not in message
+
+
+def test_consistent_derived_values_are_accepted():
+    """A table may repeat thrust_max and torque_ratio if they agree with the motor (to 1e-6)."""
+    text = SPEED_TABLE.replace("speed_max = 1000.0", "speed_max = 1000.0\nthrust_max = 8.54858\ntorque_ratio = 0.016")
+    rotor = parse_airframe(text, "ok.toml").rotors[0]
+    assert rotor.thrust_max == pytest.approx(8.54858) and rotor.torque_ratio == pytest.approx(0.016, rel=1e-6)
+
+
+def test_bad_motor_table_from_the_command_line(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "bad.toml").write_text(SPEED_TABLE.replace("speed_min = 100.0", "speed_min = 2000.0"))
+    done = subprocess.run([sys.executable, "-m", "hexarotor", "model", "--vehicle", "bad.toml"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "speed_min" in done.stderr
+
+
+def test_scenario_overrides_that_a_speed_motor_fixes_are_refused():
+    from hexarotor.vehicle.model import VehicleError, apply_overrides
+
+    airframe = parse_airframe(SPEED_TABLE, "quad.toml")
+    for overrides in (VehicleOverrides(max_thrust=12.0), VehicleOverrides(motor_time_constant=0.0),
+                      VehicleOverrides(drag_coefficient=0.02), VehicleOverrides(thrust_limits=False)):
+        with pytest.raises(VehicleError, match="rotor-speed motors"):
+            apply_overrides(airframe, overrides)

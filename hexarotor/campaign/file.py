@@ -34,7 +34,11 @@ TOP = {
     "duration": Field("number", default=None, low=0.0, low_open=True, high=MAX_DURATION, unit="s",
                       doc="replaces the base scenario's"),
     "shard_size": Field("integer", default=16, low=1, high=100_000, doc="runs per shard (the unit of resume)"),
+    "log": Field("numbers", default=(), low=0.0, doc="runs whose every control step is written as a Parquet time "
+                 "series (docs/timeseries.md) into the campaign folder's logs/, one file per run and allocation"),
 }
+#: Most runs a campaign's `log` may list (each writes about 0.3 MB per simulated minute and allocation).
+MAX_LOGGED_RUNS = 1000
 FAULTS = {
     "count": Field("integers", default=1, doc="rotors that fail: one count, or a list to choose from uniformly"),
     "rotors": Field("rotor_sets", default="uniform",
@@ -149,6 +153,9 @@ class Campaign:
     #: path), and the campaign file's folder (a swept airframe file is relative to it).
     vehicle: str | None = None
     folder: Path | None = None
+    #: Runs whose time series are written (`log`), and where (the campaign folder's logs/, set when it flies).
+    log_runs: tuple[int, ...] = ()
+    log_folder: Path | None = None
 
     @property
     def cells(self) -> tuple[tuple[Any, ...], ...]:
@@ -331,11 +338,20 @@ def read_campaign(text: str, where: str, default_name: str = "campaign", folder:
         cells *= len(axis.values)
     if v["runs"] * cells > MAX_RUNS:
         check.fail("runs", f"{v['runs']} samples × {cells} sweep cells is more than {MAX_RUNS} runs")
+    for i, index in enumerate(v["log"]):
+        if index != int(index):
+            check.fail(f"log[{i}]", f"must be a run number (an integer), got {index!r}")
+    logged = tuple(int(r) for r in v["log"])
+    if len(logged) > MAX_LOGGED_RUNS:
+        check.fail("log", f"lists {len(logged)} runs; at most {MAX_LOGGED_RUNS} may be logged")
+    for i, index in enumerate(logged):
+        if not 0 <= index < v["runs"] * cells:
+            check.fail(f"log[{i}]", f"run {index} does not exist (runs 0 to {v['runs'] * cells - 1})")
     campaign = Campaign(
         name=v["name"] or default_name, description=v["description"], path=None, text=text, base=base,
         base_path=base_path, base_text=base_text, allocations=tuple(allocations), runs=v["runs"], seed=v["seed"],
         duration=v["duration"], shard_size=v["shard_size"], faults=faults, sweep=sweep, vehicle=vehicle,
-        folder=folder,
+        folder=folder, log_runs=tuple(sorted(set(logged))),
     )
     return campaign
 

@@ -55,6 +55,22 @@ def _by_rotor(by_rotor: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _by_kind(by_kind: dict[str, Any]) -> str:
+    """Faults of several kinds: per kind, each allocation's recovered and diverged rates and median post-fault RMS."""
+    allocations = list(next(iter(by_kind.values()))["allocations"])
+    lines = ["| fault kind | ACAI p50 | " + " | ".join(f"{a}: recovered / diverged / RMS p50 [mm]" for a in allocations)
+             + " |", "|---|---:|" + "---|" * len(allocations)]
+    for kind, entry in by_kind.items():
+        acai = "—" if entry["acai_p50"] is None else f"{entry['acai_p50']:.3f}"
+        cells = []
+        for g in entry["allocations"].values():
+            rms = g["post_fault_rms_m"]["p50"]["value"]
+            shown = "—" if rms is None else f"{rms * 1e3:.3g}"
+            cells.append(f"{_rate(g['recovered'])} / {_rate(g['diverged'])} / {shown} ({g['flights']})")
+        lines.append(f"| {kind} | {acai} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def table(stats: dict[str, Any]) -> str:
     """The per-cell, per-allocation table (Markdown)."""
     lines = []
@@ -81,6 +97,8 @@ def table(stats: dict[str, Any]) -> str:
                     f"{'—' if saturated is None else f'{100 * saturated:.1f} %'} |")
         if "by_rotor" in cell:
             lines += ["", _by_rotor(cell["by_rotor"])]
+        if "by_kind" in cell:
+            lines += ["", _by_kind(cell["by_kind"])]
         if cell["paired"]:
             lines += ["", "| paired | A beats B | median RMS A/B | A diverged, B did not | B diverged, A did not |",
                       "|---|---|---|---|---|"]

@@ -98,10 +98,20 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
     for i, (_, _, flown, simulation) in enumerate(flights):  # one batch per model and per log layout
         groups.setdefault((physics_key(flown), simulation.layout.error_fields), []).append(i)
     results: list[Any] = [None] * len(flights)
+    logs = _time_series(campaign, flights)
     for members in groups.values():
         batch = BatchFlight([flights[i][3] for i in members], threads=1)
-        for i, result in zip(members, batch.run(), strict=True):
+        try:
+            flown = batch.run([[logs[i]] if i in logs else [] for i in members])
+        except BaseException:
+            for i in members:
+                if i in logs:
+                    logs[i].discard()
+            raise
+        for i, result in zip(members, flown, strict=True):
             results[i] = result
+            if i in logs:
+                logs[i].close()
             if result.status in ("interrupted", "terminated"):
                 raise KeyboardInterrupt
     feasibility: dict[tuple[int, int], dict[str, Any]] = {}
@@ -112,6 +122,25 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
             feasibility[key] = _feasibility(spec, flown, simulation)
         rows.append(_row(spec, allocation, result, feasibility[key], len(results), columns, flown.seed))
     return rows
+
+
+def _time_series(campaign: Campaign, flights: list[tuple]) -> dict[int, Any]:
+    """The Parquet time-series sinks of the flights whose run the campaign's `log` lists (flight index → sink),
+    written into `campaign.log_folder` (none before the campaign has a folder)."""
+    if not campaign.log_runs or campaign.log_folder is None:
+        return {}
+    from hexarotor.io.timeseries import TimeSeriesLog
+
+    logged = set(campaign.log_runs)
+    sinks = {}
+    for i, (spec, allocation, flown, simulation) in enumerate(flights):
+        if spec.index in logged:
+            campaign.log_folder.mkdir(parents=True, exist_ok=True)
+            path = campaign.log_folder / f"{campaign.name}-{spec.index:06d}-{allocation}.parquet"
+            metadata = {"campaign": campaign.name, "run": str(spec.index), "scenario": flown.name,
+                        "allocation": allocation, "seed": str(flown.seed)}
+            sinks[i] = TimeSeriesLog(path, simulation.vehicle.rotor_count, metadata)
+    return sinks
 
 
 def _feasibility(spec: Run, flown, simulation) -> dict[str, Any]:

@@ -176,6 +176,15 @@ def statistics(table, allocations: list[str]) -> dict[str, Any]:
                                                                      & (rows["allocation"] == a)))
                                          for a in allocations}}
                 for r in rotors}
+        # Several fault kinds (a campaign of faults on the physics): per kind and allocation
+        kinds = sorted({str(k) for k in rows["fault_kind"][in_cell] if k}) if "fault_kind" in rows else []
+        if len(kinds) > 1:
+            entry["by_kind"] = {
+                kind: {"acai_p50": _median(acai[in_cell & (rows["fault_kind"] == kind)]),
+                       "allocations": {a: group_statistics(_select(rows, in_cell & (rows["fault_kind"] == kind)
+                                                                   & (rows["allocation"] == a)))
+                                       for a in allocations}}
+                for kind in kinds}
         entry["allocations"] = per_allocation
         entry["paired"] = {
             f"{a} vs {b}": _paired(_select(rows, in_cell & (rows["allocation"] == a)),

@@ -4,6 +4,7 @@ import argparse
 import os
 import shutil
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from hexarotor.campaign.load import load_campaign
@@ -74,6 +75,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         executor = InProcess() if workers == 1 else LocalProcesses(workers)
     folder, manifest = prepare_folder(campaign, Path(args.out) if args.out else None,
                                       Path(args.resume) if args.resume else None)
+    if campaign.log_runs:
+        campaign = replace(campaign, log_folder=folder.resolve() / "logs")
     flights = campaign.total_runs * len(campaign.allocations)
     done_runs = sum(len(r) for i, r in enumerate(shard_ranges(campaign)) if i in set(manifest["done"]))
     print(f"campaign {campaign.name}: {campaign.total_runs} runs × {len(campaign.allocations)} allocations "

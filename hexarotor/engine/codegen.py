@@ -73,7 +73,7 @@ ROTOR_FAULTS_SIZE = MOTOR_FAULTS * N
 
 
 @njit(cache=True, _nrt=False)
-def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, slot, noise,
+def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise,
                events):
     """One control step k (time t = k dt) of every active vehicle; returns events · ACTIVE_BASE + vehicles still
     active (the events are per vehicle, events[v, :ints[v, EVENTS]]); see hexarotor.engine."""
@@ -168,14 +168,9 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
         kind = iv[FAULT_KIND]
         motor = rotor_row[ROTOR_FAULTS_AT:ROTOR_FAULTS_AT + ROTOR_FAULTS_SIZE]
 {fault_dispatch}
-        for i in range(N):
-            gain[v, ids[i], 0] = effectiveness[i]
-        if iv[OFFSETS]:
-            for i in range(N):
-                bias[v, ids[i], 0] = offset[i]
         kind = iv[DISTURBANCE_KIND]
         disturbance = r[scratch_at + DISTURBANCE_AT:scratch_at + DISTURBANCE_AT + DISTURBANCE_SIZE]
-        aerodynamic = rotor_row[ROTOR_BODY_AT + B_EXTRAS] != 0.0  # the rotor stage writes xfrc at each physics step
+        aerodynamic = rotor_row[ROTOR_BODY_AT + B_EXTRAS] != 0.0  # the rotor stage writes qfrc at each physics step
         if kind >= 0:  # a vehicle without a disturbance keeps the zeros written at the start
             p = r[iv[DISTURBANCE_BLOCK]:iv[DISTURBANCE_BLOCK + 1]]
 {disturbance_dispatch}
@@ -195,7 +190,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
             _event(events, iv, v, k, {ev_diverged_thrust}, -1, 0.0)
             continue
         rotor_control_step(rotor_row, clipped, r[speed_at:speed_at + N])
-        rotor_physics_step(rotor_row, clipped, qpos[v], qvel[v], ctrl[v], gain[v], bias[v], ids, xfrc[v, body],
+        rotor_physics_step(rotor_row, clipped, effectiveness, offset, qpos[v], qvel[v], ctrl[v], ids, qfrc[v],
                            disturbance)
         if mask != iv[MASK]:
             for i in range(N):
@@ -226,10 +221,10 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias
 
 
 @njit(cache=True, _nrt=False)
-def rotor_substeps(ints, work, layout, qpos, qvel, ctrl, gain, bias, xfrc):
+def rotor_substeps(ints, work, layout, qpos, qvel, ctrl, qfrc):
     """The rotor stage before a physics step after the first of a control step (several physics steps per control
     step), for every vehicle whose control step ran."""
-    scratch_at, body = layout[L_SCRATCH], layout[L_BODY]
+    scratch_at, effectiveness_at = layout[L_SCRATCH], layout[L_EFFECTIVENESS]
     for v in range(ints.shape[0]):
         iv = ints[v]
         if iv[PENDING] != 1:
@@ -237,8 +232,10 @@ def rotor_substeps(ints, work, layout, qpos, qvel, ctrl, gain, bias, xfrc):
         r = work[v]
         command = r[scratch_at + COMMAND_AT:scratch_at + COMMAND_AT + N]
         disturbance = r[scratch_at + DISTURBANCE_AT:scratch_at + DISTURBANCE_AT + DISTURBANCE_SIZE]
-        rotor_physics_step(r[iv[ROTOR_BLOCK]:iv[ROTOR_BLOCK + 1]], command, qpos[v], qvel[v], ctrl[v], gain[v],
-                           bias[v], iv[IDS:IDS + N], xfrc[v, body], disturbance)
+        effectiveness = r[effectiveness_at:effectiveness_at + N]
+        offset = r[scratch_at + S_OFFSETS:scratch_at + S_OFFSETS + N]
+        rotor_physics_step(r[iv[ROTOR_BLOCK]:iv[ROTOR_BLOCK + 1]], command, effectiveness, offset, qpos[v], qvel[v],
+                           ctrl[v], iv[IDS:IDS + N], qfrc[v], disturbance)
 
 
 {run_steps}
@@ -265,7 +262,7 @@ mj_step_c = types.ExternalFunction("mj_step", types.void(types.intp, types.intp)
 
 @njit(cache=True)
 def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_address, data_address, ints,
-              work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, noise, events):
+              work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events):
     """A batch of one, stepped inside numba from step k on: kernel, then mj_step, until a step needs Python (the
     start of a chunk, a fault event, a progress report, a poll for stop signals, the end), returned as (k, -1)
     before its kernel, or until a kernel wrote events or stopped the vehicle, returned as (k, its result)."""
@@ -274,13 +271,13 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
         t = k * dt
         if k % rows == 0 or k >= max_steps or t >= next_fault - 1e-12 or k % report_every == 0 or k % poll == 0:
             return k, -1
-        result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk, k % rows,
+        result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, k % rows,
                             noise, events)
         if result != 1:
             return k, result
         for substep in range(substeps):
             if substep > 0:
-                rotor_substeps(ints, work, layout, qpos, qvel, ctrl, gain, bias, xfrc)
+                rotor_substeps(ints, work, layout, qpos, qvel, ctrl, qfrc)
             mj_step_c(model_address, data_address)
         k += 1
 '''

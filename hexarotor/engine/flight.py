@@ -70,7 +70,7 @@ from hexarotor.engine.stopping import STOP
 from hexarotor.physics.disturbances import NoDisturbance
 from hexarotor.physics.sensors import STATE_SIZE
 from hexarotor.physics.state import SINGULARITY_COS_THETA, write_initial_state
-from hexarotor.vehicle.builder import VEHICLE_BODY
+from hexarotor.vehicle.builder import ROOT_JOINT, VEHICLE_BODY
 
 #: Steps a batch of one flies inside numba before Python looks for stop signals (≈3 ms).
 POLL_STEPS = 256
@@ -120,8 +120,8 @@ class _DataView:
 
 class BatchFlight:
     """Vehicles (each a `hexarotor.engine.simulation.Simulation`: model, plug-ins, faults, initial state, settings)
-    flown in lockstep. All share one model structure and physics (faults differ through per-vehicle actuator
-    gains), the rotor count, the control period and the log's chunk size; each has its own duration, seed,
+    flown in lockstep. All share one model structure and physics (faults differ in each vehicle's rotor stage), the
+    rotor count, the control period and the log's chunk size; each has its own duration, seed,
     plug-ins and parameters."""
 
     def __init__(self, simulations: Sequence, threads: int = 1) -> None:
@@ -138,6 +138,8 @@ class BatchFlight:
             if other.layout.error_fields != first.layout.error_fields:
                 raise ValueError("vehicles of one batch must log the same controller error columns")
         self.threads = threads
+        if first.model.joint(ROOT_JOINT).dofadr[0] != 0:  # the rotor stage writes qfrc_applied[0:6]
+            raise ValueError(f"the vehicle's free joint {ROOT_JOINT!r} must be the model's first joint")
         n = len(self.simulations)
         controllers = [s.controller.kernel() for s in self.simulations]
         # An allocator without adaptive parameters may leave out its energy (the adaptive part of V): zero.
@@ -229,15 +231,6 @@ class BatchFlight:
         assert self.layout.size == LAYOUT_SIZE
 
 
-    @property
-    def _offsets(self) -> bool:
-        return any(s.faults.has_offsets for s in self.simulations)
-
-    def _no_bias(self):
-        """A scratch stand-in for the actuator biases (written, never read) when no fault sets them."""
-        model = self.simulations[0].model
-        return np.zeros((len(self.simulations), model.nu, model.actuator_biasprm.shape[1]))
-
     def _bind(self) -> None:
         """The physics: one MjData for a batch of one (mujoco.batch's per-call copies of the state rows cost
         ≈3 µs a step, a third of the physics), else a mujoco.batch.Batch. Both are bit-identical to mj_step."""
@@ -248,18 +241,13 @@ class BatchFlight:
             data = self.data
             self.qpos, self.qvel, self.ctrl = data.qpos[None], data.qvel[None], data.ctrl[None]
             self.xfrc = data.xfrc_applied[None]
-            self.gain = first.model.actuator_gainprm[None]
-            self.bias = first.model.actuator_biasprm[None] if self._offsets else self._no_bias()
-            self.force = data.actuator_force[None]
+            self.qfrc = data.qfrc_applied[None, :6]
             return
         self.data = None
         self.batch = Batch(first.model, len(self.simulations), self.threads)
         self.qpos, self.qvel, self.ctrl = self.batch.bind("qpos"), self.batch.bind("qvel"), self.batch.bind("ctrl")
         self.xfrc = self.batch.bind("xfrc_applied")
-        self.gain = self.batch.expand("actuator_gainprm")
-        # Expanding a model field costs per-vehicle copies at every step: the biases only when a fault needs them.
-        self.bias = self.batch.expand("actuator_biasprm") if self._offsets else self._no_bias()
-        self.force = self.batch.bind("actuator_force")
+        self.qfrc = self.batch.bind("qfrc_applied")[:, :6]
 
     def _physics_step(self, substeps: int) -> Callable[[], None]:
         """The physics of one control step: `substeps` MuJoCo steps, the rotor stage before each after the first
@@ -271,8 +259,7 @@ class BatchFlight:
         if substeps == 1:
             return one
         rotor_substeps = self.kernels.rotor_substeps
-        arguments = (self.ints, self.work, self.layout, self.qpos, self.qvel, self.ctrl, self.gain, self.bias,
-                     self.xfrc)
+        arguments = (self.ints, self.work, self.layout, self.qpos, self.qvel, self.ctrl, self.qfrc)
 
         def steps() -> None:
             one()
@@ -291,9 +278,10 @@ class BatchFlight:
         body = self.simulations[0].model.body(VEHICLE_BODY).id
         for v, s in enumerate(self.simulations):
             initial = s.initial
-            write_initial_state(s.vehicle, self.qpos[v], self.qvel[v], self.gain[v], self.bias[v], initial.position,
-                                initial.attitude, initial.velocity, initial.angular_velocity)
+            write_initial_state(self.qpos[v], self.qvel[v], initial.position, initial.attitude, initial.velocity,
+                                initial.angular_velocity)
             xfrc[v, body] = 0.0  # the kernel writes the disturbance at every step
+            self.qfrc[v] = 0.0  # the rotor stage writes its aerodynamics (and then the disturbance) there
             s.allocator.reset()
         if self.batch is not None:
             self.batch.forward()
@@ -316,15 +304,7 @@ class BatchFlight:
     def run(self, sinks: Sequence[Sequence] = (), progress: Callable[[float], None] | None = None) -> list:
         """Fly every vehicle to its end (or divergence, or a stop signal), streaming each one's log to its sinks.
         Returns one RunResult per vehicle, in order."""
-        model = self.simulations[0].model
-        gains, biases = model.actuator_gainprm.copy(), model.actuator_biasprm.copy()
-        try:
-            return self._fly(sinks, progress)
-        finally:
-            # A batch of one flies its faults through the model's own gains and biases. Other flights may share the
-            # model, and B is read from its gains: give it back as it was.
-            model.actuator_gainprm[:] = gains
-            model.actuator_biasprm[:] = biases
+        return self._fly(sinks, progress)
 
     def _fly(self, sinks: Sequence[Sequence], progress: Callable[[float], None] | None) -> list:
         simulations = self.simulations
@@ -402,9 +382,8 @@ class BatchFlight:
         mujoco.set_mju_user_warning(warnings.append)
         max_steps = max(s.steps for s in simulations)
         report_every = max(1, max_steps // 20)
-        ints, work, layout, force, gain, chunk = self.ints, self.work, self.layout, self.force, self.gain, self.chunk
-        bias = self.bias
-        qpos, qvel, ctrl, xfrc = self.qpos, self.qvel, self.ctrl, self.xfrc
+        ints, work, layout, chunk = self.ints, self.work, self.layout, self.chunk
+        qpos, qvel, ctrl, xfrc, qfrc = self.qpos, self.qvel, self.ctrl, self.xfrc, self.qfrc
         step_batch, physics_step = self.step_kernel, self._physics_step(substeps)
         fast = self.kernels.run_steps if (self.batch is None and codegen.FAST_SINGLE and self.compiled) else None
         model_address = simulations[0].model._address if fast else 0
@@ -437,7 +416,7 @@ class BatchFlight:
                     if slot == 0:
                         for v in noisy:
                             noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
-                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc, chunk,
+                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk,
                                         slot, noise, events)
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
@@ -456,8 +435,8 @@ class BatchFlight:
                 k += 1
                 if fast is not None and stop.signum is None:
                     k, result = fast(k, max_steps, dt, next_fault, every, POLL_STEPS, substeps, model_address,
-                                     data_address, ints, work, layout, qpos, qvel, ctrl, force, gain, bias, xfrc,
-                                     chunk, noise, events)
+                                     data_address, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise,
+                                     events)
                     if warnings:  # raised by a step inside numba: at the last physics step's time
                         report_warnings((k - 1) * dt, [0])
                     if result >= 0:

@@ -63,6 +63,8 @@ class HexarotorPhysics(dm_mujoco.Physics):
     has set it (`rotor_stage`)."""
 
     rotor_stage = None
+    #: The fault stage's Λ, set by the task (the actuators have unit gain: the rotor stage applies Λ itself).
+    effectiveness_now: np.ndarray | None = None
 
     def step(self, nstep: int = 1) -> None:
         """`nstep` physics steps, the rotor stage before each."""
@@ -106,8 +108,10 @@ class HexarotorPhysics(dm_mujoco.Physics):
         return self.data.actuator_force[self._vehicle_ids()].copy()
 
     def effectiveness(self) -> np.ndarray:
-        """The true Λ of each rotor now (the fault the task applied)."""
-        return self.model.actuator_gainprm[self._vehicle_ids(), 0].copy()
+        """The true Λ of each rotor now (the fault the task applied; all 1 before the task sets it)."""
+        if self.effectiveness_now is None:
+            return np.ones(self._vehicle_ids().size)
+        return self.effectiveness_now.copy()
 
     def state(self) -> np.ndarray:
         """The testbed's 12-number state: position, velocity, Euler angles, body rates (controllers.state_layout)."""
@@ -182,8 +186,7 @@ class HexarotorTask(base.Task):
         position = np.asarray(self.scenario.initial_position) + self.random.uniform(-spread, spread, 3)
         angles = math.radians(self.episodes.attitude_spread_deg)
         attitude = np.asarray(self.scenario.initial_attitude) + self.random.uniform(-angles, angles, 3)
-        write_initial_state(self.simulation.vehicle, data.qpos, data.qvel, model.actuator_gainprm,
-                            model.actuator_biasprm, position, attitude, self.scenario.initial_velocity,
+        write_initial_state(data.qpos, data.qvel, position, attitude, self.scenario.initial_velocity,
                             self.scenario.initial_angular_velocity)
         data.xfrc_applied[self.body] = 0.0
         self.faults = self._sampled_faults()
@@ -193,15 +196,17 @@ class HexarotorTask(base.Task):
         self._disturbance = np.zeros(DISTURBANCE_SIZE)
         self._clipped = np.zeros(self.rotors)
         self.rotor_speed = np.full(self.rotors, np.nan)
-        ids, xfrc = self.ids, data.xfrc_applied[self.body]
-        gain, bias = model.actuator_gainprm, model.actuator_biasprm
-        physics.rotor_stage = lambda: rotor_physics_step(self._rotor_row, self._clipped, data.qpos, data.qvel,
-                                                         data.ctrl, gain, bias, ids, xfrc, self._disturbance)
+        self.effectiveness, self.offset = np.ones(self.rotors), np.zeros(self.rotors)
+        ids, qfrc = self.ids, data.qfrc_applied[0:6]
+        qfrc[:] = 0.0
+        physics.effectiveness_now = self.effectiveness
+        physics.rotor_stage = lambda: rotor_physics_step(self._rotor_row, self._clipped, self.effectiveness,
+                                                         self.offset, data.qpos, data.qvel, data.ctrl, ids, qfrc,
+                                                         self._disturbance)
         self._fault = self.faults.kernel()
         self._fault_row = self._fault.parameters.copy()
         self._rows = {name: spec.parameters.copy() for name, spec in self._kernels.items()}
         self._allocator_state = self._kernels["allocator"].state.copy()
-        self.effectiveness, self.offset = np.ones(self.rotors), np.zeros(self.rotors)
         self.step_count = 0
         mujoco.mj_forward(model, data)
         self._sense(physics)
@@ -227,7 +232,7 @@ class HexarotorTask(base.Task):
 
     def before_step(self, action: np.ndarray, physics: HexarotorPhysics) -> None:
         """Fault, disturbance and thrusts for the control step now; the environment then runs the physics."""
-        model, data = physics.model.ptr, physics.data.ptr
+        data = physics.data.ptr
         t = self.step_count * self.dt
         try:
             action = np.asarray(action, dtype=np.float64)
@@ -236,9 +241,6 @@ class HexarotorTask(base.Task):
         if action.shape != (self.rotors,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action: must be {self.rotors} finite numbers (N), got {action!r}")
         self._fault.function(t, self._fault_row, self.effectiveness, self.offset, self._motor_faults)
-        model.actuator_gainprm[self.ids, 0] = self.effectiveness
-        if self.faults.has_offsets:
-            model.actuator_biasprm[self.ids, 0] = self.offset
         disturbance = self.simulation.disturbance
         if not isinstance(disturbance, NoDisturbance):
             self._kernels["disturbance"].function(t, self.dt, self.true_state, self._draws(disturbance.draws),

@@ -20,9 +20,9 @@ MuJoCo's actuator `forcerange` keeps the delivered thrust, offsets included, wit
 value outside it is refused when the flight is built (`hexarotor.scenario.build`).
 
 Overlapping faults multiply their Λ and add their offsets. Delivered thrust = Λᵢ · (the motor's thrust) + offsetᵢ,
-injected into MuJoCo through the actuator's gain and bias (`actuator_gainprm[i, 0]`, `actuator_biasprm[i, 0]`, per
-vehicle in a batch), which scale the thrust and drag torque together; the engine's kernel evaluates the table
-(`fault_kernel`) at every control step.
+applied by the rotor stage (hexarotor.physics.rotors), which writes it to MuJoCo's `ctrl` (the actuators have unit
+gain, and their gear scales the thrust and drag torque together); the engine's kernel evaluates the table
+(`fault_kernel`) at every control step, per vehicle of a batch.
 """
 
 import math

@@ -33,7 +33,7 @@ from hexarotor.errors import RecordingError
 from hexarotor.io.json_text import json_text
 from hexarotor.physics.state import quaternion_from_euler
 from hexarotor.scenario.parse import Scenario
-from hexarotor.vehicle import rotor_frames
+from hexarotor.vehicle import read_vehicle, rotor_frames
 from hexarotor.vehicle.model import VEHICLE_BODY
 
 TIMELINE = "sim_time"
@@ -58,11 +58,13 @@ class Plot:
     values: Callable[[LogChunk], np.ndarray]
 
 
-def plots(rotors: int = 6) -> tuple[Plot, ...]:
-    """The time-series entities of a vehicle with N rotors (one series per rotor where the quantity is per rotor).
-    Each entity costs ≈0.3 µs per row to send whatever its width, so related signals share one entity."""
+def plots(rotors: int = 6, speeds: bool = False) -> tuple[Plot, ...]:
+    """The time-series entities of a vehicle with N rotors (one series per rotor where the quantity is per rotor),
+    with `rotor_speed` (rad/s) when the vehicle has rotor-speed motors. Each entity costs ≈0.3 µs per row to send
+    whatever its width, so related signals share one entity."""
     names = [f"rotor_{i}" for i in range(1, rotors + 1)]
-    return (
+    speed = (Plot("rotor_speed", tuple(f"{r}_rad_s" for r in names), lambda c: c.rotor_speed),) if speeds else ()
+    return (*speed,
         Plot("position", (*XYZ, "x_ref", "y_ref", "z_ref"), lambda c: np.hstack([c.position, c.reference_position])),
         Plot("velocity", ("vx", "vy", "vz", "vx_ref", "vy_ref", "vz_ref"),
              lambda c: np.hstack([c.velocity, c.reference_velocity])),
@@ -233,7 +235,7 @@ class RunRecorder:
         self._last_point: np.ndarray | None = None
         self._last_time = 0.0
         self._rotor_positions, self._rotor_axes = rotor_frames(model)
-        self.plots = plots(len(self._rotor_positions))
+        self.plots = plots(len(self._rotor_positions), bool(read_vehicle(model).rotor_physics.speed_rotors.any()))
         self._static(model)
 
     def _static(self, model: mujoco.MjModel) -> None:

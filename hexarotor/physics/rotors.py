@@ -14,14 +14,14 @@ Over a step x(t) = x_c + e·a(t), e = x − x_c, a(t) = exp(−t/τ), so exactly
   a = exp(−h/τ), m₁ = (τ/h)(1 − a), m₂ = (τ/2h)(1 − a²).
 The direction of a step (up or down) cannot change within it, so the choice of τ is exact too.
 
-The delivered thrust (logged) is clip(Λ · mean + offset) to the force range, exactly what MuJoCo applies: the
-impulse of the step divided by h. Faults on the physics (hexarotor.faults.schedule) reach this stage through the
-motor-fault section of the row: a held motor state (stuck), a motor switched off (coasting down on τ_down), a
-scaled time constant (sluggish), a pure delay of whole control steps, and a torque factor apart from the thrust's
-(a damaged propeller).
+The delivered thrust clip(Λ · mean + offset) (to the force range) is what the stage writes to `ctrl` (the actuators
+have unit gain and no bias) and what it logs: the impulse of the step divided by h. Faults on the physics
+(hexarotor.faults.schedule) reach this stage through the motor-fault section of the row: a held motor state
+(stuck), a motor switched off (coasting down on τ_down), a scaled time constant (sluggish), a pure delay of whole
+control steps, and a torque factor apart from the thrust's (a damaged propeller).
 
-Aerodynamic terms (all optional, off unless the airframe gives them; world-frame wrench at the centre of mass
-through `xfrc_applied`, added to the scenario's disturbance):
+Aerodynamic terms (all optional, off unless the airframe gives them; a wrench at the centre of mass through the free
+joint's `qfrc_applied`, with the scenario's disturbance, which then goes there too instead of `xfrc_applied`):
 - rotor drag (H-force) −k_D ω P v_air at each hub, P = I − a aᵀ, v_air = Rᵀ(v − v_wind) + Ω × r (PX4's
   rotorDragCoefficient), and the rolling moment −k_roll ω P v_air (PX4's rollingMomentCoefficient);
 - body drag F_b = −D_lin ⊙ v_b − D_quad ⊙ |v_b| ⊙ v_b on the body-frame air velocity v_b = Rᵀ(v − v_wind);
@@ -127,13 +127,16 @@ def rotor_control_step(row: np.ndarray, command: np.ndarray, speed_out: np.ndarr
 
 
 @njit(cache=True)
-def rotor_physics_step(row: np.ndarray, command: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray,
-                       gain: np.ndarray, bias: np.ndarray, ids: np.ndarray, xfrc: np.ndarray,
+def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.ndarray, offset: np.ndarray,
+                       qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, ids: np.ndarray, qfrc: np.ndarray,
                        disturbance: np.ndarray) -> None:
-    """One physics step of every rotor of one vehicle: advance the motor states exactly over h, set ctrl to each
-    step's mean thrust, add the delivered thrusts to the row's sums, and, when the vehicle has aerodynamic terms,
-    write xfrc (its body's 6) = the disturbance (world, 6 or 9 with the wind velocity at 6:9) + the rotors' and the
-    body's aerodynamic wrench. gain, bias: the vehicle's actuator_gainprm and actuator_biasprm rows."""
+    """One physics step of every rotor of one vehicle: advance the motor states exactly over h, set ctrl[ids[i]] to
+    the thrust rotor i delivers on average over the step (Λᵢ · the motor's mean thrust + offsetᵢ, within the force
+    range: MuJoCo's actuators have unit gain), add it to the row's sums, and, when the vehicle has aerodynamic
+    terms, write qfrc (the free joint's 6 dofs of qfrc_applied: world force, body torque) = the disturbance (world
+    wrench, 6, or 9 with the wind velocity at 6:9) + the rotors' and the body's aerodynamic wrench (MuJoCo's
+    xfrc_applied would cost a Jacobian per RK4 stage). effectiveness, offset: the fault stage's Λ and thrust
+    offsets (N each)."""
     n = command.shape[0]
     geometry, body, faults, state = geometry_at(n), body_at(n), faults_at(n), state_at(n)
     h = row[body + B_STEP]
@@ -201,11 +204,9 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, qpos: np.ndarray, q
         row[state + i] = new
         thrust = row[P_KT * n + i] * mean_square if kind == SPEED else mean
         thrust = min(max(thrust, row[P_CTRL_MIN * n + i]), row[P_CTRL_MAX * n + i])
-        actuator = ids[i]
-        ctrl[actuator] = thrust
-        effectiveness = gain[actuator, 0]
-        delivered = min(max(effectiveness * thrust + bias[actuator, 0], row[P_FORCE_MIN * n + i]),
-                        row[P_FORCE_MAX * n + i])
+        scale = effectiveness[i]
+        delivered = min(max(scale * thrust + offset[i], row[P_FORCE_MIN * n + i]), row[P_FORCE_MAX * n + i])
+        ctrl[ids[i]] = delivered
         row[state + n + i] += delivered
         if extras:
             px, py, pz = row[geometry + 3 * i], row[geometry + 3 * i + 1], row[geometry + 3 * i + 2]
@@ -214,10 +215,10 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, qpos: np.ndarray, q
             extra_x, extra_y, extra_z = 0.0, 0.0, 0.0  # force at the hub, body frame
             torque_factor = row[f + F_TORQUE]
             if torque_factor != 1.0:  # the drag torque apart from the thrust's scaling (a damaged propeller)
-                scale = (torque_factor - 1.0) * delivered * row[P_TORQUE * n + i]
-                mx += scale * ux
-                my += scale * uy
-                mz += scale * uz
+                extra = (torque_factor - 1.0) * delivered * row[P_TORQUE * n + i]
+                mx += extra * ux
+                my += extra * uy
+                mz += extra * uz
             if ground:
                 z = qpos[2] + r20 * px + r21 * py + r22 * pz
                 radius = row[P_RADIUS * n + i]
@@ -236,7 +237,7 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, qpos: np.ndarray, q
                     hz = vbz + ox * py - oy * px
                     along = hx * ux + hy * uy + hz * uz
                     qx_, qy_, qz_ = hx - along * ux, hy - along * uy, hz - along * uz
-                    level = abs(mean) * effectiveness
+                    level = abs(mean) * scale
                     extra_x -= drag * level * qx_
                     extra_y -= drag * level * qy_
                     extra_z -= drag * level * qz_
@@ -260,12 +261,14 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, qpos: np.ndarray, q
             mz += px * extra_y - py * extra_x
     row[state + 2 * n] += 1.0
     if extras:
-        xfrc[0] = disturbance[0] + r00 * fx + r01 * fy + r02 * fz
-        xfrc[1] = disturbance[1] + r10 * fx + r11 * fy + r12 * fz
-        xfrc[2] = disturbance[2] + r20 * fx + r21 * fy + r22 * fz
-        xfrc[3] = disturbance[3] + r00 * mx + r01 * my + r02 * mz
-        xfrc[4] = disturbance[4] + r10 * mx + r11 * my + r12 * mz
-        xfrc[5] = disturbance[5] + r20 * mx + r21 * my + r22 * mz
+        # the free joint's generalised forces: world force at the centre of mass (the body's origin), body torque
+        tx, ty, tz = disturbance[3], disturbance[4], disturbance[5]
+        qfrc[0] = disturbance[0] + r00 * fx + r01 * fy + r02 * fz
+        qfrc[1] = disturbance[1] + r10 * fx + r11 * fy + r12 * fz
+        qfrc[2] = disturbance[2] + r20 * fx + r21 * fy + r22 * fz
+        qfrc[3] = r00 * tx + r10 * ty + r20 * tz + mx
+        qfrc[4] = r01 * tx + r11 * ty + r21 * tz + my
+        qfrc[5] = r02 * tx + r12 * ty + r22 * tz + mz
 
 
 @njit(cache=True)
@@ -322,7 +325,7 @@ class RotorPhysics:
 
     @property
     def aerodynamic(self) -> bool:
-        """True when some aerodynamic or inertial term is on (the stage then writes the body's xfrc)."""
+        """True when some aerodynamic or inertial term is on (the stage then writes the free joint's qfrc_applied)."""
         speed = self.speed_rotors
         return bool(np.any(self.drag_linear) or np.any(self.drag_quadratic) or self.ground_effect
                     or np.any(speed & (self.rotor_inertia > 0.0)) or np.any(speed & (self.rotor_drag_coefficient > 0.0))
@@ -344,7 +347,7 @@ class RotorPhysics:
             delay_capacity: int = 0, aerodynamic: bool | None = None) -> np.ndarray:
         """The stage's row for physics step `step` (s), the commanded-thrust range (N, ±inf unlimited), the motors
         starting at `initial_thrust` (N) and a delay ring of `delay_capacity` control steps. `aerodynamic` True
-        forces the xfrc path (a fault that needs it: a damaged propeller's torque)."""
+        forces the qfrc path (a fault that needs it: a damaged propeller's torque)."""
         n = self.rotor_count
         row = np.zeros(row_size(n, delay_capacity))
         per = row[: PER_ROTOR * n].reshape(PER_ROTOR, n)

@@ -5,13 +5,9 @@ MuJoCo free joint: qpos = [x, y, z, qw, qx, qy, qz], qvel = [world linear veloci
 """
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
-
-if TYPE_CHECKING:
-    from hexarotor.vehicle import VehicleProperties as Vehicle
 
 #: |cos θ| below this is reported as passing the Euler singularity (θ within 1.15° of ±90°, where T(η) amplifies
 #: by 1/|cos θ| > 50): wide enough that a flip at 720°/s shows it at 1 kHz.
@@ -47,19 +43,14 @@ def quaternion_from_euler(eta: np.ndarray) -> np.ndarray:
     ], axis=-1)
 
 
-def write_initial_state(vehicle: "Vehicle", qpos: np.ndarray, qvel: np.ndarray, gain: np.ndarray, bias: np.ndarray,
-                        position: np.ndarray, attitude: np.ndarray, velocity: np.ndarray,
-                        angular_velocity: np.ndarray) -> None:
-    """One vehicle at its start: pose (world, m; ZYX Euler, rad), velocities (world m/s, body rad/s) and healthy
-    actuators (gain 1, bias 0: the fault stage rewrites them). The motors start at hover thrust in the rotor
-    stage's row (hexarotor.physics.rotors). qpos, qvel: that vehicle's MuJoCo arrays; gain, bias: its
-    actuator_gainprm and actuator_biasprm."""
+def write_initial_state(qpos: np.ndarray, qvel: np.ndarray, position: np.ndarray, attitude: np.ndarray,
+                        velocity: np.ndarray, angular_velocity: np.ndarray) -> None:
+    """One vehicle's pose (world, m; ZYX Euler, rad) and velocities (world m/s, body rad/s) at its start, into
+    its MuJoCo qpos and qvel. The motors start at hover thrust in the rotor stage's row (hexarotor.physics.rotors)."""
     qpos[0:3] = position
     qpos[3:7] = quaternion_from_euler(np.asarray(attitude))
     qvel[0:3] = velocity
     qvel[3:6] = angular_velocity
-    gain[vehicle.actuator_ids, 0] = 1.0
-    bias[vehicle.actuator_ids, 0] = 0.0
 
 
 @njit(cache=True)
