@@ -3,6 +3,7 @@ reproduce `hexarotor run` to 1e-9, a random policy, hand-checked observations an
 
 import math
 import unittest
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -201,3 +202,25 @@ def test_gymnasium_through_shimmy() -> None:
     assert steps == 50 and truncated and not terminated
     assert 0.0 < reward <= 1.0
     assert environment.action_space.shape == (6,)
+
+
+def test_the_environment_flies_rotor_physics_as_hexarotor_run_does(tmp_path) -> None:
+    """The x500 with its rotor-speed motors, rotor drag, rolling moment and rotor inertia, a motor failure and a
+    delayed rotor at 250 Hz control (four physics steps each): the correction action with zeros is the engine's
+    own flight (the env runs the rotor stage before every physics step, as the engine does)."""
+    text = (Path(__file__).parent.parent / "scenarios" / "x500_hover.toml").read_text()
+    text = text.replace("duration = 10.0", "duration = 3.0\n[simulation]\ncontrol_rate = 250.0") + (
+        '\n[[faults]]\ntype = "delayed"\nrotors = [2]\nsteps = 3\nstart = 1.0\n'
+        '[[faults]]\ntype = "motor_off"\nrotors = [3]\nstart = 2.0\n')
+    path = tmp_path / "x500.toml"
+    path.write_text(text)
+    logged = engine_log(load_scenario(str(path)))
+    environment = hexarotor_env.load(str(path), action="correction", seed=0)
+    timestep, positions, speeds = environment.reset(), [], []
+    while not timestep.last():
+        positions.append(timestep.observation["position"])
+        timestep = environment.step(np.zeros(4))
+        speeds.append(environment.task.rotor_speed.copy())
+    np.testing.assert_allclose(np.array(positions), logged.position, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(np.array(speeds), logged.rotor_speed, rtol=1e-12)
+    assert np.abs(logged.position[-1] - logged.position[500]).max() > 0.1  # the motor failure shows

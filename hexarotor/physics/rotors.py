@@ -89,16 +89,9 @@ def row_size(rotors: int, capacity: int) -> int:
     return state_at(rotors) + 2 * rotors + 2 + capacity * rotors
 
 
+@njit(cache=True)
 def step_factors(tau: float, h: float) -> tuple[float, float, float]:
     """(a, m₁, m₂) of the module's formulas for time constant τ (s) over a step h (s); τ = 0: an ideal rotor."""
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    a = math.exp(-h / tau)
-    return a, (tau / h) * (1.0 - a), (tau / (2.0 * h)) * (1.0 - a * a)
-
-
-@njit(cache=True, inline="always")
-def _factors(tau: float, h: float) -> tuple[float, float, float]:
     if tau <= 0.0:
         return 0.0, 0.0, 0.0
     a = math.exp(-h / tau)
@@ -196,7 +189,7 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.n
                     a, m1, m2 = row[P_A_DOWN * n + i], row[P_M1_DOWN * n + i], row[P_M2_DOWN * n + i]
             else:
                 tau = row[(P_TAU_UP if up else P_TAU_DOWN) * n + i] * factor
-                a, m1, m2 = _factors(tau, h)
+                a, m1, m2 = step_factors(tau, h)
             e = x - target
             new = target + e * a
             mean = target + e * m1
