@@ -411,3 +411,40 @@ def test_scenario_overrides_that_a_speed_motor_fixes_are_refused():
                       VehicleOverrides(drag_coefficient=0.02), VehicleOverrides(thrust_limits=False)):
         with pytest.raises(VehicleError, match="rotor-speed motors"):
             apply_overrides(airframe, overrides)
+
+
+def test_battery_sag_lowers_the_speed_limit():
+    """Four rotors held at 700 rad/s draw P = 4 k_Q ω³ / η exactly; after t the voltage is V_full − (V_full −
+    V_empty) P t / E, and a command far above speed_max reaches speed_max · V / V_full, not speed_max."""
+    battery = "[battery]\ncapacity_wh = 0.05\nvoltage_full = 16.8\nvoltage_empty = 13.2\nefficiency = 0.8\n"
+    text = QUAD.format(body="", defaults="").replace("[defaults]", battery + "[defaults]")
+    bench = Bench(text=text, initial_speed=700.0)
+    energy = 0.05 * 3600.0
+    bench.step([K_T * 700.0**2] * 4, 500)
+    power = 4 * K_Q * 700.0**3 / 0.8
+    drawn = bench.row[rotors.body_at(4) + rotors.B_DRAWN]
+    assert drawn == pytest.approx(power * 0.5, rel=1e-9)
+    np.testing.assert_allclose(bench.state, 700.0, rtol=1e-12)
+    voltage = 16.8 - (16.8 - 13.2) * drawn / energy
+    bench.step([100.0] * 4)  # far above k_T ω_max²: the target is the sagged limit
+    cap = SPEED_MAX * voltage / 16.8
+    assert cap < 0.9 * SPEED_MAX
+    expected = cap + (700.0 - cap) * math.exp(-H / TAU_UP)
+    np.testing.assert_allclose(bench.state, expected, rtol=1e-12)
+    bench.step([100.0] * 4, 3000)  # the battery empties: the limit ends at speed_max · V_empty / V_full
+    np.testing.assert_allclose(bench.state, SPEED_MAX * 13.2 / 16.8, rtol=1e-6)
+
+
+def test_a_battery_needs_consistent_voltages_and_speed_motors():
+    from hexarotor.scenario.schema import ScenarioError
+
+    battery = "[battery]\ncapacity_wh = 74.0\nvoltage_full = 13.0\nvoltage_empty = 13.2\n"
+    with pytest.raises(ScenarioError, match=r"battery\.voltage_empty: 13\.2 V must be below voltage_full"):
+        parse_airframe(SPEED_TABLE.replace("[defaults]", battery + "[defaults]"), "bad.toml")
+    lag = SPEED_TABLE.replace('motor = "speed"', 'motor = "thrust_lag"')
+    for key in ("thrust_coefficient", "torque_coefficient", "time_constant_up", "time_constant_down", "speed_min",
+                "speed_max"):
+        lag = "\n".join(line for line in lag.splitlines() if not line.startswith(key))
+    battery = "[battery]\ncapacity_wh = 74.0\nvoltage_full = 16.8\nvoltage_empty = 13.2\n"
+    with pytest.raises(ScenarioError, match='battery: a battery limits the rotor speed'):
+        parse_airframe(lag.replace("[defaults]", battery + "[defaults]"), "bad.toml")

@@ -28,7 +28,10 @@ joint's `qfrc_applied`, with the scenario's disturbance, which then goes there t
 - ground effect (Cheeseman & Bennett 1955): thrust × 1/(1 − (R/4z)²) at hub height z above the floor (z = 0),
   z held ≥ R/2 (a ratio of at most 4/3), as an extra force along the axis at the hub;
 - rotor inertia J_r: the reaction torque −s J_r ω̇ a of the spin's acceleration and the gyroscopic torque
-  −Ω × (s J_r ω a) (s = +1 ccw, −1 cw), both as step means.
+  −Ω × (s J_r ω a) (s = +1 ccw, −1 cw), both as step means;
+- a battery: the shaft power Σ k_Q ω³ (the step's exact mean) over the efficiency drains its energy E; the voltage
+  falls linearly from full to empty with the energy drawn, and every speed rotor's speed_max with the voltage
+  (speed_max · V/V_full).
 Speed-dependent terms need the `speed` motor; the H-force and rolling moment scale with Λ (a lost propeller has
 none).
 """
@@ -49,7 +52,10 @@ THRUST_LAG, SPEED = 0, 1
 PER_ROTOR = 22
 # Then 3N hub positions and 3N axes (body frame), then the body's terms.
 (B_DRAG_LINEAR, B_DRAG_QUADRATIC, B_GROUND, B_EXTRAS, B_STEP, B_CAPACITY) = (0, 3, 6, 7, 8, 9)
-BODY_SIZE = 10
+# The battery (all 0: none): its energy (J), full and empty voltages (V), the motors' efficiency, the energy drawn
+# so far (J, the row's state: reset with it at every run).
+(B_BATTERY_ENERGY, B_VOLTAGE_FULL, B_VOLTAGE_EMPTY, B_EFFICIENCY, B_DRAWN) = (10, 11, 12, 13, 14)
+BODY_SIZE = 15
 # Motor faults (6 per rotor, written by the fault stage at every control step): hold mode (0 none, 1 frozen where
 # it is, 2 held at the value), held value, time-constant factor, delay (control steps), torque factor, off (1).
 (F_HOLD, F_HOLD_VALUE, F_TAU_FACTOR, F_DELAY, F_TORQUE, F_OFF) = range(6)
@@ -135,6 +141,12 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.n
     h = row[body + B_STEP]
     capacity = int(row[body + B_CAPACITY])
     extras = row[body + B_EXTRAS] != 0.0
+    battery = row[body + B_BATTERY_ENERGY]
+    sag, power = 1.0, 0.0
+    if battery > 0.0:  # the voltage falls linearly with the energy drawn; the speed limit with the voltage
+        full, empty = row[body + B_VOLTAGE_FULL], row[body + B_VOLTAGE_EMPTY]
+        voltage = max(full - (full - empty) * row[body + B_DRAWN] / battery, empty)
+        sag = voltage / full
     if extras:
         # attitude R (body → world) from the quaternion, the body-frame air velocity and body rates
         w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
@@ -174,27 +186,33 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.n
                 target = 0.0
             else:
                 target = math.sqrt(c / kt) if c > 0.0 else 0.0
-                target = min(max(target, row[P_SPEED_MIN * n + i]), row[P_SPEED_MAX * n + i])
+                target = min(max(target, row[P_SPEED_MIN * n + i]), row[P_SPEED_MAX * n + i] * sag)
         else:
             target = 0.0 if row[f + F_OFF] != 0.0 else c
+        tau, a, m1, m2, e = 0.0, 0.0, 0.0, 0.0, 0.0
         if hold != 0.0:
             new, mean, mean_square = x, x, x * x
         else:
             factor = row[f + F_TAU_FACTOR]
             up = target > x
+            tau = row[(P_TAU_UP if up else P_TAU_DOWN) * n + i] * factor
             if factor == 1.0:
                 if up:
                     a, m1, m2 = row[P_A_UP * n + i], row[P_M1_UP * n + i], row[P_M2_UP * n + i]
                 else:
                     a, m1, m2 = row[P_A_DOWN * n + i], row[P_M1_DOWN * n + i], row[P_M2_DOWN * n + i]
             else:
-                tau = row[(P_TAU_UP if up else P_TAU_DOWN) * n + i] * factor
                 a, m1, m2 = step_factors(tau, h)
             e = x - target
             new = target + e * a
             mean = target + e * m1
             mean_square = target * target + 2.0 * target * e * m1 + e * e * m2
         row[state + i] = new
+        if battery > 0.0 and kind == SPEED:  # the shaft power k_Q ω³, its exact mean over the step
+            m3 = (tau / (3.0 * h)) * (1.0 - a * a * a)
+            mean_cube = x * x * x if hold else (target * target * target + 3.0 * target * target * e * m1
+                                                + 3.0 * target * e * e * m2 + e * e * e * m3)
+            power += abs(row[P_TORQUE * n + i]) * row[P_KT * n + i] * mean_cube
         thrust = row[P_KT * n + i] * mean_square if kind == SPEED else mean
         thrust = min(max(thrust, row[P_CTRL_MIN * n + i]), row[P_CTRL_MAX * n + i])
         scale = effectiveness[i]
@@ -253,6 +271,8 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.n
             my += pz * extra_x - px * extra_z
             mz += px * extra_y - py * extra_x
     row[state + 2 * n] += 1.0
+    if battery > 0.0:
+        row[body + B_DRAWN] += h * power / row[body + B_EFFICIENCY]
     if extras:
         # the free joint's generalised forces: world force at the centre of mass (the body's origin), body torque
         tx, ty, tz = disturbance[3], disturbance[4], disturbance[5]
@@ -306,6 +326,11 @@ class RotorPhysics:
     drag_linear: np.ndarray = field(default_factory=lambda: np.zeros(3))
     drag_quadratic: np.ndarray = field(default_factory=lambda: np.zeros(3))
     ground_effect: bool = False
+    #: The battery: energy (J; 0: none), full and empty voltages (V), the motors' and ESCs' efficiency.
+    battery_energy: float = 0.0
+    voltage_full: float = 0.0
+    voltage_empty: float = 0.0
+    efficiency: float = 1.0
 
     @property
     def rotor_count(self) -> int:
@@ -369,6 +394,9 @@ class RotorPhysics:
         row[body + B_EXTRAS] = 1.0 if (self.aerodynamic if aerodynamic is None else aerodynamic) else 0.0
         row[body + B_STEP] = step
         row[body + B_CAPACITY] = delay_capacity
+        row[body + B_BATTERY_ENERGY] = self.battery_energy
+        row[body + B_VOLTAGE_FULL], row[body + B_VOLTAGE_EMPTY] = self.voltage_full, self.voltage_empty
+        row[body + B_EFFICIENCY] = self.efficiency
         row[faults_at(n):state_at(n)] = motor_fault_defaults(n)
         initial = np.clip(np.asarray(initial_thrust, dtype=float), thrust_min, thrust_max)
         state = state_at(n)

@@ -121,7 +121,16 @@ TOP_FIELDS = {
     "name": Field("string", default=None, doc="defaults to the file name"),
     "description": Field("string", default=""),
 }
-TABLES = ("body", "defaults", "ring", "rotor", "visual")
+TABLES = ("body", "defaults", "ring", "rotor", "visual", "battery")
+#: Keys of the optional [battery] (rotor-speed motors only): its energy drains with the shaft power.
+BATTERY_FIELDS = {
+    "capacity_wh": Field("number", low=0.0, low_open=True, high=1e6, unit="W h", doc="the energy it holds"),
+    "voltage_full": Field("number", low=0.0, low_open=True, high=1e4, unit="V", doc="its voltage full"),
+    "voltage_empty": Field("number", low=0.0, low_open=True, high=1e4, unit="V",
+                           doc="its voltage empty (below voltage_full); speed_max scales with V / voltage_full"),
+    "efficiency": Field("number", default=0.8, low=0.0, low_open=True, high=1.0,
+                        doc="motors and ESCs: electric power = shaft power Σ k_Q ω³ / efficiency"),
+}
 
 
 @dataclass(frozen=True)
@@ -188,6 +197,8 @@ class Airframe:
     drag_linear: tuple[float, float, float] = (0.0, 0.0, 0.0)
     drag_quadratic: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ground_effect: bool = False
+    #: [battery]: capacity (W·h; 0: none), full and empty voltages (V), efficiency.
+    battery: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
 
     @property
     def rotor_count(self) -> int:
@@ -398,10 +409,20 @@ def parse_airframe(text: str, where: str, default_name: str = "airframe") -> Air
             if np.linalg.norm(positions[i] - positions[j]) < MIN_ROTOR_SEPARATION:
                 check.fail(f"{keys[i]}.position", f"is where rotor {j + 1} is: two rotors need two places")
     visual = Visual(**check.section(check.table(document.get("visual"), "visual"), "visual.", VISUAL_FIELDS))
+    battery = (0.0, 0.0, 0.0, 1.0)
+    if "battery" in document:
+        cell = check.section(check.table(document.get("battery"), "battery"), "battery.", BATTERY_FIELDS)
+        if not cell["voltage_empty"] < cell["voltage_full"]:
+            check.fail("battery.voltage_empty", f"{cell['voltage_empty']!r} V must be below voltage_full "
+                                                f"({cell['voltage_full']!r} V)")
+        if not any(r.motor == "speed" for r in rotors):
+            check.fail("battery", 'a battery limits the rotor speed: it needs rotors with motor = "speed"')
+        battery = (cell["capacity_wh"], cell["voltage_full"], cell["voltage_empty"], cell["efficiency"])
     return Airframe(name=top["name"] or default_name, mass=body_values["mass"], inertia=inertia, rotors=rotors,
                     description=top["description"], visual=visual, source=where,
                     angular_damping=body_values["angular_damping"], drag_linear=body_values["drag_linear"],
-                    drag_quadratic=body_values["drag_quadratic"], ground_effect=body_values["ground_effect"])
+                    drag_quadratic=body_values["drag_quadratic"], ground_effect=body_values["ground_effect"],
+                    battery=battery)
 
 
 def shipped_airframes() -> dict[str, Path]:

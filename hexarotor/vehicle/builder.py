@@ -48,7 +48,8 @@ def rotor_physics_numeric(i: int) -> str:
 ROTOR_PHYSICS = ("motor", "time_constant_up", "time_constant_down", "thrust_coefficient", "speed_min", "speed_max",
                  "rotor_inertia", "rotor_drag_coefficient", "rolling_moment_coefficient", "propeller_radius", "spin",
                  "thrust_min", "thrust_max")
-#: The body numeric: linear drag (3, N·s/m), quadratic drag (3, N·s²/m²), ground effect (1 on, 0 off).
+#: The body numeric: linear drag (3, N·s/m), quadratic drag (3, N·s²/m²), ground effect (1 on, 0 off), the
+#: battery's energy (J; 0: none), full and empty voltages (V) and efficiency.
 BODY_AERODYNAMICS = "body_aerodynamics"
 
 
@@ -161,8 +162,10 @@ def add_vehicle(spec: mujoco.MjSpec, airframe: Airframe) -> None:
                     objname="imu")
     for i, rotor in enumerate(airframe.rotors, start=1):
         spec.add_numeric(name=rotor_physics_numeric(i), data=rotor_physics_values(rotor))
+    capacity, full, empty, efficiency = airframe.battery
     spec.add_numeric(name=BODY_AERODYNAMICS, data=[*airframe.drag_linear, *airframe.drag_quadratic,
-                                                   1.0 if airframe.ground_effect else 0.0])
+                                                   1.0 if airframe.ground_effect else 0.0,
+                                                   capacity * 3600.0, full, empty, efficiency])
     hover = _hover_thrust(airframe)
     spec.add_key(name="hover", qpos=[0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0], ctrl=hover.tolist())
 

@@ -200,9 +200,13 @@ def _rotor_physics(model: mujoco.MjModel, ids: np.ndarray, positions: np.ndarray
     try:
         body = model.numeric(BODY_AERODYNAMICS).data
     except KeyError:
-        body = np.zeros(7)
+        body = np.zeros(11)
+    if body.size < 11:
+        body = np.concatenate([body, np.zeros(11 - body.size)])
     return RotorPhysics(**columns, torque_ratio=torque_ratio, positions=positions, axes=axes,
-                        drag_linear=body[0:3].copy(), drag_quadratic=body[3:6].copy(), ground_effect=bool(body[6]))
+                        drag_linear=body[0:3].copy(), drag_quadratic=body[3:6].copy(), ground_effect=bool(body[6]),
+                        battery_energy=float(body[7]), voltage_full=float(body[8]), voltage_empty=float(body[9]),
+                        efficiency=float(body[10]) if body[7] > 0.0 else 1.0)
 
 
 def read_vehicle(model: mujoco.MjModel) -> VehicleProperties:
