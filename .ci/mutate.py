@@ -450,7 +450,7 @@ MUTANTS = (
            "    a = math.exp(-h / tau)\n    return a, (tau / h)", "    a = 1.0 - h / tau\n    return a, (tau / h)",
            ("test_rotor_physics.py",), "Euler's factor 1 − h/τ instead of the exact exp(−h/τ)"),
     Mutant("motor_speed_limits_ignored", "hexarotor/physics/rotors.py",
-           "target = min(max(target, row[P_SPEED_MIN * n + i]), row[P_SPEED_MAX * n + i])", "target = target",
+           "target = min(max(target, row[P_SPEED_MIN * n + i]), row[P_SPEED_MAX * n + i] * sag)", "target = target",
            ("test_rotor_physics.py",), "the commanded speed beyond speed_max and below speed_min"),
     Mutant("motor_off_stops_at_speed_min", "hexarotor/physics/rotors.py",
            "            if row[f + F_OFF] != 0.0:\n                target = 0.0",

@@ -194,3 +194,20 @@ def test_run_log_writes_every_control_step(tmp_path):
     refused = subprocess.run(missing, capture_output=True, text=True, timeout=600)
     assert refused.returncode == 2 and "does not exist" in refused.stderr
     assert len(refused.stderr.strip().splitlines()) == 1
+
+
+def test_model_reports_the_motors():
+    """`hexarotor model --vehicle x500 --json`: rotor-speed motors, hover at √(m g / (4 k_T)) = 757.48 rad/s."""
+    import json
+
+    done = subprocess.run([sys.executable, "-m", "hexarotor", "model", "--vehicle", "x500", "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    motors = json.loads(done.stdout)["motors"]
+    assert motors["motor"] == ["speed"] * 4
+    assert motors["hover_speed_rad_s"] == pytest.approx([math.sqrt(2.0 * 9.81 / (4 * K_T))] * 4, rel=1e-9)
+    assert motors["time_constant_up_s"] == [TAU_UP] * 4 and motors["time_constant_down_s"] == [TAU_DOWN] * 4
+    assert motors["terms"] == ["rotor drag", "rolling moment", "rotor inertia"]
+    thesis = subprocess.run([sys.executable, "-m", "hexarotor", "model", "--json"], capture_output=True, text=True,
+                            timeout=300)
+    assert json.loads(thesis.stdout)["motors"]["hover_speed_rad_s"] == [None] * 6

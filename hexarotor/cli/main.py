@@ -392,6 +392,7 @@ def cmd_model(args: argparse.Namespace) -> int:
         "condition_number": condition,
         "condition_number_normalized": vehicle.normalised_condition_number(),
         "hover_thrust_n": vehicle.hover_thrust().tolist(),
+        "motors": _motors(vehicle),
         # Six rotors: the closed form (B⁻¹W_hover)ᵢ / T_max; more: the LP, since the others may make up for one.
         "effectiveness_floor": (vehicle.effectiveness_floor() if vehicle.rotor_count == 6 or not full
                                 else effectiveness_floor(matrix, weight, vehicle.thrust_min,
@@ -424,6 +425,7 @@ def cmd_model(args: argparse.Namespace) -> int:
     print(f"condition number{'' if full else ' of the actuated rows'}: {condition:.4f} (with moments per arm length: "
           f"{report['condition_number_normalized']:.4f})")
     print("hover thrust [N]: " + " ".join(f"{v:.4f}" for v in report["hover_thrust_n"]))
+    print(_motors_text(report["motors"]))
     print("effectiveness floor (single-rotor fault, hover): "
           + " ".join(f"{v:.3f}" for v in report["effectiveness_floor"]))
     _print_acai(report)
@@ -482,6 +484,44 @@ def _airframe(vehicle: str | None) -> Airframe:
     """The airframe --vehicle names (a shipped name or a file, relative to the working folder; default: the
     thesis hexarotor)."""
     return load_airframe() if vehicle is None else vehicle_option(vehicle)
+
+
+def _motors(vehicle) -> dict:
+    """The motor models of a vehicle's rotors, for `model`'s report (SI; per rotor)."""
+    physics = vehicle.rotor_physics
+    hover = np.clip(vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)
+    speed = physics.speed_rotors
+    return {
+        "motor": ["speed" if s else "thrust_lag" for s in speed],
+        "time_constant_up_s": physics.time_constant_up.tolist(),
+        "time_constant_down_s": physics.time_constant_down.tolist(),
+        "thrust_coefficient": [float(k) if s else None for k, s in zip(physics.thrust_coefficient, speed, strict=True)],
+        "speed_min_rad_s": [float(w) if s else None for w, s in zip(physics.speed_min, speed, strict=True)],
+        "speed_max_rad_s": [float(w) if s else None for w, s in zip(physics.speed_max, speed, strict=True)],
+        "hover_speed_rad_s": [None if math.isnan(w) else float(w) for w in physics.speed_of_thrust(hover)],
+        "terms": [name for name, on in (
+            ("rotor drag", np.any(speed & (physics.rotor_drag_coefficient > 0))),
+            ("rolling moment", np.any(speed & (physics.rolling_moment_coefficient > 0))),
+            ("rotor inertia", np.any(speed & (physics.rotor_inertia > 0))),
+            ("body drag", np.any(physics.drag_linear) or np.any(physics.drag_quadratic)),
+            ("ground effect", physics.ground_effect), ("battery", physics.battery_energy > 0.0)) if on],
+    }
+
+
+def _motors_text(motors: dict) -> str:
+    """One line on the motors (the rotors share a model in every shipped airframe; else rotor 1's, with a note)."""
+    kind = motors["motor"][0]
+    mixed = len(set(motors["motor"])) > 1
+    if kind == "speed":
+        line = (f"motors: rotor speed, k_T {motors['thrust_coefficient'][0]:.6g} N/(rad/s)², τ up "
+                f"{motors['time_constant_up_s'][0] * 1e3:g} ms, τ down {motors['time_constant_down_s'][0] * 1e3:g} "
+                f"ms, {motors['speed_min_rad_s'][0]:g}–{motors['speed_max_rad_s'][0]:g} rad/s; hover at "
+                f"{motors['hover_speed_rad_s'][0]:.1f} rad/s")
+    else:
+        tau = motors["time_constant_up_s"][0]
+        line = f"motors: thrust lag τ {tau * 1e3:g} ms" if tau > 0 else "motors: ideal (no lag)"
+    terms = ", ".join(motors["terms"]) or "none"
+    return line + (" (rotor 1; the rotors differ)" if mixed else "") + f"; aerodynamics: {terms}"
 
 
 def _write_mjcf(args: argparse.Namespace, airframe: Airframe) -> int:
