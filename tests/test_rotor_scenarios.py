@@ -211,3 +211,41 @@ def test_model_reports_the_motors():
     thesis = subprocess.run([sys.executable, "-m", "hexarotor", "model", "--json"], capture_output=True, text=True,
                             timeout=300)
     assert json.loads(thesis.stdout)["motors"]["hover_speed_rad_s"] == [None] * 6
+
+
+def test_an_oscillating_effectiveness_acts_on_k_t_not_on_the_motor():
+    """Λ(t) = 0.6 + 0.3 sin(2π 5 t) on rotor 1 of a speed motor: its speed is the healthy flight's, its delivered
+    thrust Λ(t) k_T times the step's mean of ω²."""
+    faults = ('[[faults]]\ntype = "oscillating"\nrotors = [1]\neffectiveness = 0.6\namplitude = 0.3\n'
+              'frequency = 5.0\nstart = 0.05')
+    _, plain = fly(scenario_from(open_loop()))
+    _, wobbly = fly(scenario_from(open_loop(faults=faults)))
+    np.testing.assert_array_equal(wobbly.rotor_speed, plain.rotor_speed)
+    at = np.searchsorted(plain.time, 0.05 - 1e-9)
+    levels = 0.6 + 0.3 * np.sin(2 * np.pi * 5.0 * (plain.time[at:] - 0.05))
+    np.testing.assert_allclose(wobbly.effectiveness[at:, 0], levels, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(wobbly.thrust_delivered[at:, 0], levels * plain.thrust_delivered[at:, 0], rtol=1e-12)
+
+
+def test_fault_kinds_leave_the_rest_of_each_run_as_it_was(tmp_path):
+    """A campaign that samples kinds draws them after everything else: run i's rotors, Λ, start and sensor seed
+    are those of the same campaign without kinds."""
+    from hexarotor.campaign.load import load_campaign
+    from hexarotor.campaign.runs import run
+
+    base = ('name = "k"\nbase = "x500_hover"\nruns = 40\nseed = 5\nduration = 8.0\n[faults]\ncount = 1\n'
+            'effectiveness = [0.3, 0.9]\nstart = [5.0, 7.0]\n')
+    (tmp_path / "plain.toml").write_text(base)
+    (tmp_path / "kinds.toml").write_text(base + 'kind = ["propeller_lost", "sluggish", "delayed", "stuck"]\n')
+    plain, kinds = load_campaign(str(tmp_path / "plain.toml")), load_campaign(str(tmp_path / "kinds.toml"))
+    seen = set()
+    for i in range(40):
+        a, b = run(plain, i), run(kinds, i)
+        assert (a.fault.rotors, a.fault.effectiveness, a.fault.start, a.seed) == (
+            b.fault.rotors, b.fault.effectiveness, b.fault.start, b.seed)
+        assert a.fault.kind == "loss_of_effectiveness"
+        seen.add(b.fault.kind)
+        entry = b.fault.entry()
+        assert entry["type"] == {"propeller_lost": "propeller_lost", "sluggish": "sluggish", "delayed": "delayed",
+                                 "stuck": "stuck"}[b.fault.kind]
+    assert seen == {"propeller_lost", "sluggish", "delayed", "stuck"}
