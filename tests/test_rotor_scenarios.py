@@ -249,3 +249,46 @@ def test_fault_kinds_leave_the_rest_of_each_run_as_it_was(tmp_path):
         assert entry["type"] == {"propeller_lost": "propeller_lost", "sluggish": "sluggish", "delayed": "delayed",
                                  "stuck": "stuck"}[b.fault.kind]
     assert seen == {"propeller_lost", "sluggish", "delayed", "stuck"}
+
+
+@pytest.mark.parametrize("text, message", [
+    (open_loop().replace("times = [0.0, 0.1]", "times = []").replace(
+        "rotor_speeds = [[600.0, 600.0, 600.0, 600.0], [900.0, 900.0, 600.0, 600.0]]", "rotor_speeds = []"),
+     "controller.times: must list at least one time"),
+    (open_loop().replace("times = [0.0, 0.1]", "times = [0.2, 0.1]"), "times[1]: 0.1 s must be after times[0] = 0.2 s"),
+    (open_loop().replace('airframe = "x500"', 'airframe = "x500"\nmotor_time_constant = 0.0'), "vehicle"),
+])
+def test_found_by_a_hostile_reading(text, message):
+    """An empty schedule was a traceback; the times' message showed NumPy reprs; an override the motor fixes."""
+    with pytest.raises(ScenarioError) as error:
+        build_simulation(scenario_from(text))
+    assert message in str(error.value) and "np.float64" not in str(error.value)
+
+
+def test_found_by_a_hostile_reading_too(tmp_path):
+    """--allocation on an open-loop scenario was flown (compare made three identical flights of it); a stuck
+    thrust on a speed rotor froze the thrust while the logged speed followed the command; a sluggish fault on an
+    ideal rotor changed nothing silently; --runs below a campaign's logged run dropped its log silently."""
+    from hexarotor.campaign.load import load_campaign
+    from hexarotor.scenario.parse import load_scenario
+
+    with pytest.raises(ScenarioError, match=r"--allocation: .*open_loop.*takes no allocation"):
+        load_scenario("x500_motor_steps").with_allocation("nominal")
+    stuck = open_loop(faults='[[faults]]\ntype = "stuck"\nrotors = [1]\nthrust = 3.0\nstart = 0.05\nend = 0.25')
+    _, log = fly(scenario_from(stuck))
+    at, end = np.searchsorted(log.time, 0.05 - 1e-9), np.searchsorted(log.time, 0.25 - 1e-9)
+    np.testing.assert_allclose(log.rotor_speed[at + 1:end, 0], math.sqrt(3.0 / K_T), rtol=1e-12)
+    np.testing.assert_allclose(log.thrust_delivered[at:end - 1, 0], 3.0, rtol=1e-12)
+    assert (log.effectiveness[:, 0] == 1.0).all()
+    assert log.rotor_speed[end + 20, 0] > math.sqrt(3.0 / K_T) + 50.0  # restarted from there towards 900 rad/s
+    ideal = ('name = "i"\nduration = 1.0\n[vehicle]\nmotor_time_constant = 0.0\n[reference]\ntype = "hover"\n'
+             '[[faults]]\ntype = "sluggish"\nrotors = [2]\nfactor = 3.0\nstart = 0.5\n')
+    with pytest.raises(ScenarioError, match=r"faults\[1\]\.rotors: rotor 2 has no motor lag"):
+        build_simulation(scenario_from(ideal))
+    (tmp_path / "c.toml").write_text('name = "c"\nbase = "x500_hover"\nruns = 5\nduration = 6.0\nlog = [4]\n'
+                                     '[faults]\ncount = 1\nstart = 5.0\n')
+    with pytest.raises(ScenarioError, match=r"--runs: 2 samples leave runs 0 to 1, but .*log lists run 4"):
+        load_campaign(str(tmp_path / "c.toml")).with_runs(2)
+    (tmp_path / "f.toml").write_text((tmp_path / "c.toml").read_text().replace("log = [4]", "log = [1.0]"))
+    with pytest.raises(ScenarioError, match="log: must be a list of run numbers"):
+        load_campaign(str(tmp_path / "f.toml"))

@@ -178,6 +178,10 @@ class Campaign:
 
         if not 1 <= runs <= MAX_RUNS:
             raise ScenarioError(f"--runs: must be an integer in [1, {MAX_RUNS}], got {runs}")
+        beyond = [r for r in self.log_runs if r >= runs * len(self.cells)]
+        if beyond:
+            raise ScenarioError(f"--runs: {runs} samples leave runs 0 to {runs * len(self.cells) - 1}, but "
+                                f"{self.source}'s log lists run {beyond[0]}: give more runs or shorten log")
         return replace(self, runs=runs)
 
 
@@ -311,6 +315,9 @@ def read_campaign(text: str, where: str, default_name: str = "campaign", folder:
     text = text.removeprefix("\ufeff")
     document = read_toml(text, where, "campaign")
     top = {k: v for k, v in document.items() if k not in ("faults", "sweep", "allocations")}
+    raw_log = top.get("log", [])
+    if not isinstance(raw_log, list) or not all(isinstance(r, int) and not isinstance(r, bool) for r in raw_log):
+        check.fail("log", f"must be a list of run numbers (integers from 0), got {raw_log!r}")
     v = check.section(top, "", TOP, tables=("faults", "[sweep]", "allocations (a list)"))
     allocations = _allocations(check, document.get("allocations", list(DEFAULT_ALLOCATIONS)))
     sweep = _sweep(check, document.get("sweep"))
@@ -338,9 +345,6 @@ def read_campaign(text: str, where: str, default_name: str = "campaign", folder:
         cells *= len(axis.values)
     if v["runs"] * cells > MAX_RUNS:
         check.fail("runs", f"{v['runs']} samples × {cells} sweep cells is more than {MAX_RUNS} runs")
-    for i, index in enumerate(v["log"]):
-        if index != int(index):
-            check.fail(f"log[{i}]", f"must be a run number (an integer), got {index!r}")
     logged = tuple(int(r) for r in v["log"])
     if len(logged) > MAX_LOGGED_RUNS:
         check.fail("log", f"lists {len(logged)} runs; at most {MAX_LOGGED_RUNS} may be logged")

@@ -122,6 +122,8 @@ def _log_path(args: argparse.Namespace, scenario: Scenario) -> Path | None:
     never a file the run reads."""
     if getattr(args, "log", None) is None:
         return None
+    if not args.log:
+        raise UsageError("--log: an empty name; give FILE.parquet")
     if not args.log.endswith(".parquet"):
         raise UsageError(f"--log: {args.log} must end in .parquet (the time-series log is a Parquet file)")
     path = check_output_file(args.log, "--log", args.force)

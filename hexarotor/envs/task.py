@@ -189,7 +189,9 @@ class HexarotorTask(base.Task):
         write_initial_state(data.qpos, data.qvel, position, attitude, self.scenario.initial_velocity,
                             self.scenario.initial_angular_velocity)
         data.xfrc_applied[self.body] = 0.0
-        self.faults = self._sampled_faults()
+        physics_of_rotors = self.simulation.vehicle.rotor_physics
+        self.faults = self._sampled_faults().for_rotors(physics_of_rotors.speed_rotors,
+                                                        physics_of_rotors.thrust_coefficient)
         self._rotor_row = rotor_row(self.simulation, self.faults)
         self._rotor_aerodynamic = self._rotor_row[body_at(self.rotors) + B_EXTRAS] != 0.0
         self._motor_faults = self._rotor_row[faults_at(self.rotors):state_at(self.rotors)]

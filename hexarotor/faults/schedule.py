@@ -27,7 +27,7 @@ gain, and their gear scales the thrust and drag torque together); the engine's k
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -210,6 +210,24 @@ class FaultSchedule:
     def needs_aerodynamic_stage(self) -> bool:
         """True when a fault adds a wrench of its own through xfrc (a damaged propeller's torque)."""
         return any(f.mode == "damage" for f in self.faults)
+
+    def for_rotors(self, speed_rotors: np.ndarray, thrust_coefficients: np.ndarray) -> "FaultSchedule":
+        """The schedule as the rotor stage flies it: a `stuck` thrust f on a rotor-speed motor becomes its speed held
+        at √(f/k_T) (so that its speed and thrust stay one state), one fault per rotor; the rest as they are."""
+        faults = []
+        for fault in self.faults:
+            if fault.mode != "stuck" or not any(speed_rotors[r - 1] for r in fault.rotors):
+                faults.append(fault)
+                continue
+            for rotor in fault.rotors:
+                if speed_rotors[rotor - 1]:
+                    held = math.sqrt(max(fault.value, 0.0) / float(thrust_coefficients[rotor - 1]))
+                    faults.append(replace(fault, rotors=(rotor,), effectiveness=(1.0,), mode="hold", value=held))
+                else:
+                    faults.append(replace(fault, rotors=(rotor,), effectiveness=(0.0,)))
+        return self if len(faults) == len(self.faults) and all(
+            a is b for a, b in zip(faults, self.faults, strict=True)) else FaultSchedule(tuple(faults),
+                                                                                         self.rotor_count)
 
     @classmethod
     def of(cls, faults: Sequence[Fault], rotor_count: int = 6) -> "FaultSchedule":

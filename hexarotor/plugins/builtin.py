@@ -125,6 +125,8 @@ def _open_loop(v: Mapping[str, Any], context: BuildContext) -> OpenLoopControlle
     if v["thrusts"] is not None and v["rotor_speeds"] is not None:
         raise OptionError("thrusts", "give thrusts (N) or rotor_speeds (rad/s), not both")
     hover = np.clip(vehicle.hover_thrust(), vehicle.thrust_min, vehicle.thrust_max)
+    if len(v["times"]) == 0:
+        raise OptionError("times", "must list at least one time (s), e.g. [0.0]")
     if v["thrusts"] is None and v["rotor_speeds"] is None:  # neither: the hover thrust, held open loop
         return OpenLoopController(np.zeros(1), hover[None, :], hover)
     key = "thrusts" if v["thrusts"] is not None else "rotor_speeds"
@@ -139,8 +141,8 @@ def _open_loop(v: Mapping[str, Any], context: BuildContext) -> OpenLoopControlle
         raise OptionError("times", f"must be ≥ 0 s, got {times[0]!r}")
     if not np.all(np.diff(times) > 0.0):
         k = int(np.argmax(np.diff(times) <= 0.0)) + 1
-        raise OptionError(f"times[{k}]", f"{times[k]!r} s must be after times[{k - 1}] = {times[k - 1]!r} s (times "
-                                         "must increase)")
+        raise OptionError(f"times[{k}]", f"{float(times[k])!r} s must be after times[{k - 1}] = "
+                                         f"{float(times[k - 1])!r} s (times must increase)")
     values = np.asarray(rows, dtype=float).reshape(len(rows), n)
     if key == "rotor_speeds":
         physics = vehicle.rotor_physics
@@ -653,7 +655,7 @@ def _stuck(v: Mapping[str, Any], context: BuildContext) -> Fault:
     _after_start(v)
     if v["thrust"] is not None and v["speed"] is not None:
         raise OptionError("speed", "give thrust (N) or speed (rad/s), not both")
-    if v["thrust"] is not None:
+    if v["thrust"] is not None:  # (on rotor-speed motors the flight holds the speed √(thrust/k_T): for_rotors)
         return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "stuck", v["thrust"])
     value = math.nan if v["speed"] is None else v["speed"]
     return Fault(v["rotors"], (1.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], "hold", value)
@@ -661,8 +663,9 @@ def _stuck(v: Mapping[str, Any], context: BuildContext) -> Fault:
 
 register(Plugin(
     "fault", "stuck",
-    "from `start` until `end`, whatever the command: the thrust frozen at `thrust`, or the motor's speed held at "
-    "`speed`, or (neither given) the motor frozen where it is; at `end` the motor restarts from there",
+    "from `start` until `end`, whatever the command: the thrust frozen at `thrust` (a rotor-speed motor: its speed "
+    "held at √(thrust/k_T)), or the motor's speed held at `speed` (at once: a seized or runaway motor), or (neither "
+    "given) the motor frozen where it is; at `end` the motor restarts from there",
     _stuck,
     {"rotors": ROTORS,
      "thrust": Field("number", default=None, low=0.0, unit="N", doc="the frozen thrust, within the rotor's range"),

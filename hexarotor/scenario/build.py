@@ -5,6 +5,7 @@ import math
 import mujoco
 
 from hexarotor.engine.simulation import InitialState, Simulation, SimulationSettings
+from hexarotor.faults.schedule import FaultSchedule
 from hexarotor.plugins.registry import BuildContext, OptionError, options_for, plugin
 from hexarotor.scenario.parse import Scenario
 from hexarotor.scenario.schema import ScenarioError
@@ -77,6 +78,13 @@ def _check_faults(model: mujoco.MjModel, scenario: Scenario) -> None:
                 if not low <= fault.value <= high:
                     raise ScenarioError(f"{scenario.source}: faults[{n}].speed: {fault.value!r} rad/s is outside "
                                         f"rotor {rotor}'s range {float(low)!r} to {float(high)!r} rad/s")
+        if fault.mode == "sluggish":
+            vehicle = read_vehicle(model) if vehicle is None else vehicle
+            lags = vehicle.rotor_physics.time_constant_up + vehicle.rotor_physics.time_constant_down
+            idle = [r for r in fault.rotors if lags[r - 1] == 0.0]
+            if idle:
+                raise ScenarioError(f"{scenario.source}: faults[{n}].rotors: rotor {idle[0]} has no motor lag "
+                                    "(time_constant = 0): a sluggish fault would change nothing")
         if fault.mode != "stuck":
             continue
         vehicle = read_vehicle(model) if vehicle is None else vehicle
@@ -85,6 +93,14 @@ def _check_faults(model: mujoco.MjModel, scenario: Scenario) -> None:
             if not low <= fault.value <= high:
                 raise ScenarioError(f"{scenario.source}: faults[{n}].thrust: {fault.value!r} N is outside rotor "
                                     f"{rotor}'s range {float(low)!r} to {float(high)!r} N (vehicle.max_thrust)")
+
+
+def _flown_faults(faults: FaultSchedule, model: mujoco.MjModel) -> FaultSchedule:
+    """The schedule as the vehicle's rotor stage flies it (FaultSchedule.for_rotors)."""
+    if not any(f.mode == "stuck" for f in faults.faults):
+        return faults
+    physics = read_vehicle(model).rotor_physics
+    return faults.for_rotors(physics.speed_rotors, physics.thrust_coefficient)
 
 
 def build_model_for(scenario: Scenario) -> mujoco.MjModel:
@@ -125,7 +141,7 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
         allocator=allocator,
         position_reference=scenario.position_reference,
         attitude_reference=scenario.attitude_reference,
-        faults=scenario.faults,
+        faults=_flown_faults(scenario.faults, model),
         initial=InitialState(
             scenario.initial_position, scenario.initial_velocity, scenario.initial_attitude,
             scenario.initial_angular_velocity,

@@ -121,6 +121,9 @@ class Scenario:
         allowed = plugins("allocation")
         if allocation not in allowed:
             raise ScenarioError(f"--allocation: unknown allocation {allocation!r} (allowed: {', '.join(allowed)})")
+        if self.controller == "open_loop":
+            raise ScenarioError(f"--allocation: {self.source}'s controller is open_loop, which commands the rotors "
+                                "itself: it takes no allocation (fly it with `run`, without --allocation)")
         return replace(self, allocation=allocation)
 
     def with_controller(self, controller: str) -> "Scenario":
