@@ -143,10 +143,16 @@ def test_thrust_lag_time_constant_is_exact():
                 "speed_max"):
         text = "\n".join(line for line in text.splitlines() if not line.startswith(key))
     bench = Bench(text=text)
-    bench.step([10.0] * 4, 20)
+    bench.step([10.0] * 4, 19)
+    before = bench.state[0]
+    bench.step([10.0] * 4)
     fitted = -20 * H / math.log(1.0 - bench.state[0] / 10.0)
     assert abs(fitted - 0.02) < 1e-6 * 0.02
     assert np.isnan(bench.speed).all()  # a thrust-lag rotor has no speed
+    # the delivered thrust is the step's mean of the lagged thrust (quadrature), not its end (≈0.2 N ahead)
+    mean = quad(lambda t: 10.0 + (before - 10.0) * math.exp(-t / 0.02), 0, H, epsabs=1e-15, epsrel=1e-13)[0] / H
+    np.testing.assert_allclose(bench.delivered, mean, rtol=1e-12)
+    assert bench.state[0] - mean > 0.05
 
 
 def test_applied_impulse_is_the_exact_mean_of_k_t_omega_squared():
