@@ -77,7 +77,7 @@
     <numeric name="rotor_4_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 -1 0 10"/>
     <numeric name="rotor_5_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 1 0 10"/>
     <numeric name="rotor_6_physics" size="13" data="0 0.02 0.02 0 0 0 0 0 0 0.115 -1 0 10"/>
-    <numeric name="body_aerodynamics" size="7" data="0 0 0 0 0 0 0"/>
+    <numeric name="body_aerodynamics" size="11" data="0 0 0 0 0 0 0 0 0 0 1"/>
   </custom>
 
   <keyframe>
