@@ -377,6 +377,12 @@ MUTANTS = (
     Mutant("numpy_plugin_compiled_anyway", "hexarotor/engine/flight.py",
            "self.compiled = all(spec.compiled for specs in", "self.compiled = True or all(spec.compiled for specs in",
            ("test_python_plugins.py",), "a batch with a NumPy plug-in is handed to numba"),
+    Mutant("kernel_share_events_lost", "hexarotor/engine/parallel.py",
+           "produced, active = produced + more, active + also", "produced, active = produced, active + also",
+           ("test_engine.py",), "the events of the kernel's second share are never reported"),
+    Mutant("stopped_vehicle_takes_faults", "hexarotor/engine/flight.py",
+           'controlled = statuses[v] != "diverged" and not', "controlled = not",
+           ("test_engine.py",), "a vehicle that diverged is still handed its later fault events"),
 
     # Flat multirotors (issue 21)
     Mutant("cascade_heading_rate_dropped", "controllers/geometric_cascade.py",

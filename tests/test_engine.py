@@ -57,12 +57,27 @@ def test_the_thread_count_changes_nothing(alone) -> None:
 
 
 def test_a_batch_of_256_flies_each_vehicle_as_alone(alone) -> None:
+    # Two threads: the step kernel runs vehicles 0–127 and 128–255 at once (hexarotor.engine.parallel); one of the
+    # second share diverges, which only the kernel's events of that share report.
     scenarios = [replace(variant(i), duration=0.3) for i in range(256)]
-    _, logs = fly(scenarios, threads=2)
-    for i in (0, 5, 30):
-        short = fly([replace(variant(i), duration=0.3)])[1][0]
+    scenarios[200] = replace(scenarios[200], divergence_limit=1e-4)
+    results, logs = fly(scenarios, threads=2)
+    for i in (0, 5, 30, 128, 255, 200):
+        short = fly([scenarios[i]])[1][0]
         assert same(short, logs[i]), i
-    assert all(log.log.data.shape[0] == 300 for log in logs)
+    assert results[200].status == "diverged" and logs[200].log.data.shape[0] < 300
+    assert all(log.log.data.shape[0] == 300 for i, log in enumerate(logs) if i != 200)
+
+
+def test_the_kernel_shares_cover_the_batch_in_order() -> None:
+    from hexarotor.engine.parallel import MIN_SHARE, shares
+
+    for vehicles, threads in ((1, 2), (MIN_SHARE * 2 - 1, 2), (MIN_SHARE * 2, 2), (256, 2), (1000, 3), (256, 64)):
+        parts = shares(vehicles, threads)
+        covered = [v for part in parts for v in range(vehicles)[part]]
+        assert covered == list(range(vehicles)), (vehicles, threads)
+        assert len(parts) <= threads and (len(parts) == 1 or all(p.stop - p.start >= MIN_SHARE for p in parts))
+    assert len(shares(256, 2)) == 2 and len(shares(MIN_SHARE * 2 - 1, 2)) == 1
 
 
 def test_compare_is_one_batch_with_the_logs_of_three_single_runs() -> None:

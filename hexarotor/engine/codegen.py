@@ -72,7 +72,7 @@ ROTOR_FAULTS_AT = ROTOR_BODY_AT + BODY_SIZE
 ROTOR_FAULTS_SIZE = MOTOR_FAULTS * N
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, nogil=True, _nrt=False)  # nogil: shares of a batch run on threads (hexarotor.engine.parallel)
 def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise,
                events):
     """One control step k (time t = k dt) of every active vehicle; returns events · ACTIVE_BASE + vehicles still

@@ -65,6 +65,7 @@ from hexarotor.engine.layout import (
 )
 from hexarotor.engine.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
 from hexarotor.engine.metrics import MetricsAccumulator, accumulate_batch, final_window, metric_columns, sums_size
+from hexarotor.engine.parallel import SplitKernel
 from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
 from hexarotor.physics.disturbances import NoDisturbance
@@ -384,7 +385,11 @@ class BatchFlight:
         report_every = max(1, max_steps // 20)
         ints, work, layout, chunk = self.ints, self.work, self.layout, self.chunk
         qpos, qvel, ctrl, xfrc, qfrc = self.qpos, self.qvel, self.ctrl, self.xfrc, self.qfrc
-        step_batch, physics_step = self.step_kernel, self._physics_step(substeps)
+        physics_step = self._physics_step(substeps)
+        # The kernel's shares of a batch on MuJoCo's thread count (numba kernels release the GIL; plain Python
+        # kernels would only take turns)
+        split = SplitKernel(self.step_kernel, self.threads if self.batch is not None and self.compiled else 1,
+                            ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events)
         fast = self.kernels.run_steps if (self.batch is None and codegen.FAST_SINGLE and self.compiled) else None
         model_address = simulations[0].model._address if fast else 0
         data_address = self.data._address if fast else 0
@@ -416,8 +421,7 @@ class BatchFlight:
                     if slot == 0:
                         for v in noisy:
                             noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
-                    result = step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk,
-                                        slot, noise, events)
+                    result = split(k, t, dt, slot)
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
                 produced, active = divmod(result, ACTIVE_BASE)
@@ -447,6 +451,7 @@ class BatchFlight:
                     statuses[v] = stop.status
                     emit(v, int(ints[v, STEPS_DONE]) * dt, stop.status, stop.reason)
         finally:
+            split.close()
             stop.finishing = True
             stop.uninstall()
             mujoco.set_mju_user_warning(previous_warning)
@@ -502,7 +507,8 @@ class BatchFlight:
                          f"pitch {math.degrees(row[4]):.3f} deg: |cos θ| < {SINGULARITY_COS_THETA:g}")
                 elif code == EV_SINGULAR_END:
                     emit(v, when, "euler_singularity_end", f"pitch {math.degrees(row[4]):.3f} deg")
-            controlled = not stopped_before_control and k < self.ints[v, STEPS_TOTAL]
+            # (a vehicle that diverged at an earlier step has no faults to come: it flies no more)
+            controlled = statuses[v] != "diverged" and not stopped_before_control and k < self.ints[v, STEPS_TOTAL]
             pending = pending_faults[v]
             while controlled and pending and t >= pending[0][0] - 1e-12:
                 emit(v, *pending.pop(0))
