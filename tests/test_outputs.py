@@ -135,3 +135,20 @@ def test_summary_is_replaced_atomically(tmp_path: Path, monkeypatch: pytest.Monk
 def test_json_text_writes_non_finite_numbers_as_null_at_any_depth() -> None:
     document = {"a": [math.inf, (math.nan, 1.5)], "b": {"c": -math.inf, "d": np.float64(math.inf)}, "e": "inf"}
     assert json.loads(json_text(document)) == {"a": [None, [None, 1.5]], "b": {"c": None, "d": None}, "e": "inf"}
+
+
+def test_an_output_over_a_file_the_run_reads_is_refused_even_with_force(capsys: pytest.CaptureFixture) -> None:
+    shipped = Path(__file__).resolve().parent.parent
+    Path("frame.toml").write_text((shipped / "models" / "airframes" / "x500.toml").read_text())
+    Path("s.toml").write_text('duration = 0.1\n[vehicle]\nairframe = "frame.toml"\n[controller]\ntype = "geometric_cascade"\n'
+                              '[reference]\ntype = "hover"\nposition = [0, 0, 1]\n')
+    before = {name: Path(name).read_bytes() for name in ("s.toml", "frame.toml")}
+    for args in (("--rrd", "s.toml"), ("--summary", "s.toml"), ("--summary", "./s.toml", "--no-record"),
+                 ("--rrd", "frame.toml"), ("--summary", "frame.toml", "--no-record")):
+        message = fails_before_flight(capsys, "run", "s.toml", "--force", *args)
+        assert args[0] in message and "this command reads" in message, message
+        message = fails_before_flight(capsys, "compare", "s.toml", "--allocations", "nominal", "--force", *args)
+        assert "this command reads" in message, message
+    assert cli.main(["model", "--vehicle", "frame.toml", "--mjcf", "frame.toml", "--force"]) == 2
+    assert "--mjcf" in capsys.readouterr().err
+    assert {name: Path(name).read_bytes() for name in before} == before

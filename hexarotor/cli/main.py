@@ -24,7 +24,15 @@ from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.io.json_text import json_text
-from hexarotor.io.outputs import Outputs, check_output_file, plan_outputs, write_json, write_text_atomically
+from hexarotor.io.outputs import (
+    Outputs,
+    check_output_file,
+    input_files,
+    plan_outputs,
+    refuse_inputs,
+    write_json,
+    write_text_atomically,
+)
 from hexarotor.io.summary import run_summary
 from hexarotor.plugins.registry import plugins
 from hexarotor.scenario.build import build_model_for, build_simulation
@@ -127,6 +135,7 @@ def _log_path(args: argparse.Namespace, scenario: Scenario) -> Path | None:
     if not args.log.endswith(".parquet"):
         raise UsageError(f"--log: {args.log} must end in .parquet (the time-series log is a Parquet file)")
     path = check_output_file(args.log, "--log", args.force)
+    refuse_inputs(path, "--log", input_files(scenario))
     for option in (args.summary, getattr(args, "rrd", None)):
         if option is not None and Path(option).resolve() == path.resolve():
             raise UsageError(f"--log: {args.log} is also the path of another output; give each its own")
@@ -212,7 +221,8 @@ def _flight_plan(args: argparse.Namespace, scenarios: list[Scenario], folder_nam
     folder is created here, once nothing can fail any more) and the start-up time."""
     build_model_for(scenarios[0])  # a vehicle MuJoCo refuses or that is not fully actuated: exit 2, no folder
     plan = plan_outputs(summary=args.summary, rrd=args.rrd, no_record=args.no_record, spawn=args.spawn,
-                        connect=args.connect, force=args.force, name=folder_name)
+                        connect=args.connect, force=args.force, name=folder_name,
+                        inputs=[item for scenario in scenarios[:1] for item in input_files(scenario)])
     startup = _warm_up(scenarios)
     STOP.finishing = False  # the warm-up flights ended, not the real ones: a second signal must still act
     if STOP.requested:
@@ -536,6 +546,8 @@ def _write_mjcf(args: argparse.Namespace, airframe: Airframe) -> int:
         raise UsageError(f"--mjcf: {args.mjcf} is a folder; give a file name")
     if path.exists() and not args.force:
         raise UsageError(f"--mjcf: {args.mjcf} exists; add --force to replace it")
+    if airframe.source and Path(airframe.source).is_file():
+        refuse_inputs(path, "--mjcf", [("the airframe file", Path(airframe.source))])
     spec, what = (vehicle_spec(airframe), "vehicle") if args.no_scene else (scene_spec(airframe), "scene")
     text = mjcf_text(spec, airframe, what)
     try:

@@ -1,7 +1,8 @@
 """Where a command's results go, checked before the flight, and written so that nothing is lost or corrupted.
 
 - Every output path is checked before any simulation: an existing file is replaced only with `--force`, a folder,
-  a device or an unwritable place is refused, and two outputs that are the same file are refused.
+  a device or an unwritable place is refused, and two outputs that are the same file are refused. An output that is
+  a file the command reads (its scenario, campaign or airframe file) is refused even with `--force`.
 - Without an explicit `--summary`, results go to a new folder `runs/<date>-<time>-<name>/`, created only when the
   flight starts, with `<name>` made safe for a file system (no path separators, no leading dots, bounded length).
 - The JSON summary is written to a temporary file beside its target and renamed over it, so a failed write (a
@@ -13,6 +14,7 @@ import re
 import socket
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -119,6 +121,31 @@ def _same_file(a: Path, b: Path) -> bool:
     return a.resolve() == b.resolve()
 
 
+def refuse_inputs(path: Path, option: str, inputs: Sequence[tuple[str, Path]]) -> None:
+    """UsageError when output `path` is one of the files the command reads (`inputs`: (what, path) pairs, e.g.
+    ("the scenario file", …)): `--force` replaces results, never what the run is made of."""
+    for what, source in inputs:
+        try:
+            same = _same_file(path, source)
+        except OSError:
+            continue
+        if same:
+            raise UsageError(f"{option}: {path} is {what} this command reads; write the output elsewhere "
+                             "(--force never replaces an input)")
+
+
+def input_files(scenario) -> list[tuple[str, Path]]:
+    """The files a flight of `scenario` (hexarotor.scenario.parse.Scenario) reads: its scenario file and its
+    airframe file."""
+    found = []
+    if scenario.path is not None:
+        found.append(("the scenario file", Path(scenario.path)))
+    source = getattr(scenario.airframe, "source", "")
+    if source and Path(source).is_file():
+        found.append(("the airframe file", Path(source)))
+    return found
+
+
 @dataclass(frozen=True)
 class Outputs:
     """Where a run writes: the JSON summary, and the recording (a file, a viewer, or nothing)."""
@@ -174,9 +201,10 @@ def _new_run_folder(name: str) -> Path:
 
 def plan_outputs(
     *, summary: str | None, rrd: str | None, no_record: bool, spawn: bool, connect: str | None, force: bool,
-    name: str,
+    name: str, inputs: Sequence[tuple[str, Path]] = (),
 ) -> OutputPlan:
-    """Check the output options of `run`/`compare` (all before any simulation). `name` names the run folder."""
+    """Check the output options of `run`/`compare` (all before any simulation). `name` names the run folder;
+    `inputs` the files the command reads ((what, path) pairs), which no output may be."""
     if sum([no_record, spawn, connect is not None, rrd is not None]) > 1:
         raise UsageError("choose one of --rrd, --no-record, --spawn and --connect")
     for option, value in (("--summary", summary), ("--rrd", rrd)):
@@ -191,6 +219,9 @@ def plan_outputs(
             raise UsageError(f"--summary: {summary_path} ends in .rrd, where the recording would go beside it; "
                              "give the summary a .json name or choose the recording's path with --rrd")
         recording = check_output_file(str(beside), "--rrd (beside --summary)", force)
+    for option, path in (("--summary", summary_path), ("--rrd", recording)):
+        if path is not None:
+            refuse_inputs(path, option, inputs)
     if summary_path is not None and recording is not None and _same_file(summary_path, recording):
         raise UsageError(f"--summary and --rrd are the same file ({summary_path}); give each its own path")
     if summary_path is None or (to_file and recording is None):
