@@ -140,7 +140,8 @@ def test_json_text_writes_non_finite_numbers_as_null_at_any_depth() -> None:
 def test_an_output_over_a_file_the_run_reads_is_refused_even_with_force(capsys: pytest.CaptureFixture) -> None:
     shipped = Path(__file__).resolve().parent.parent
     Path("frame.toml").write_text((shipped / "models" / "airframes" / "x500.toml").read_text())
-    Path("s.toml").write_text('duration = 0.1\n[vehicle]\nairframe = "frame.toml"\n[controller]\ntype = "geometric_cascade"\n'
+    Path("s.toml").write_text('duration = 0.1\n[vehicle]\nairframe = "frame.toml"\n'
+                              '[controller]\ntype = "geometric_cascade"\n'
                               '[reference]\ntype = "hover"\nposition = [0, 0, 1]\n')
     before = {name: Path(name).read_bytes() for name in ("s.toml", "frame.toml")}
     for args in (("--rrd", "s.toml"), ("--summary", "s.toml"), ("--summary", "./s.toml", "--no-record"),

@@ -230,14 +230,29 @@ def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
         return rows
 
 
+#: Seconds between a local worker's looks at whether the campaign process is still there.
+PARENT_POLL_S = 0.5
+
+
 def _worker_start() -> None:
-    """A local worker leaves signals to the campaign process (which stops it) and flies without stop handlers."""
+    """A local worker leaves signals to the campaign process (which stops it) and flies without stop handlers; it
+    ends itself within PARENT_POLL_S of the campaign process's end, however that ended (a `kill -KILL` leaves the
+    pool no chance to stop it, and an orphan would fly its shard to the end for nobody)."""
     import signal
+    import threading
 
     from hexarotor.engine.stopping import STOP
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     STOP.disabled = True
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="hexarotor-parent-watch", daemon=True).start()
 
 
 # The campaign folder ------------------------------------------------------------------------------------------

@@ -4,10 +4,12 @@ import argparse
 import os
 import shutil
 import sys
+from contextlib import ExitStack
 from dataclasses import replace
 from pathlib import Path
 
 from hexarotor.campaign.load import load_campaign
+from hexarotor.campaign.lock import lock_folder
 from hexarotor.campaign.runs import run, scenario, scenario_text
 from hexarotor.campaign.shards import (
     MANIFEST,
@@ -73,36 +75,42 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         executor = DaskCluster(args.scheduler)
     else:
         executor = InProcess() if workers == 1 else LocalProcesses(workers)
-    folder, manifest = prepare_folder(campaign, Path(args.out) if args.out else None,
-                                      Path(args.resume) if args.resume else None)
-    if campaign.log_runs:
-        campaign = replace(campaign, log_folder=folder.resolve() / "logs")
-    flights = campaign.total_runs * len(campaign.allocations)
-    done_runs = sum(len(r) for i, r in enumerate(shard_ranges(campaign)) if i in set(manifest["done"]))
-    print(f"campaign {campaign.name}: {campaign.total_runs} runs × {len(campaign.allocations)} allocations "
-          f"({', '.join(campaign.allocations)}) = {flights} flights"
-          + (f", {done_runs} runs already done" if done_runs else "") + f"\nresults: {folder}", flush=True)
-    progress = Progress(campaign.total_runs, done_runs)
-    try:
-        manifest = fly_campaign(campaign, folder, manifest, executor, progress.add)
-    except KeyboardInterrupt:
+    # One process at a time in a folder: the lock is taken before the manifest is read, held to the end.
+    with ExitStack() as held:
+        if args.resume is not None and Path(args.resume).is_dir():
+            held.enter_context(lock_folder(Path(args.resume), "--resume"))
+        folder, manifest = prepare_folder(campaign, Path(args.out) if args.out else None,
+                                          Path(args.resume) if args.resume else None)
+        if args.resume is None:
+            held.enter_context(lock_folder(folder, "--out"))
+        if campaign.log_runs:
+            campaign = replace(campaign, log_folder=folder.resolve() / "logs")
+        flights = campaign.total_runs * len(campaign.allocations)
+        done_runs = sum(len(r) for i, r in enumerate(shard_ranges(campaign)) if i in set(manifest["done"]))
+        print(f"campaign {campaign.name}: {campaign.total_runs} runs × {len(campaign.allocations)} allocations "
+              f"({', '.join(campaign.allocations)}) = {flights} flights"
+              + (f", {done_runs} runs already done" if done_runs else "") + f"\nresults: {folder}", flush=True)
+        progress = Progress(campaign.total_runs, done_runs)
+        try:
+            manifest = fly_campaign(campaign, folder, manifest, executor, progress.add)
+        except KeyboardInterrupt:
+            progress.close()
+            print(f"hexarotor: campaign stopped ({STOP.reason}); the finished shards are kept. Finish it with:\n"
+                  f"  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
+            return STOP.exit_code
+        except Exception as error:  # a crashed worker or cluster: what is done is kept
+            progress.close()
+            print(f"hexarotor: campaign stopped: {type(error).__name__}: {error}; the finished shards are kept. "
+                  f"Finish it with: hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}",
+                  file=sys.stderr)
+            return 1
         progress.close()
-        print(f"hexarotor: campaign stopped ({STOP.reason}); the finished shards are kept. Finish it with:\n"
-              f"  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
-        return STOP.exit_code
-    except Exception as error:  # a crashed worker or cluster: what is done is kept
-        progress.close()
-        print(f"hexarotor: campaign stopped: {type(error).__name__}: {error}; the finished shards are kept. "
-              f"Finish it with: hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}",
-              file=sys.stderr)
-        return 1
-    progress.close()
-    try:
-        return _finish(campaign, folder, manifest, args.record_worst)
-    except KeyboardInterrupt:
-        print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
-              f"with:\n  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
-        return STOP.exit_code
+        try:
+            return _finish(campaign, folder, manifest, args.record_worst)
+        except KeyboardInterrupt:
+            print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
+                  f"with:\n  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
+            return STOP.exit_code
 
 
 def _runs_option(args: argparse.Namespace) -> str:

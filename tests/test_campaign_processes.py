@@ -1,0 +1,90 @@
+"""A campaign folder and its processes: one campaign process at a time in a folder (a lock that a killed process
+does not leave behind), and local workers that end when the campaign process does, however it ended."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_campaign import CAMPAIGN, write
+
+from hexarotor.campaign.lock import lock_folder
+from hexarotor.campaign.shards import read_manifest
+from hexarotor.cli.main import main
+
+HOLD = "import sys, time; from pathlib import Path; from hexarotor.campaign.lock import lock_folder\n" \
+       "held = lock_folder(Path(sys.argv[1]), '--resume'); print('held', flush=True); time.sleep(600)\n"
+
+
+def children_of(pid: int) -> list[int]:
+    """Process ids whose parent is `pid` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_a_folder_in_use_is_refused_and_a_killed_holder_leaves_no_lock(tmp_path: Path,
+                                                                       capsys: pytest.CaptureFixture) -> None:
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2"))
+    assert main(["campaign", str(path), "--workers", "1", "--out", str(tmp_path / "c")]) == 0
+    capsys.readouterr()
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(tmp_path / "c")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        assert main(["campaign", str(path), "--workers", "1", "--resume", str(tmp_path / "c")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "another campaign process" in err and f"pid {holder.pid}" in err, err
+        with pytest.raises(Exception, match="another campaign process"):
+            lock_folder(tmp_path / "c", "--resume")
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    # The kernel released the killed holder's lock: the folder is free, the file left behind does not matter.
+    assert (tmp_path / "c" / ".lock").exists()
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(tmp_path / "c")]) == 0
+    with lock_folder(tmp_path / "c", "--resume"):
+        pass
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
+def test_workers_end_when_the_campaign_process_is_killed(tmp_path: Path) -> None:
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 40").replace("shard_size = 2", "shard_size = 1"))
+    process = subprocess.Popen([sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "2", "--out",
+                                str(tmp_path / "k")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               cwd=tmp_path)
+    deadline = time.time() + 180
+    while time.time() < deadline and not read_manifest_done(tmp_path / "k"):
+        time.sleep(0.05)
+    workers = children_of(process.pid)
+    assert len(workers) >= 2, workers  # the two workers (and multiprocessing's resource tracker)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and any(alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert not any(alive(pid) for pid in workers), [pid for pid in workers if alive(pid)]
+
+
+def read_manifest_done(folder: Path) -> bool:
+    try:
+        return bool(read_manifest(folder)["done"])
+    except Exception:
+        return False
