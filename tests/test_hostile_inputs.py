@@ -164,3 +164,39 @@ def test_mujoco_warnings_become_events_not_stderr(capfd: pytest.CaptureFixture,
     assert warnings and "Nan, Inf or huge value in QVEL" in warnings[0].message
     assert warnings[0].time_s == pytest.approx(0.2, abs=2e-3) and result.status == "diverged"
     assert mujoco.get_mju_user_warning() == before  # the previous handler is back after the run
+
+
+def test_messages_say_what_is_allowed_in_the_words_of_the_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Issue 23, item 11: each message names what is allowed exactly as a user writes it."""
+    cases = (
+        ("[simulation]\nseed = -1\n", "must be an integer in [0, 9223372036854775807]"),
+        ("[[faults]]\nrotorz = [1]\n", "faults[1].rotorz: unknown key (allowed here: type, rotors,"),
+        ("[controller]\ngainz = 1\n", "controller.gainz: unknown key (allowed here: type, "),
+    )
+    for extra, expected in cases:
+        path = tmp_path / "s.toml"
+        path.write_text(HOVER + extra)
+        message = one_line_error(capsys, "run", str(path))
+        assert expected in message, message
+    message = one_line_error(capsys, "run", "hover", "--duration", "0.1", "--summary", "/proc/version", "--force")
+    assert "No such file" not in message and "takes no new files" in message, message
+
+
+def test_numbers_are_shown_without_a_negative_zero_or_a_window_longer_than_the_flight(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    import re
+
+    from hexarotor.cli.main import _fixed
+
+    assert [_fixed(v, spec) for v, spec in ((-0.001, ".2f"), (-0.0, "+.2f"), (-0.006, ".2f"), (-1e-9, ">8.3f"))] == [
+        "0.00", "+0.00", "-0.01", "   0.000"]
+    assert main(["model"]) == 0
+    report = capsys.readouterr().out
+    assert not re.search(r"-0\.0+(?![0-9])", report), report
+    assert main(["run", "hover", "--duration", "1", "--no-record", "--summary", str(tmp_path / "s.json")]) == 0
+    table = capsys.readouterr().out
+    assert re.search(r"last 5 s RMS \[mm\] +—", table), table
+    import json
+
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert "flown 1 s" in summary["events"][-1]["message"] and "last 5 s" not in summary["events"][-1]["message"]

@@ -20,6 +20,7 @@ import numpy as np
 
 from hexarotor.engine import BatchFlight
 from hexarotor.engine.events import MAX_PER_KIND
+from hexarotor.engine.metrics import FINAL_WINDOW
 from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
@@ -167,7 +168,9 @@ TABLE_ROWS = (
     ("post-fault max [mm]", lambda s: _mm(s["metrics"]["post_fault_position_max_m"])),
     ("post-fault RMS x/y/z [mm]", lambda s: "—" if s["metrics"]["post_fault_axis_rms_m"] is None
         else "/".join(f"{v * 1e3:.2f}" for v in s["metrics"]["post_fault_axis_rms_m"])),
-    ("last 5 s RMS [mm]", lambda s: _mm(s["metrics"]["final_position_rms_m"])),
+    # (a flight shorter than the window has no "last 5 s": its whole-flight RMS is the row above)
+    ("last 5 s RMS [mm]", lambda s: _mm(s["metrics"]["final_position_rms_m"])
+        if s["simulated_s"] >= FINAL_WINDOW - 1e-9 else "—"),
     ("attitude RMS [deg]", lambda s: _number(s["metrics"]["attitude_rms_deg"], "{:.4f}")),
     ("attitude angle RMS [deg]", lambda s: _number(s["metrics"]["attitude_angle_rms_deg"], "{:.4f}")),
     ("max thrust command [N]", lambda s: _number(s["metrics"]["max_thrust_n"], "{:.2f}")),
@@ -458,8 +461,7 @@ def cmd_model(args: argparse.Namespace) -> int:
         print("  lost  feasible  margin of the others [N]")
         for r in report["level_hover_after_loss"]:
             feasible = ("at 0 N" if abs(r["margin_n"]) <= 1e-6 else "yes") if r["feasible"] else "no"
-            margin = 0.0 if abs(r["margin_n"]) < 5e-4 else r["margin_n"]  # no "-0.000"
-            print(f"  {r['rotor']:>4}  {feasible:>8}  {margin:>24.3f}")
+            print(f"  {r['rotor']:>4}  {feasible:>8}  {_fixed(r['margin_n'], '>24.3f')}")
         print("  (\"at 0 N\": only on the boundary, with another rotor idle: no margin to steer)")
         return EXIT_OK
     print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
@@ -468,10 +470,18 @@ def cmd_model(args: argparse.Namespace) -> int:
     for r in report["single_rotor_loss"]:
         idle = ",".join(str(i) for i in r["idle_rotors"]) or "-"
         feasible = "at 0 N" if r["feasible"] and r["idle_rotors"] else ("yes" if r["feasible"] else "no")
-        print(f"  {r['rotor']:>4}  {feasible:>8}  {idle:>4}  {r['roll_deg']:>10.1f}  {r['pitch_deg']:>11.1f}  "
-              f"{r['working_margin_n']:>24.2f}   {r['level_margin_n']:>30.2f}, {r['level_yaw_moment_nm']:+.2f}")
+        print(f"  {r['rotor']:>4}  {feasible:>8}  {idle:>4}  {_fixed(r['roll_deg'], '>10.1f')}  "
+              f"{_fixed(r['pitch_deg'], '>11.1f')}  {_fixed(r['working_margin_n'], '>24.2f')}   "
+              f"{_fixed(r['level_margin_n'], '>30.2f')}, {_fixed(r['level_yaw_moment_nm'], '+.2f')}")
     print("  (\"at 0 N\": possible only with the idle rotor off, on the boundary of its range: no margin to steer)")
     return EXIT_OK
+
+
+def _fixed(value: float, spec: str) -> str:
+    """`value` formatted with `spec`, a value that rounds to zero shown without a sign of its own ("0.00" or
+    "+0.00", never "-0.00")."""
+    text = format(value, spec)
+    return format(0.0, spec) if text.strip().lstrip("+-").strip("0.") == "" else text
 
 
 def _print_acai(report: dict) -> None:
@@ -484,7 +494,7 @@ def _print_acai(report: dict) -> None:
           f"> 0: controllable at hover with yaw held): {report['acai']:.4f}")
     losses = report["acai_rotor_loss"]
     print("  after the total loss of rotor  " + "  ".join(f"{i:>7}" for i in range(1, len(losses) + 1)))
-    print("                                 " + "  ".join(f"{v:>7.4f}" for v in losses))
+    print("                                 " + "  ".join(_fixed(v, ">7.4f") for v in losses))
     if "acai_rotor_pair_loss" in report:
         survivable = [p for p in report["acai_rotor_pair_loss"] if p["acai"] > 0]
         print(f"  after the loss of two rotors: {len(survivable)} of {len(report['acai_rotor_pair_loss'])} pairs keep "

@@ -64,7 +64,14 @@ from hexarotor.engine.layout import (
     int_width,
 )
 from hexarotor.engine.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLayout
-from hexarotor.engine.metrics import MetricsAccumulator, accumulate_batch, final_window, metric_columns, sums_size
+from hexarotor.engine.metrics import (
+    FINAL_WINDOW,
+    MetricsAccumulator,
+    accumulate_batch,
+    final_window,
+    metric_columns,
+    sums_size,
+)
 from hexarotor.engine.parallel import SplitKernel
 from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
@@ -465,7 +472,8 @@ class BatchFlight:
             if done:
                 headline = (f"position RMS {result_metrics.position_rms_m:.4g} m, "
                             + (f"post-fault RMS {post_fault:.4g} m, " if post_fault is not None else "")
-                            + f"last 5 s RMS {result_metrics.final_position_rms_m:.4g} m")
+                            + (f"last {FINAL_WINDOW:g} s RMS {result_metrics.final_position_rms_m:.4g} m"
+                               if done * dt >= FINAL_WINDOW - 1e-9 else f"flown {done * dt:.3g} s"))
             else:
                 headline = "no control step was logged"
             emit(v, done * dt, "run_end", f"{statuses[v]} after {done * dt:.3f} s: {headline}")

@@ -9,6 +9,7 @@
   full disk) never leaves a half-written file or destroys the file it was to replace.
 """
 
+import errno
 import os
 import re
 import socket
@@ -45,7 +46,10 @@ def _probe_writable(folder: Path, option: str) -> None:
         os.close(handle)
         os.unlink(probe)
     except OSError as error:
-        raise UsageError(f"{option}: cannot write in {folder}: {error.strerror or error}") from None
+        reason = error.strerror or str(error)
+        if error.errno == errno.ENOENT and folder.is_dir():  # /proc, /sys: "No such file" of a folder that is there
+            reason = "its file system takes no new files (a special one, such as /proc or /sys)"
+        raise UsageError(f"{option}: cannot write in {folder}: {reason}") from None
 
 
 def check_output_file(given: str, option: str, force: bool) -> Path:

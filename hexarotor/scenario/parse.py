@@ -192,7 +192,7 @@ def _plugin_table(check: Validator, document: dict, stage: str, default: str | N
     kind = check.value(section.get("type", default), f"{table}.type", kind_field)
     fields = options_fields(stage) if stage in SHARED_OPTIONS else dict(plugins(stage)[kind].fields)
     body = {k: v for k, v in section.items() if k != "type"}
-    return kind, check.section(body, f"{table}.", fields)
+    return kind, check.section(body, f"{table}.", fields, also_allowed=("type",))
 
 
 def _built(check: Validator, stage: str, kind: str, values: dict) -> object:
@@ -220,7 +220,7 @@ def _faults(check: Validator, entries: object, last_step: float | None) -> Fault
             check.fail(key, f"must be a table (a [[faults]] entry), got {type(entry).__name__}")
         kind = check.value(entry.get("type", DEFAULT_TYPES["fault"]), f"{key}.type", kind_field)
         values = check.section({k: v for k, v in entry.items() if k != "type"}, f"{key}.",
-                               dict(registered[kind].fields))
+                               dict(registered[kind].fields), also_allowed=("type",))
         try:
             faults.append(registered[kind].build(values, None))
         except OptionError as error:

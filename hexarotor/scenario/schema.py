@@ -74,12 +74,19 @@ class Field:
     def _range_text(self) -> str:
         if self.low is None and self.high is None:
             return ""
+        low, high = self._bound(self.low), self._bound(self.high)
         if self.high is None:
-            return f" {'>' if self.low_open else '≥'} {self.low:g}"
+            return f" {'>' if self.low_open else '≥'} {low}"
         if self.low is None:
-            return f" {'<' if self.high_open else '≤'} {self.high:g}"
+            return f" {'<' if self.high_open else '≤'} {high}"
         left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
-        return f" in {left}{self.low:g}, {self.high:g}{right}"
+        return f" in {left}{low}, {high}{right}"
+
+    def _bound(self, value: float | None) -> str:
+        """A range bound as written: an integer key's exactly (2⁶³ − 1, not 9.22337e+18), a number's with %g."""
+        if value is None:
+            return ""
+        return str(int(value)) if self.kind == "integer" and float(value).is_integer() else f"{value:g}"
 
 
 class Validator:
@@ -103,13 +110,14 @@ class Validator:
         return value
 
     def section(
-        self, table: dict, prefix: str, fields: dict[str, Field], tables: tuple[str, ...] = ()
+        self, table: dict, prefix: str, fields: dict[str, Field], tables: tuple[str, ...] = (),
+        also_allowed: tuple[str, ...] = (),
     ) -> dict[str, Any]:
-        """Validate `table` against `fields`: unknown keys rejected (naming the allowed keys and `tables`),
-        defaults filled in."""
+        """Validate `table` against `fields`: unknown keys rejected (naming the allowed keys, `also_allowed` —
+        keys read elsewhere, such as a plug-in table's `type` — and `tables`), defaults filled in."""
         for name in table:
             if name not in fields:
-                allowed = ", ".join(fields)
+                allowed = ", ".join((*also_allowed, *fields))
                 if tables:
                     allowed += ("; tables: " if allowed else "tables: ") + ", ".join(f"[{t}]" for t in tables)
                 reason = f"unknown key (allowed here: {allowed})" if allowed else "unknown key (this table takes none)"
