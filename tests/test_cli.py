@@ -253,3 +253,68 @@ def test_summary_keeps_the_first_events_of_each_kind_and_counts_the_rest(
         assert kinds.count(kind) == min(3, every.count(kind))
         assert summary["events_omitted"].get(kind, 0) == every.count(kind) - kinds.count(kind)
     assert kinds[-1] == "run_end"
+
+
+def _options():
+    """(command, action) of every option and positional argument of every subcommand."""
+    import argparse
+
+    from hexarotor.cli.main import _parser
+
+    commands = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name, sub in commands.choices.items():
+        for action in sub._actions:
+            if not isinstance(action, argparse._HelpAction):
+                yield name, action
+
+
+def test_every_option_states_its_default_and_every_argument_has_help() -> None:
+    missing = [(name, a.option_strings or a.dest) for name, a in _options()
+               if not a.help or (a.option_strings and "default" not in a.help)]
+    assert not missing, missing
+
+
+def test_no_silent_abbreviation_and_negative_numbers_are_values(capsys: pytest.CaptureFixture) -> None:
+    assert main(["run", "hover", "--dur", "1"]) == 2
+    assert "unrecognized arguments: --dur" in capsys.readouterr().err
+    # "-1e-3" is the option's value (then refused by its range), never a missing argument
+    for args, expected in ((["run", "hover", "--duration", "-1e-3"], "--duration: -0.001 is out of range"),
+                           (["model", "--tilt-deg", "-1e-3"], "--tilt-deg: must be a number in [0, 90)"),
+                           (["model", "--arm-length", "-inf"], "--arm-length")):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert expected in err and "expected one argument" not in err, err
+
+
+def test_list_names_the_shipped_campaigns_too(capsys: pytest.CaptureFixture) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    campaigns = out.split("campaigns (hexarotor campaign NAME):")[1].split("\nairframes (")[0]
+    assert "physics_faults" in campaigns and "allocators" in campaigns and "runs ×" in campaigns
+
+
+def test_resume_needs_only_the_folder(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from test_campaign import CAMPAIGN, rows_of, write
+
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 4"))
+    assert main(["campaign", str(path), "--workers", "1", "--runs", "2", "--out", str(tmp_path / "a")]) == 0
+    assert main(["campaign", str(path), "--workers", "1", "--runs", "2", "--out", str(tmp_path / "b")]) == 0
+    (tmp_path / "a" / "statistics.json").unlink()
+    (tmp_path / "a" / "shards" / "shard-000000.parquet").unlink()
+    capsys.readouterr()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    import os
+
+    here = os.getcwd()
+    os.chdir(elsewhere)  # the manifest holds the file's absolute path
+    try:
+        assert main(["campaign", "--workers", "1", "--resume", str(tmp_path / "a")]) == 0, capsys.readouterr().err
+        assert rows_of(tmp_path / "a") == rows_of(tmp_path / "b")
+        assert (tmp_path / "a" / "statistics.json").exists()
+        assert main(["campaign", "--runs", "3", "--resume", str(tmp_path / "a")]) == 2  # given and different
+        assert "another campaign" in capsys.readouterr().err
+        assert main(["campaign", "--workers", "1"]) == 2
+        assert "--resume DIR" in capsys.readouterr().err
+    finally:
+        os.chdir(here)

@@ -361,6 +361,9 @@ def new_manifest(campaign: Campaign, executor: str) -> dict[str, Any]:
     """The manifest of a campaign that has not started."""
     return {
         "campaign": campaign.name, "source": campaign.source, "digest": digest(campaign), "seed": campaign.seed,
+        # what `--resume DIR` alone reads back: the file (absolute), the airframe given with --vehicle
+        "file": str(Path(campaign.path).resolve()) if campaign.path is not None else campaign.name,
+        "vehicle": campaign.vehicle,
         "runs": campaign.runs, "cells": len(campaign.cells), "total_runs": campaign.total_runs,
         "allocations": list(campaign.allocations), "shard_size": campaign.shard_size,
         "shards": len(shard_ranges(campaign)), "done": [], "executor": executor, "wall_time_s": 0.0,

@@ -19,6 +19,7 @@ from hexarotor.campaign.shards import (
     Progress,
     fly_campaign,
     prepare_folder,
+    read_manifest,
     read_rows,
     shard_ranges,
 )
@@ -32,24 +33,35 @@ MAX_WORKERS = 1024
 def add_parser(commands) -> None:
     """The `campaign` subcommand."""
     campaign = commands.add_parser("campaign", help="fly a fault campaign and write its statistics and report")
-    campaign.add_argument("file", help="a campaign file, or the name of a shipped one (scenarios/campaigns/)")
+    campaign.add_argument("file", nargs="?",
+                          help="a campaign file, or the name of a shipped one (`hexarotor list`); optional with "
+                               "--resume, whose folder remembers it")
     campaign.add_argument("--vehicle", metavar="NAME|PATH",
-                          help="fly every run on this airframe instead of the base scenario's (`hexarotor list`)")
-    campaign.add_argument("--runs", type=int, help="fault samples (replaces the file's `runs`)")
+                          help="fly every run on this airframe instead of the base scenario's (`hexarotor list`; "
+                               "default: the base scenario's own)")
+    campaign.add_argument("--runs", type=int, help="fault samples (default: the file's `runs`)")
     campaign.add_argument("--out", help="a new folder for the results (default: campaigns/NAME-TIME)")
-    campaign.add_argument("--resume", metavar="DIR", help="finish the campaign in DIR (same file and --runs)")
+    campaign.add_argument("--resume", metavar="DIR",
+                          help="finish the campaign in DIR (default: none; its file, --runs and --vehicle come from "
+                               "the folder, and any given must be the same)")
     where = campaign.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: the machine's cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://HOST:8786) to fly on")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a Dask scheduler (tcp://HOST:8786) to fly on (default: none, local processes)")
     campaign.add_argument("--record-worst", type=int, default=0, metavar="K",
-                          help="fly the K worst flights of each allocation again into one Rerun recording")
-    campaign.add_argument("--scenario", type=int, metavar="I", help="print run I as a scenario TOML and stop")
-    campaign.add_argument("--allocation", help="with --scenario: the allocation to print it with")
+                          help="fly the K worst flights of each allocation again into one Rerun recording "
+                               "(default: 0, none)")
+    campaign.add_argument("--scenario", type=int, metavar="I",
+                          help="print run I as a scenario TOML and stop (default: none, fly the campaign)")
+    campaign.add_argument("--allocation",
+                          help="with --scenario: the allocation to print it with (default: the campaign's first)")
     campaign.set_defaults(handler=cmd_campaign)
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Fly (or resume) the campaign, then write statistics.json, report.md, the plots, and print the table."""
+    if args.file is None:
+        _from_folder(args)
     campaign = load_campaign(args.file, vehicle=args.vehicle)
     if args.runs is not None:
         campaign = campaign.with_runs(args.runs)
@@ -96,12 +108,12 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             progress.close()
             print(f"hexarotor: campaign stopped ({STOP.reason}); the finished shards are kept. Finish it with:\n"
-                  f"  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
+                  f"  hexarotor campaign --resume {folder}", file=sys.stderr)
             return STOP.exit_code
         except Exception as error:  # a crashed worker or cluster: what is done is kept
             progress.close()
             print(f"hexarotor: campaign stopped: {type(error).__name__}: {error}; the finished shards are kept. "
-                  f"Finish it with: hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}",
+                  f"Finish it with: hexarotor campaign --resume {folder}",
                   file=sys.stderr)
             return 1
         progress.close()
@@ -109,12 +121,26 @@ def cmd_campaign(args: argparse.Namespace) -> int:
             return _finish(campaign, folder, manifest, args.record_worst)
         except KeyboardInterrupt:
             print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
-                  f"with:\n  hexarotor campaign {args.file}{_runs_option(args)} --resume {folder}", file=sys.stderr)
+                  f"with:\n  hexarotor campaign --resume {folder}", file=sys.stderr)
             return STOP.exit_code
 
 
-def _runs_option(args: argparse.Namespace) -> str:
-    return f" --runs {args.runs}" if args.runs is not None else ""
+def _from_folder(args: argparse.Namespace) -> None:
+    """`campaign --resume DIR` without FILE: the file, --runs and --vehicle the folder's manifest recorded (a
+    given --runs or --vehicle is kept: the manifest's digest then refuses one that differs)."""
+    if args.resume is None:
+        raise UsageError("campaign: give a campaign FILE (a file or a shipped name, `hexarotor list`), or "
+                         "--resume DIR to finish the campaign in DIR")
+    manifest = read_manifest(Path(args.resume))
+    file = manifest.get("file")
+    if not isinstance(file, str) or not file:
+        raise UsageError(f"--resume {args.resume}: its manifest does not say which campaign file it holds (a "
+                         "folder of an older version): give the FILE too")
+    args.file = file
+    if args.runs is None and isinstance(manifest.get("runs"), int):
+        args.runs = manifest["runs"]
+    if args.vehicle is None and isinstance(manifest.get("vehicle"), str):
+        args.vehicle = manifest["vehicle"]
 
 
 def _check_stop() -> None:

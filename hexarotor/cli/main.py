@@ -9,6 +9,7 @@ the cluster failed.
 import argparse
 import math
 import os
+import re
 import sys
 import time
 from contextlib import nullcontext
@@ -570,13 +571,26 @@ def _write_mjcf(args: argparse.Namespace, airframe: Airframe) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    from hexarotor.campaign.load import load_campaign
+    from hexarotor.scenario.parse import SCENARIOS_DIR
+
     scenarios = shipped_scenarios()
     airframes = shipped_airframes()
-    width = max(len(n) for n in (*scenarios, *airframes))
+    campaigns = sorted(p.stem for p in (SCENARIOS_DIR / "campaigns").glob("*.toml"))
+    width = max(len(n) for n in (*scenarios, *airframes, *campaigns))
     print("scenarios (hexarotor run NAME):")
     for name, path in scenarios.items():
         try:
             description = load_scenario(str(path)).description
+        except ScenarioError as error:
+            description = f"(invalid: {error})"
+        print(f"  {name.ljust(width)}  {description}")
+    print("\ncampaigns (hexarotor campaign NAME):")
+    for name in campaigns:
+        try:
+            campaign = load_campaign(name)
+            description = (f"{campaign.total_runs} runs × {len(campaign.allocations)} allocations: "
+                           f"{campaign.description}")
         except ScenarioError as error:
             description = f"(invalid: {error})"
         print(f"  {name.ljust(width)}  {description}")
@@ -628,19 +642,31 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def _vehicle_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--vehicle", metavar="NAME|PATH",
                         help="fly this airframe instead of the scenario's: a shipped one (`hexarotor list`) or an "
-                             "airframe file (models/README.md)")
+                             "airframe file (models/README.md; default: the scenario's own)")
 
 
 def _recording_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rrd", help="where to write the Rerun recording (default: beside the summary)")
     parser.add_argument("--no-record", action="store_true", help="write no recording")
     parser.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer instead of a file")
-    parser.add_argument("--connect", metavar="ADDR", help="stream to a running viewer (rerun+http://HOST:PORT/proxy)")
+    parser.add_argument("--connect", metavar="ADDR",
+                        help="stream to a running viewer (rerun+http://HOST:PORT/proxy; default: none)")
     parser.add_argument("--force", action="store_true", help="replace existing --summary / --rrd / --log files")
 
 
+#: What argparse takes for a negative number (its own matcher knows neither exponents nor inf): such a word after
+#: an option is the option's value (`--tilt-deg -1e-3`), never an option of its own.
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with the project's error style: one line, `hexarotor: …`, exit code 2 (usage is in --help)."""
+    """argparse with the project's error style: one line, `hexarotor: …`, exit code 2 (usage is in --help); no
+    silent abbreviations (`--dur` is not `--duration`), and negative numbers as values."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:
         command = self.prog.removeprefix("hexarotor").strip()
@@ -659,9 +685,11 @@ def _parser() -> argparse.ArgumentParser:
 
     run = commands.add_parser("run", help="fly one scenario")
     run.add_argument("scenario", help="a scenario file or the name of a shipped scenario (see `hexarotor list`)")
-    run.add_argument("--allocation", help=f"override the allocator ({', '.join(ALLOCATORS)})")
-    run.add_argument("--controller", help=f"override the controller ({', '.join(CONTROLLERS)})")
-    run.add_argument("--duration", type=float, help="override the duration (s)")
+    run.add_argument("--allocation",
+                     help=f"override the allocator ({', '.join(ALLOCATORS)}; default: the scenario's)")
+    run.add_argument("--controller",
+                     help=f"override the controller ({', '.join(CONTROLLERS)}; default: the scenario's)")
+    run.add_argument("--duration", type=float, help="override the duration (s; default: the scenario's)")
     _vehicle_option(run)
     run.add_argument("--summary", help="where to write the JSON summary (default: a new folder under runs/)")
     run.add_argument("--log", metavar="FILE.parquet",
@@ -671,12 +699,13 @@ def _parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=cmd_run)
 
     compare = commands.add_parser("compare", help="fly one scenario with several allocators")
-    compare.add_argument("scenario")
+    compare.add_argument("scenario", help="a scenario file or the name of a shipped scenario (see `hexarotor list`)")
     compare.add_argument("--allocations", default="nominal,adaptive,oracle",
-                         help="comma-separated allocators (" + ", ".join(ALLOCATORS) + ")")
+                         help="comma-separated allocators (" + ", ".join(ALLOCATORS)
+                              + "; default: nominal,adaptive,oracle)")
     compare.add_argument("--controllers", help="comma-separated controllers, each flown with every allocator ("
                          + ", ".join(CONTROLLERS) + "; default: the scenario's)")
-    compare.add_argument("--duration", type=float, help="override the duration (s)")
+    compare.add_argument("--duration", type=float, help="override the duration (s; default: the scenario's)")
     _vehicle_option(compare)
     compare.add_argument("--summary", help="where to write the JSON summaries (default: a new folder under runs/)")
     _recording_options(compare)
@@ -686,16 +715,19 @@ def _parser() -> argparse.ArgumentParser:
 
     surviving = commands.add_parser("survival", help="how often each allocator survives one fault: the scenario "
                                                      "flown many times, its fault starts shifted or its seed changed")
-    surviving.add_argument("scenario")
+    surviving.add_argument("scenario",
+                           help="a scenario file or the name of a shipped scenario (see `hexarotor list`)")
     surviving.add_argument("--allocations", default="nominal,robust",
-                           help="comma-separated allocators (" + ", ".join(ALLOCATORS) + ")")
+                           help="comma-separated allocators (" + ", ".join(ALLOCATORS)
+                                + "; default: nominal,robust)")
     surviving.add_argument("--flights", type=int, default=24, help="flights per allocator (default 24)")
     surviving.add_argument("--vary", choices=VARIATIONS, default="starts",
                            help="starts: shift every fault by a multiple of --start-step; seeds: another seed per "
-                                "flight (only for flights with sensor noise or turbulence, refused otherwise)")
+                                "flight (only for flights with sensor noise or turbulence, refused otherwise; "
+                                "default: starts)")
     surviving.add_argument("--start-step", type=float, default=START_STEP,
                            help=f"shift between two fault starts (s, default {START_STEP})")
-    surviving.add_argument("--duration", type=float, help="override the duration (s)")
+    surviving.add_argument("--duration", type=float, help="override the duration (s; default: the scenario's)")
     _vehicle_option(surviving)
     surviving.add_argument("--json", action="store_true", help="print JSON")
     surviving.set_defaults(handler=cmd_survival)
@@ -707,7 +739,8 @@ def _parser() -> argparse.ArgumentParser:
     model.add_argument("--arm-length", type=float, help="distance of every rotor from the centre of mass (m; "
                                                         "default: the airframe's)")
     model.add_argument("--json", action="store_true", help="print JSON")
-    model.add_argument("--mjcf", metavar="FILE", help="write the vehicle's MJCF (with its scene) to FILE and stop")
+    model.add_argument("--mjcf", metavar="FILE",
+                       help="write the vehicle's MJCF (with its scene) to FILE and stop (default: the report)")
     model.add_argument("--no-scene", action="store_true", help="with --mjcf: the vehicle alone, without floor, "
                                                                "light and camera")
     model.add_argument("--force", action="store_true", help="with --mjcf: replace FILE if it exists")
@@ -715,18 +748,21 @@ def _parser() -> argparse.ArgumentParser:
                                                             "rotors (N(N-1)/2 values)")
     model.set_defaults(handler=cmd_model)
 
-    listing = commands.add_parser("list", help="list the shipped scenarios and airframes")
+    listing = commands.add_parser("list", help="list the shipped scenarios, campaigns and airframes")
     listing.set_defaults(handler=cmd_list)
 
     bench = commands.add_parser("bench", help="closed-loop cost as a ratio to raw mj_step")
     bench.add_argument("--scenario", help="the scenario flown (default: circle_fault; with --vehicle: circle, whose "
                                           "lack of faults fits any rotor count)")
-    bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS)
+    bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS,
+                       help="the allocation flown (default: adaptive)")
     _vehicle_option(bench)
     bench.add_argument("--duration", type=float, help="simulated seconds per measurement (default: the scenario's)")
-    bench.add_argument("--repeats", type=int, default=5, help="measurements of each kind; the best is reported")
+    bench.add_argument("--repeats", type=int, default=5,
+                       help="measurements of each kind; the best is reported (default: 5)")
     bench.add_argument("--no-record", action="store_true", help="skip the recording-overhead measurement")
-    bench.add_argument("--batch-size", type=int, default=256, help="vehicles in the batch measurement (0: none)")
+    bench.add_argument("--batch-size", type=int, default=256,
+                       help="vehicles in the batch measurement (0: none; default: 256)")
     bench.add_argument("--batch-threads", type=int, help="threads of the batch (default: the machine's cores)")
     bench.add_argument("--json", action="store_true", help="print JSON")
     bench.set_defaults(handler=cmd_bench)
@@ -734,7 +770,18 @@ def _parser() -> argparse.ArgumentParser:
     from hexarotor.cli.campaign import add_parser
 
     add_parser(commands)
+    _state_flag_defaults(parser)
     return parser
+
+
+def _state_flag_defaults(parser: argparse.ArgumentParser) -> None:
+    """Every on/off flag's help ends with its default (off); every option states its default (a test checks)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _state_flag_defaults(sub)
+        elif isinstance(action, argparse._StoreTrueAction) and action.help and "default" not in action.help:
+            action.help += " (default: off)"
 
 
 def main(argv: list[str] | None = None) -> int:
