@@ -88,3 +88,34 @@ def read_manifest_done(folder: Path) -> bool:
         return bool(read_manifest(folder)["done"])
     except Exception:
         return False
+
+
+def test_resume_flies_again_a_shard_of_another_campaign_and_rebuilds_unreadable_results(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from test_campaign import rows_of
+
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 4"))
+    other = tmp_path / "other"
+    other.mkdir()
+    other_path = write(other, CAMPAIGN.replace("runs = 6", "runs = 4").replace("seed = 11", "seed = 12"))
+    for source, out in ((path, "a"), (other_path, "b")):
+        assert main(["campaign", str(source), "--workers", "1", "--out", str(tmp_path / out)]) == 0
+    intact = rows_of(tmp_path / "a")
+    statistics = (tmp_path / "a" / "statistics.json").read_text()
+    assert rows_of(tmp_path / "b") != intact
+    # Shard 1 of the campaign with another seed, copied in: same shape, other rows. Flown again, and said so.
+    shard = Path("shards") / "shard-000001.parquet"
+    (tmp_path / "a" / shard).write_bytes((tmp_path / "b" / shard).read_bytes())
+    capsys.readouterr()
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(tmp_path / "a")]) == 0
+    captured = capsys.readouterr()
+    assert "from another campaign or of other runs (1); they are flown again" in captured.err, captured.err
+    assert rows_of(tmp_path / "a") == intact
+    assert (tmp_path / "a" / "statistics.json").read_text() == statistics
+    # A finished campaign whose statistics are not JSON and whose report is gone: both written again.
+    (tmp_path / "a" / "statistics.json").write_text("{ truncated")
+    (tmp_path / "a" / "report.md").unlink()
+    assert main(["campaign", "--workers", "1", "--resume", str(tmp_path / "a")]) == 0
+    assert "statistics.json and report.md written again" in capsys.readouterr().out
+    assert (tmp_path / "a" / "statistics.json").read_text() == statistics
+    assert (tmp_path / "a" / "report.md").stat().st_size > 0

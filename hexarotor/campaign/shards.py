@@ -311,12 +311,27 @@ def _write_atomic(path: Path, data: bytes) -> None:
     os.replace(temporary, path)
 
 
-def write_shard(folder: Path, index: int, rows: list[dict[str, Any]]) -> None:
-    """One shard as Parquet, written to a temporary file and renamed into place."""
+#: The Parquet key-value metadata of a shard that says whose it is: the campaign's digest and the runs it holds.
+SHARD_IDENTITY = b"hexarotor.shard"
+
+
+def shard_identity(campaign: Campaign, index: int) -> dict[str, Any]:
+    """What shard `index` of `campaign` is: the campaign's digest (file, base, runs, --vehicle), its index and its
+    runs [start, stop)."""
+    runs = shard_ranges(campaign)[index]
+    return {"digest": digest(campaign), "shard": index, "runs": [runs.start, runs.stop]}
+
+
+def write_shard(folder: Path, index: int, rows: list[dict[str, Any]], identity: dict[str, Any] | None = None) -> None:
+    """One shard as Parquet, written to a temporary file and renamed into place; `identity` (shard_identity) goes
+    into the file's metadata, for a resume to check."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     table = pa.Table.from_pylist(rows)
+    if identity is not None:
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               SHARD_IDENTITY: json.dumps(identity).encode()})
     path = folder / SHARDS / f"shard-{index:06d}.parquet"
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pq.write_table(table, temporary)
@@ -371,14 +386,22 @@ def new_manifest(campaign: Campaign, executor: str) -> dict[str, Any]:
     }
 
 
-def _readable(path: Path) -> bool:
+def _shard_problem(path: Path, identity: dict[str, Any]) -> str | None:
+    """Why the shard file at `path` is not the shard `identity` names: missing, damaged, or another campaign's
+    (or another shard's) by its metadata; None when it is."""
     import pyarrow.parquet as pq
 
     try:
-        pq.read_metadata(path)
-        return True
-    except (OSError, ValueError, Exception):
-        return False
+        metadata = pq.read_schema(path).metadata or {}
+    except FileNotFoundError:
+        return "missing"
+    except Exception:  # pyarrow raises its own error types for a damaged file
+        return "damaged"
+    try:
+        found = json.loads(metadata[SHARD_IDENTITY])
+    except (KeyError, ValueError):
+        return "without the identity of its campaign"
+    return None if found == identity else "from another campaign or of other runs"
 
 
 def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) -> tuple[Path, dict[str, Any]]:
@@ -389,9 +412,14 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
             raise CampaignError(f"--resume {resume}: that folder holds another campaign (or other runs, or a "
                                 "changed file); resume it with the file and --runs it was started with")
         (resume / SHARDS).mkdir(exist_ok=True)
-        damaged = [i for i in manifest["done"] if not _readable(resume / SHARDS / f"shard-{i:06d}.parquet")]
+        count = len(shard_ranges(campaign))
+        problems = {i: "not one of the campaign's shards" if not 0 <= i < count else
+                    _shard_problem(resume / SHARDS / f"shard-{i:06d}.parquet", shard_identity(campaign, i))
+                    for i in manifest["done"]}
+        damaged = [i for i, problem in problems.items() if problem is not None]
         if damaged:
-            print(f"campaign: {len(damaged)} shard(s) listed as done are missing or damaged "
+            reasons = sorted({problems[i] for i in damaged})
+            print(f"campaign: {len(damaged)} shard(s) listed as done are {' or '.join(reasons)} "
                   f"({', '.join(str(i) for i in damaged[:10])}{', …' if len(damaged) > 10 else ''}); "
                   "they are flown again", file=sys.stderr)
             manifest["done"] = [i for i in manifest["done"] if i not in damaged]
@@ -525,7 +553,7 @@ def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], exe
     substeps = _substeps(campaign)
     try:
         for index, rows in executor.results(campaign, todo):
-            write_shard(folder, index, rows)
+            write_shard(folder, index, rows, shard_identity(campaign, index))
             manifest["done"] = sorted(set(manifest["done"]) | {index})
             manifest["vehicle_steps"] += sum(int(r["steps"]) for r in rows) * substeps
             manifest["wall_time_s"] = wall_before + time.perf_counter() - start

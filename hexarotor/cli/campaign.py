@@ -1,6 +1,7 @@
 """`hexarotor campaign FILE`: fly a fault campaign, or print one of its runs as a scenario (`--scenario I`)."""
 
 import argparse
+import json
 import os
 import shutil
 import sys
@@ -118,7 +119,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
             return 1
         progress.close()
         try:
-            return _finish(campaign, folder, manifest, args.record_worst)
+            return _finish(campaign, folder, manifest, args.record_worst, flown=done_runs < campaign.total_runs)
         except KeyboardInterrupt:
             print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
                   f"with:\n  hexarotor campaign --resume {folder}", file=sys.stderr)
@@ -149,9 +150,11 @@ def _check_stop() -> None:
         raise KeyboardInterrupt
 
 
-def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
-    """Statistics, report and plots, each written only where it is not there yet (a resume of a finished
-    campaign keeps the user's files), then the worst flights' recording."""
+def _finish(campaign, folder: Path, manifest: dict, record_worst: int, flown: bool = True) -> int:
+    """Statistics, report and plots, then the worst flights' recording. `flown`: this process flew shards, so
+    what was written before describes other rows and is written again (an earlier report kept beside it as
+    report.previous.md); otherwise (the resume of a finished campaign) a readable statistics.json and report.md
+    are kept as they are and only what is missing or unreadable is written."""
     from hexarotor.campaign.report import plots, table, write_report
     from hexarotor.campaign.statistics import statistics
 
@@ -160,21 +163,36 @@ def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
     stats = statistics(rows, list(campaign.allocations))
     _check_stop()
     statistics_path = folder / "statistics.json"
-    if not statistics_path.exists():
+    rebuilt = []
+    if flown or not _readable(statistics_path, as_json=True):
         _write_new(statistics_path, json_text(stats) + "\n")
+        rebuilt.append(statistics_path.name)
     columns = rows.to_pydict()
     report = folder / "report.md"
-    if not report.exists():
+    if flown or not _readable(report):
         figures = plots({k: columns[k] for k in columns}, list(campaign.allocations), folder / ".figures")
         _check_stop()
         for figure in figures:
             target = folder / figure.name
-            if not target.exists():
+            if flown or not target.exists():
                 os.replace(figure, target)
         shutil.rmtree(folder / ".figures", ignore_errors=True)
+        if report.exists() and _readable(report):  # the user's notes, perhaps: kept beside the new one
+            previous, n = folder / "report.previous.md", 1
+            while previous.exists():
+                n += 1
+                previous = folder / f"report.previous-{n}.md"
+            os.replace(report, previous)
+            print(f"(the earlier report is kept as {previous})")
         write_report(folder, campaign, stats, manifest, [folder / f.name for f in figures])
-    else:
-        print(f"(the results were written before: {statistics_path} and {report} are kept as they are)")
+        rebuilt.append(report.name)
+    if not flown:
+        kept = [p.name for p in (statistics_path, report) if p.name not in rebuilt]
+        if kept:
+            print(f"(the results were written before: {' and '.join(kept)} kept as they are"
+                  + (f"; {' and '.join(rebuilt)} written again, being missing or unreadable)" if rebuilt else ")"))
+        elif rebuilt:
+            print(f"({' and '.join(rebuilt)} written again: missing or unreadable)")
     print(table(stats))
     errors = sum(1 for s in columns["status"] if s == "error")
     if errors:
@@ -193,6 +211,17 @@ def _finish(campaign, folder: Path, manifest: dict, record_worst: int) -> int:
         path = record_worst_flights(campaign, columns, record_worst, path)
         print(f"worst flights: {path}")
     return 0
+
+
+def _readable(path: Path, as_json: bool = False) -> bool:
+    """True when `path` is a file that reads as UTF-8 text (and, with `as_json`, parses as JSON)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+        if as_json:
+            json.loads(text)
+        return True
+    except (OSError, ValueError):  # missing, unreadable, not UTF-8 (UnicodeDecodeError is a ValueError), not JSON
+        return False
 
 
 def _write_new(path: Path, text: str) -> None:
