@@ -61,22 +61,46 @@ def test_a_second_ctrl_c_does_not_write_the_interruption_twice(tmp_path: Path) -
     assert Recorded(rrd).events("/runs/adaptive").count("interrupted: stopped by the user (Ctrl-C)") == 1
 
 
-@pytest.mark.parametrize("delay", [0.1, 0.3, 0.6])
-def test_ctrl_c_during_start_up_is_one_line(tmp_path: Path, delay: float) -> None:
-    process = subprocess.Popen([sys.executable, "-m", "hexarotor", "run", "circle_fault", "--summary",
-                                str(tmp_path / "s.json")], cwd=tmp_path, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
-    time.sleep(delay)
+@pytest.mark.parametrize("moment", ["arguments", "scenario", "warm_up"])
+def test_ctrl_c_during_start_up_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                            monkeypatch: pytest.MonkeyPatch, moment: str) -> None:
+    """Ctrl-C at fixed moments of the start-up, from the earliest the project's own code controls (its stop
+    handlers installed, the arguments about to be read) to the kernels' warm-up: one line, exit 130, nothing
+    written. (Deterministic: the signal is raised by the code at that moment, not sent after a guessed delay.)"""
+    import signal as signals
+
+    from hexarotor.cli import main as cli
+
+    def interrupting(function):
+        def wrapped(*args, **kwargs):
+            signals.raise_signal(signals.SIGINT)
+            return function(*args, **kwargs)
+        return wrapped
+
+    target = {"arguments": "_parser", "scenario": "_prepare", "warm_up": "_warm_up"}[moment]
+    monkeypatch.setattr(cli, target, interrupting(getattr(cli, target)))
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "circle_fault", "--summary", str(tmp_path / "s.json")]) == 130
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == ["hexarotor: stopped by the user (Ctrl-C)"], err
+    assert not (tmp_path / "s.json").exists() and not (tmp_path / "runs").exists()
+
+
+def test_ctrl_c_after_the_flight_began_keeps_the_summary(tmp_path: Path) -> None:
+    """A real SIGINT, sent once the command says (its readiness marker on standard output) that it is flying."""
+    process = subprocess.Popen([sys.executable, "-m", "hexarotor", "run", "circle_fault", "--duration", "3600",
+                                "--no-record", "--summary", str(tmp_path / "s.json")], cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    for line in process.stdout:
+        lines.append(line)
+        if ": flying " in line:
+            break
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=120)
     assert process.returncode == 130, err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    if lines:  # stopped before the flight: one line and nothing written; stopped in flight: the summary is kept
-        assert len(lines) == 1 and lines[0].startswith("hexarotor: stopped by"), err
-        assert not (tmp_path / "s.json").exists()
-    else:
-        assert json.loads((tmp_path / "s.json").read_text())["status"] == "interrupted", out
+    assert "Traceback" not in err, err
+    assert json.loads((tmp_path / "s.json").read_text())["status"] == "interrupted", "".join(lines) + out
 
 
 def test_a_second_stop_right_after_the_first_is_written_adds_no_event() -> None:

@@ -11,6 +11,7 @@ import math
 import os
 import re
 import sys
+import threading
 import time
 from contextlib import nullcontext
 from dataclasses import asdict
@@ -55,14 +56,30 @@ CONTROLLERS = tuple(plugins("controller"))
 STOPPED = ("interrupted", "terminated")
 
 
+#: Seconds between two progress lines of a flight whose standard error is not a terminal (as `campaign`'s).
+PROGRESS_EVERY_S = 10.0
+#: Seconds the kernels' warm-up may take before the command says that it is compiling them.
+COMPILING_NOTICE_S = 1.0
+
+
 def _progress(label: str):
-    if not sys.stderr.isatty():
-        return None
+    """The flight's progress reporter: a percentage rewritten in place on a terminal; otherwise a line every
+    PROGRESS_EVERY_S seconds, the first after that long (a log or a pipe gets lines, not carriage returns)."""
+    if sys.stderr.isatty():
+        def report(fraction: float) -> None:
+            print(f"\r{label}: {fraction:4.0%}", end="", file=sys.stderr, flush=True)
 
-    def report(fraction: float) -> None:
-        print(f"\r{label}: {fraction:4.0%}", end="", file=sys.stderr, flush=True)
+        return report
+    start = time.perf_counter()
+    last = [start]
 
-    return report
+    def log(fraction: float) -> None:
+        now = time.perf_counter()
+        if now - last[0] >= PROGRESS_EVERY_S:
+            last[0] = now
+            print(f"{label}: {fraction:.0%} flown after {now - start:.0f} s", file=sys.stderr, flush=True)
+
+    return log
 
 
 def _names(scenarios: list[Scenario]) -> list[str]:
@@ -78,13 +95,17 @@ def _fly_batches(simulations: list, sinks: list[list], label: str) -> list[RunRe
     terminal labelled `label`; their results, in order."""
     progress = _progress(label)
     results: list[RunResult | None] = [None] * len(simulations)
+    if not sys.stdout.isatty():  # a log or a pipe: say that the flight began (`run … | tee` shows it at once)
+        steps = max(s.steps for s in simulations)
+        print(f"{label}: flying {len(simulations)} flight{'s' * (len(simulations) > 1)} of up to {steps} control "
+              "steps", flush=True)
     try:
         for members in _batches(simulations):
             flown = BatchFlight([simulations[i] for i in members]).run([sinks[i] for i in members], progress)
             for i, result in zip(members, flown, strict=True):
                 results[i] = result
     finally:
-        if progress is not None:
+        if sys.stderr.isatty():
             print("\r" + " " * (len(label) + 7) + "\r", end="", file=sys.stderr)
     return results
 
@@ -220,6 +241,15 @@ def _warm_up(scenarios: list[Scenario]) -> float:
     return time.perf_counter() - start
 
 
+def _compiling_notice() -> None:
+    """Said when the kernels' warm-up takes long: numba is compiling them (on standard output: standard error is
+    for what went wrong)."""
+    from hexarotor.engine.codegen import kernel_cache_folder
+
+    print(f"compiling the flight kernels (the first run of this combination of plug-ins only; they are then loaded "
+          f"from {kernel_cache_folder()}, which XDG_CACHE_HOME moves)…", flush=True)
+
+
 def _flight_plan(args: argparse.Namespace, scenarios: list[Scenario], folder_name: str) -> tuple[Outputs, float]:
     """Everything checked before a flight: the vehicle, the output paths, the kernels. Returns the outputs (the run
     folder is created here, once nothing can fail any more) and the start-up time."""
@@ -227,7 +257,13 @@ def _flight_plan(args: argparse.Namespace, scenarios: list[Scenario], folder_nam
     plan = plan_outputs(summary=args.summary, rrd=args.rrd, no_record=args.no_record, spawn=args.spawn,
                         connect=args.connect, force=args.force, name=folder_name,
                         inputs=[item for scenario in scenarios[:1] for item in input_files(scenario)])
-    startup = _warm_up(scenarios)
+    notice = threading.Timer(COMPILING_NOTICE_S, _compiling_notice)
+    notice.daemon = True
+    notice.start()
+    try:
+        startup = _warm_up(scenarios)
+    finally:
+        notice.cancel()
     STOP.finishing = False  # the warm-up flights ended, not the real ones: a second signal must still act
     if STOP.requested:
         raise KeyboardInterrupt

@@ -318,6 +318,12 @@ def _dispatch(kinds: list[str], call: str, indent: str = "        ") -> str:
     return "\n".join(lines)
 
 
+def kernel_cache_folder() -> Path:
+    """Where the generated kernels and numba's cache of them live: $XDG_CACHE_HOME/hexarotor/kernels (default
+    ~/.cache), or a folder in the temporary directory when that cannot be written."""
+    return _cache_folder()
+
+
 def _cache_folder() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     folder = Path(base) / "hexarotor" / "kernels"
