@@ -143,9 +143,20 @@ def test_compare_recording_holds_one_subtree_per_allocation(tmp_path: Path) -> N
     assert_closed(path)
     recorded = Recorded(path)
     for allocation in ("nominal", "adaptive", "oracle"):
-        assert recorded.rows(f"/runs/{allocation}/plots/position_error") == 2000
+        assert recorded.rows(f"/runs/{allocation}/plots/position_error") == 200  # the CLI's 100 Hz by default
         assert f"/runs/{allocation}/vehicle/geometry/hub" in recorded.chunks
     assert len(recorded.reader.blueprints()) == 1
+    # --full-rate: every control step; the default keeps every tenth of them (1 kHz → 100 Hz), exactly
+    full = tmp_path / "full.rrd"
+    assert cli.main(["compare", "circle_fault", "--duration", "2", "--rrd", str(full), "--full-rate",
+                     "--summary", str(tmp_path / "f.json")]) == 0
+    dense = Recorded(full)
+    assert dense.rows("/runs/adaptive/plots/position_error") == 2000
+    times, values = recorded.column("/runs/adaptive/plots/thrust", "Scalars:scalars")
+    all_times, all_values = dense.column("/runs/adaptive/plots/thrust", "Scalars:scalars")
+    np.testing.assert_array_equal(times, all_times[::10])
+    np.testing.assert_array_equal(np.array(values), np.array(all_values)[::10])
+    assert full.stat().st_size > 3 * path.stat().st_size  # (2 s: the static geometry is a large share)
 
 
 def test_divergence_leaves_a_closed_recording(tmp_path: Path) -> None:
@@ -154,7 +165,8 @@ def test_divergence_leaves_a_closed_recording(tmp_path: Path) -> None:
                         '[reference]\ntype = "hover"\nposition = [0, 0, 1]\n[allocation]\ntype = "nominal"\n'
                         '[[faults]]\nrotors = [1, 2]\neffectiveness = 0.0\nstart = 1.0\n')
     rrd = tmp_path / "d.rrd"
-    assert cli.main(["run", str(scenario), "--rrd", str(rrd), "--summary", str(tmp_path / "d.json")]) == 3
+    assert cli.main(["run", str(scenario), "--rrd", str(rrd), "--full-rate", "--summary",
+                     str(tmp_path / "d.json")]) == 3
     assert_closed(rrd)
     summary = json.loads((tmp_path / "d.json").read_text())
     recorded = Recorded(rrd)
@@ -192,7 +204,7 @@ def test_an_exception_leaves_a_closed_recording(tmp_path: Path, monkeypatch: pyt
     monkeypatch.setattr(cli, "_fly", fly_with_a_broken_sink)
     rrd = tmp_path / "e.rrd"
     with pytest.raises(RuntimeError, match="sink broke"):
-        cli.main(["run", "hover", "--rrd", str(rrd), "--summary", str(tmp_path / "e.json")])
+        cli.main(["run", "hover", "--rrd", str(rrd), "--full-rate", "--summary", str(tmp_path / "e.json")])
     assert_closed(rrd)
     recorded = Recorded(rrd)
     assert recorded.rows("/runs/nominal/plots/position") == 10000  # the recorder had the chunk the sink broke on

@@ -17,7 +17,7 @@ def start_long_run(folder: Path, *options: str) -> tuple[subprocess.Popen, Path,
     rrd, summary = folder / "long.rrd", folder / "long.json"
     process = subprocess.Popen(
         [sys.executable, "-m", "hexarotor", "run", "circle_fault", "--duration", "3600", "--rrd", str(rrd),
-         "--summary", str(summary), *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         "--full-rate", "--summary", str(summary), *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while (not rrd.exists() or rrd.stat().st_size < 1_000_000) and time.monotonic() < deadline:
         time.sleep(0.02)

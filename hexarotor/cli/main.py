@@ -56,6 +56,9 @@ CONTROLLERS = tuple(plugins("controller"))
 STOPPED = ("interrupted", "terminated")
 
 
+#: Rate (Hz) of the recorded plots unless --full-rate: a 30 s compare of three flights at 1 kHz is ≈46 MB at full
+#: rate. The 3D stream is at 50 Hz either way.
+RECORDED_PLOT_RATE = 100.0
 #: Seconds between two progress lines of a flight whose standard error is not a terminal (as `campaign`'s).
 PROGRESS_EVERY_S = 10.0
 #: Seconds the kernels' warm-up may take before the command says that it is compiling them.
@@ -165,14 +168,16 @@ def _log_path(args: argparse.Namespace, scenario: Scenario) -> Path | None:
     return path
 
 
-def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs) -> "Recording | None":
+def _recording(scenario: Scenario, allocations: list[str], outputs: Outputs,
+               full_rate: bool = False) -> "Recording | None":
     if not outputs.records:
         return None
     # Rerun logs its own connection errors to stderr; the one-line message after the flight says what failed.
     os.environ.setdefault("RUST_LOG", "off")
     from hexarotor.io.recording import Recording  # rerun costs ≈0.5 s to import: only when recording
 
-    return Recording(scenario, allocations, path=outputs.recording, spawn=outputs.spawn, connect=outputs.connect)
+    return Recording(scenario, allocations, path=outputs.recording, spawn=outputs.spawn, connect=outputs.connect,
+                     plot_rate=None if full_rate else RECORDED_PLOT_RATE)
 
 
 def _mm(value: float | None) -> str:
@@ -303,7 +308,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     outputs, startup = _flight_plan(args, [scenario], scenario.name)
     # The summary is written and shown before the recording closes: a viewer that cannot be reached must not
     # cost the user the run.
-    with _recording(scenario, [scenario.allocation], outputs) or nullcontext() as recording:
+    with _recording(scenario, [scenario.allocation], outputs, args.full_rate) or nullcontext() as recording:
         (result,), (summary,) = _fly([scenario], recording, log)
         written = _report(outputs, summary, scenario, _table([summary], _names([scenario])), startup,
                           _events_text(summary))
@@ -334,7 +339,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     variants = [scenario.with_controller(c).with_allocation(a) for c in controllers for a in allocations]
     names = _names(variants)
     outputs, startup = _flight_plan(args, variants, scenario.name + "-compare")
-    with _recording(scenario, names, outputs) or nullcontext() as recording:
+    with _recording(scenario, names, outputs, args.full_rate) or nullcontext() as recording:
         results, summaries = _fly(variants, recording)  # one batch: a vehicle per variant, in lockstep
         written = _report(outputs, {"scenario": scenario.name, "runs": summaries}, scenario,
                           _table(summaries, names), startup, "")
@@ -687,6 +692,9 @@ def _recording_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer instead of a file")
     parser.add_argument("--connect", metavar="ADDR",
                         help="stream to a running viewer (rerun+http://HOST:PORT/proxy; default: none)")
+    parser.add_argument("--full-rate", action="store_true",
+                        help=f"record the plots at every control step (default: {RECORDED_PLOT_RATE:g} Hz, about a "
+                             "tenth of the size at 1 kHz; the --log time series always has every step)")
     parser.add_argument("--force", action="store_true", help="replace existing --summary / --rrd / --log files")
 
 

@@ -158,8 +158,13 @@ class Recording:
     """
 
     def __init__(self, scenario: Scenario, allocations: Sequence[str], *, path: Path | None = None,
-                 spawn: bool = False, connect: str | None = None) -> None:
+                 spawn: bool = False, connect: str | None = None, plot_rate: float | None = None) -> None:
+        """`plot_rate` (Hz): the rate of the time-series plots (every k-th control step, k = round(control rate /
+        plot_rate)); None: every control step. The 3D stream keeps ≈POSE_RATE, events are all kept."""
         self.allocations = tuple(allocations)
+        if plot_rate is not None and not plot_rate > 0.0:
+            raise ValueError(f"plot_rate must be positive (Hz) or None, got {plot_rate!r}")
+        self.plot_rate = plot_rate
         self.stream = rr.RecordingStream("hexarotor", recording_id=f"{scenario.name}-{'-'.join(allocations)}")
         default = blueprint(self.allocations)
         if path is not None:
@@ -231,6 +236,8 @@ class RunRecorder:
         self.label = allocation if len(recording.allocations) > 1 else ""
         self.color = RUN_COLORS.get(allocation, (200, 200, 60))
         self.stride = max(1, round(control_rate / POSE_RATE))
+        rate = recording.plot_rate
+        self.plot_stride = 1 if rate is None else max(1, round(control_rate / rate))
         self._rows_seen = 0
         self._last_point: np.ndarray | None = None
         self._last_time = 0.0
@@ -274,10 +281,19 @@ class RunRecorder:
         if rows == 0:
             return
         send = self.stream.send_columns
-        times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time))
-        for plot in self.plots:
-            values = np.ascontiguousarray(plot.values(chunk), dtype=np.float64)
-            send(f"{self.root}/plots/{plot.name}", indexes=[times], columns=rr.Scalars.columns(scalars=values))
+        if self.plot_stride == 1:
+            times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time))
+            for plot in self.plots:
+                values = np.ascontiguousarray(plot.values(chunk), dtype=np.float64)
+                send(f"{self.root}/plots/{plot.name}", indexes=[times], columns=rr.Scalars.columns(scalars=values))
+        else:  # every plot_stride-th control step of the run, across chunks
+            kept = np.arange((-self._rows_seen) % self.plot_stride, rows, self.plot_stride)
+            if kept.size:
+                times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[kept]))
+                for plot in self.plots:
+                    values = np.ascontiguousarray(plot.values(chunk)[kept], dtype=np.float64)
+                    send(f"{self.root}/plots/{plot.name}", indexes=[times],
+                         columns=rr.Scalars.columns(scalars=values))
         first = (-self._rows_seen) % self.stride
         picked = np.arange(first, rows, self.stride)
         self._rows_seen += rows
