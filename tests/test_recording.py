@@ -273,3 +273,24 @@ def test_rotor_speed_plot_for_rotor_speed_motors(tmp_path: Path, single) -> None
     _, values = recorded.column("/runs/open_loop/plots/rotor_speed", "Scalars:scalars")
     np.testing.assert_array_equal(np.array(values), keep.log.rotor_speed)
     assert "/runs/adaptive/plots/rotor_speed" not in single[0].chunks  # the thesis vehicle's motors have no speed
+
+
+def test_decimated_plots_keep_every_kth_step_across_chunks(tmp_path: Path) -> None:
+    """plot_rate 300 Hz at 1 kHz: every third control step of the run, also where a chunk of 128 rows (not a
+    multiple of 3) ends, equal to the in-memory log's rows."""
+    from dataclasses import replace
+
+    scenario = load_scenario("circle_fault").with_duration(1.0)
+    path = tmp_path / "k.rrd"
+    keep = KeepLog()
+    with Recording(scenario, ["adaptive"], path=path, plot_rate=1000.0 / 3) as recording:
+        simulation = build_simulation(scenario)
+        simulation = replace(simulation, settings=replace(simulation.settings, chunk_rows=128))
+        recorder = recording.run("adaptive", simulation.model, scenario.control_rate)
+        simulation.run([recorder, keep])
+    recorded = Recorded(path)
+    times, values = recorded.column("/runs/adaptive/plots/position", "Scalars:scalars")
+    np.testing.assert_array_equal(times, np.round(keep.log.time[::3] * 1e9).astype(np.int64))
+    np.testing.assert_array_equal(np.array(values)[:, :3], keep.log.position[::3])
+    with pytest.raises(ValueError, match="plot_rate"):
+        Recording(scenario, ["adaptive"], path=tmp_path / "z.rrd", plot_rate=0.0)
