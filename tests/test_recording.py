@@ -8,13 +8,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pytest
-import rerun as rr
 from conftest import KeepLog
 
 from hexarotor.cli import main as cli
 from hexarotor.io.recording import PLOTS, POSE_RATE, Recording
+from hexarotor.io.recording_reader import RecordingReader
 from hexarotor.io.summary import run_summary
 from hexarotor.scenario.build import build_simulation
 from hexarotor.scenario.parse import load_scenario
@@ -22,40 +21,8 @@ from hexarotor.scenario.parse import load_scenario
 RERUN = Path(sys.executable).with_name("rerun")
 
 
-class Recorded:
-    """A recording's chunks by entity path."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.reader = rr.chunk.RrdReader(str(path))
-        self.chunks: dict[str, list] = {}
-        for chunk in self.reader.stream().to_chunks():
-            self.chunks.setdefault(chunk.entity_path, []).append(chunk)
-
-    def rows(self, entity: str) -> int:
-        return sum(c.num_rows for c in self.chunks[entity] if not c.is_static)
-
-    def column(self, entity: str, component: str) -> tuple[np.ndarray, list]:
-        """sim_time (ns) and the component's values (a list per row), over all time-stamped chunks."""
-        times, values = [], []
-        for chunk in self.chunks[entity]:
-            if chunk.is_static:
-                continue
-            batch = chunk.to_record_batch()
-            if component not in batch.schema.names:
-                continue
-            times.extend(batch.column("sim_time").cast(pa.int64()).to_pylist())
-            values.extend(batch.column(component).to_pylist())
-        order = np.argsort(times, kind="stable")
-        return np.asarray(times)[order], [values[i] for i in order]
-
-    def static_text(self, entity: str) -> str:
-        (chunk,) = [c for c in self.chunks[entity] if c.is_static]
-        return chunk.to_record_batch().column("TextDocument:text").to_pylist()[0][0]
-
-    def texts(self, entity: str) -> tuple[np.ndarray, list[str]]:
-        times, values = self.column(entity, "TextLog:text")
-        return times, [value[0] for value in values]
+class Recorded(RecordingReader):
+    """A recording's chunks by entity path (hexarotor.io.recording_reader), with a run's events as plain lines."""
 
     def events(self, root: str) -> list[str]:
         return self.texts(f"{root}/events")[1]

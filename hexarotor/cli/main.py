@@ -812,8 +812,10 @@ def _parser() -> argparse.ArgumentParser:
     bench.set_defaults(handler=cmd_bench)
 
     from hexarotor.cli.campaign import add_parser
+    from hexarotor.cli.inspect import add_parser as add_inspection
 
     add_parser(commands)
+    add_inspection(commands)
     _state_flag_defaults(parser)
     return parser
 
