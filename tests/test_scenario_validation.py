@@ -45,7 +45,7 @@ def test_unknown_key_in_a_section() -> None:
 
 def test_a_key_in_a_table_that_takes_none() -> None:
     message = error_for(GOOD + '[disturbance]\ntype = "none"\nforce = [1.0, 0.0, 0.0]\n')
-    assert message.endswith("disturbance.force: unknown key (this table takes none)"), message
+    assert message.endswith("disturbance.force: unknown key (allowed here: type)"), message
 
 
 def test_key_of_another_reference_type() -> None:

@@ -69,9 +69,12 @@ def test_installed_commands_work_outside_the_repository(installed: tuple[Path, P
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     listing = run(command, "list", cwd=elsewhere).stdout
-    scenarios, airframes = listing.split("\n\n")
+    scenarios, campaigns, airframes = listing.split("\n\n")
     shipped = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
     assert [line.split()[0] for line in scenarios.splitlines()[1:]] == shipped
+    assert [line.split()[0] for line in campaigns.splitlines()[1:]] == sorted(
+        p.stem for p in (ROOT / "scenarios" / "campaigns").glob("*.toml"))
+    assert "(invalid" not in listing
     assert [line.split()[0] for line in airframes.splitlines()[1:]] == sorted(
         p.stem for p in (ROOT / "models" / "airframes").glob("*.toml"))
     report = json.loads(run(command, "model", "--json", cwd=elsewhere).stdout)

@@ -93,12 +93,13 @@ def _names(scenarios: list[Scenario]) -> list[str]:
     return [f"{s.controller}-{s.allocation}" for s in scenarios]
 
 
-def _fly_batches(simulations: list, sinks: list[list], label: str) -> list[RunResult]:
+def _fly_batches(simulations: list, sinks: list[list], label: str, announce: bool = False) -> list[RunResult]:
     """Fly the simulations, one batch per log layout, each streaming to its sinks, with a progress line on a
-    terminal labelled `label`; their results, in order."""
+    terminal labelled `label`; their results, in order. `announce`: say on a standard output that is not a
+    terminal that the flight began (`run`, `compare`; not `survival --json`, whose output is JSON)."""
     progress = _progress(label)
     results: list[RunResult | None] = [None] * len(simulations)
-    if not sys.stdout.isatty():  # a log or a pipe: say that the flight began (`run … | tee` shows it at once)
+    if announce and not sys.stdout.isatty():  # a log or a pipe: say that the flight began (`run … | tee`)
         steps = max(s.steps for s in simulations)
         print(f"{label}: flying {len(simulations)} flight{'s' * (len(simulations) > 1)} of up to {steps} control "
               "steps", flush=True)
@@ -129,7 +130,7 @@ def _fly(scenarios: list[Scenario], recording: "Recording | None",
         series = TimeSeriesLog(log, simulations[0].vehicle.rotor_count, _log_metadata(scenarios[0]))
         sinks[0].append(series)
     try:
-        results = _fly_batches(simulations, sinks, f"{scenarios[0].name} / {', '.join(names)}")
+        results = _fly_batches(simulations, sinks, f"{scenarios[0].name} / {', '.join(names)}", announce=True)
     except BaseException as error:
         for recorder in recorders:
             recorder.fail(error)
