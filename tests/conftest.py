@@ -16,6 +16,12 @@ os.environ.setdefault("MUJOCO_GL", "disable")  # headless: no GLFW warning from 
 IDEAL = VehicleOverrides(motor_time_constant=0.0, thrust_limits=False)
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests marked slow (each ≥ 15 s on two loaded cores) first: the workers share them out at the start
+    instead of one worker finishing a long one alone at the end. The order of the others is kept."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 class KeepLog:
     """A sink that keeps a copy of every chunk and every event (for short runs)."""
 

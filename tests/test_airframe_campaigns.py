@@ -81,6 +81,7 @@ def test_an_eight_rotor_campaign_draws_over_eight_rotors(tmp_path: Path) -> None
     assert parse_scenario(text, "run 5").rotor_count == 8
 
 
+@pytest.mark.slow
 def test_a_sweep_of_airframes_flies_each_with_its_own_rotor_count(tmp_path: Path) -> None:
     path = write(tmp_path, runs=2, extra='[[sweep]]\nkey = "vehicle.airframe"\nvalues = ["thesis_hexarotor", '
                                          '"reversible_octorotor"]\n')

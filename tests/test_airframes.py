@@ -282,6 +282,7 @@ def test_rank_counts_what_a_flat_vehicle_lacks() -> None:
     assert rank(effectiveness_matrix(load_airframe("tilted_octorotor"))) == 6
 
 
+@pytest.mark.slow
 def test_a_fault_on_rotor_eight_of_an_octorotor_is_what_mujoco_delivers() -> None:
     """The fault table is N wide: rotor 8 at Λ = 0.5 from 0.1 s delivers half its command (the actuator force MuJoCo
     applies, logged), the others all of theirs; rotor 9 does not exist."""
@@ -321,6 +322,7 @@ def test_the_effectiveness_floor_of_a_redundant_vehicle_is_the_lps() -> None:
         np.testing.assert_array_equal(floors, np.zeros(8))
 
 
+@pytest.mark.slow
 def test_second_reading_cases(tmp_path: Path) -> None:
     """Found by a hostile reading: survival on eight rotors, 32 rotors at the most (their flags share one 64-bit
     integer), a not-finite command on a rotor past the sixth, a folder named as an airframe, [body]'s own keys, a

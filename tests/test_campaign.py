@@ -114,6 +114,7 @@ def test_replay_of_a_sampled_run_equals_its_campaign_row(tmp_path: Path) -> None
             assert metrics[name] == rows[name][row], name  # bit for bit
 
 
+@pytest.mark.slow
 def test_a_campaign_sweeping_the_controller_replays_run_for_run(tmp_path: Path) -> None:
     """Backstepping and the geometric controller log different error columns, so they fly in separate batches; one
     allocation means batches of one, which fly their faults through the shared model's gains. Every row must still
@@ -133,6 +134,7 @@ def test_a_campaign_sweeping_the_controller_replays_run_for_run(tmp_path: Path) 
         assert flown["metrics"]["post_fault_position_rms_m"] == rows["post_fault_position_rms_m"][index]
 
 
+@pytest.mark.slow
 def test_a_flight_gives_the_model_back_as_it_was() -> None:
     from hexarotor.scenario.build import build_model_for, build_simulation
     from hexarotor.scenario.parse import load_scenario
@@ -326,6 +328,7 @@ def test_a_campaign_sweeping_a_vector_key_reports_each_value(tmp_path: Path) -> 
     assert "**model_error.center_of_mass_offset = [0.0, 0.0, 0.01]**" in (tmp_path / "out" / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_statistics_are_strict_json_when_a_sweep_value_is_inf(tmp_path: Path) -> None:
     base = BASE + '[disturbance]\ntype = "wind"\nvelocity = [1.0, 0.0, 0.0]\ngust_velocity = [0.0, 1.0, 0.0]\n'
     text = CAMPAIGN + '[[sweep]]\nkey = "disturbance.gust_start"\nvalues = [0.5, inf]\n'

@@ -96,6 +96,7 @@ def test_compare_writes_one_summary_per_allocation(tmp_path: Path) -> None:
     assert all(SUMMARY_KEYS <= r.keys() for r in document["runs"])
 
 
+@pytest.mark.slow
 def test_compare_flies_every_controller_with_every_allocator(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     path = tmp_path / "c.json"
     assert main(["compare", "pitch_flip", "--duration", "4", "--controllers", "backstepping,geometric",
@@ -112,6 +113,7 @@ def test_compare_flies_every_controller_with_every_allocator(tmp_path: Path, cap
     assert main(["run", "hover", "--controller", "magic"]) == 2
 
 
+@pytest.mark.slow
 def test_every_shipped_scenario_flies_with_the_other_controllers() -> None:
     """Each shipped scenario for 0.3 s with the geometric and the impedance controller (backstepping flies them
     elsewhere), batched by vehicle: they log the same error columns, so one kernel to compile per vehicle."""
@@ -191,6 +193,7 @@ def test_list_shows_every_shipped_scenario(capsys: pytest.CaptureFixture) -> Non
         assert name in out
 
 
+@pytest.mark.slow
 def test_bench_reports_the_documented_fields(capsys: pytest.CaptureFixture) -> None:
     assert main(["bench", "--duration", "0.3", "--repeats", "1", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

@@ -115,6 +115,7 @@ def test_a_lost_rotor_is_held_at_zero_and_the_other_five_solve_the_rest(rotor: i
     np.testing.assert_allclose(thrust[others], reference, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_the_constrained_oracle_flies_circle_fault_like_the_oracle_within_the_limits() -> None:
     """Measured: post-fault RMS 1.293 mm for both (the oracle's commands exceed 10 N for 0.4 % of the steps,
     which the actuator then clips; the constrained oracle's never do)."""

@@ -35,6 +35,7 @@ def lyapunov(simulation, log) -> np.ndarray:
     return v0 + (effectiveness * error**2).sum(1) / (2 * GAIN)
 
 
+@pytest.mark.slow
 def test_the_diagonal_lyapunov_function_never_increases_after_the_fault() -> None:
     simulation, log = fly(scenario_from(DIAGONAL))
     v = lyapunov(simulation, log)

@@ -204,6 +204,7 @@ def test_gymnasium_through_shimmy() -> None:
     assert environment.action_space.shape == (6,)
 
 
+@pytest.mark.slow
 def test_the_environment_flies_rotor_physics_as_hexarotor_run_does(tmp_path) -> None:
     """The x500 with its rotor-speed motors, rotor drag, rolling moment and rotor inertia, a motor failure and a
     delayed rotor at 250 Hz control (four physics steps each): the correction action with zeros is the engine's

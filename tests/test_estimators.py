@@ -92,6 +92,7 @@ def isolations(result):
     return [e for e in result.events if e.kind == "rotor_isolated"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rotor", [1, 4])
 def test_detection_fires_within_its_delay_on_a_total_loss_and_names_the_rotor(rotor: int) -> None:
     """Delay 0.1 s plus the observer's filter (τ = 0.05 s): measured 0.15 s after the loss; stated bound 0.25 s."""
@@ -107,6 +108,7 @@ def test_detection_fires_within_its_delay_on_a_total_loss_and_names_the_rotor(ro
     assert (log.thrust_command[after, rotor - 1] == 0.0).all()
 
 
+@pytest.mark.slow
 def test_detection_ignores_a_partial_fault_and_healthy_noisy_flight() -> None:
     for text in (circle("fdi", fault([2], [0.5])), circle("fdi", "", duration=30.0, noisy=True, seed=7)):
         _, result, keep = fly(text)

@@ -244,6 +244,7 @@ def test_geometric_lyapunov_function_never_increases_after_the_fault() -> None:
     assert np.degrees(np.abs(log.attitude[0, [0, 2]])).min() > 90.0  # it did start upside down (φ, ψ re-expressed)
 
 
+@pytest.mark.slow
 def test_a_wrong_adaptation_signal_is_caught() -> None:
     simulation, log = fly(scenario_from(SCENARIO), WorldFrameSignal, must_complete=False)
     assert worst_increase(simulation, log) > 2 * TOLERANCE

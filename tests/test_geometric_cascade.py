@@ -152,6 +152,7 @@ def lyapunov_baseline_from_log(simulation, log) -> np.ndarray:
             + 0.5 * np.einsum("ti,ij,tj->t", e_w, inertia, e_w) + p[KR] * psi + p[C2] * (e_r * e_w).sum(1))
 
 
+@pytest.mark.slow
 def test_the_lyapunov_function_never_increases_after_the_fault() -> None:
     simulation, log = fly(scenario_from(SCENARIO))
     assert simulation.controller.name == "geometric_cascade"  # the default for a flat airframe
@@ -190,6 +191,7 @@ REFERENCES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("reference", list(REFERENCES))
 def test_flat_airframes_default_to_the_cascade_and_fly_every_shipped_reference(reference: str) -> None:
     """Each flat airframe, nominal allocation, 10 s: the final 5 s within 5 cm RMS (hover and steps settled; the

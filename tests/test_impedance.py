@@ -103,6 +103,7 @@ def set_point_flight(compensation: str, wrong_signal: bool = False, faster: bool
     return simulation, keep.log
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compensation", ["true", "false"])
 def test_on_a_set_point_the_full_lyapunov_function_never_increases(compensation: str) -> None:
     simulation, log = set_point_flight(compensation)
@@ -122,6 +123,7 @@ def test_on_a_set_point_the_full_lyapunov_function_never_increases(compensation:
     assert np.diff(faster.lyapunov).max() < 0.1 * worst  # what rises is the discretisation: it falls as dt²
 
 
+@pytest.mark.slow
 def test_a_wrong_adaptation_signal_is_caught_by_the_impedance_lyapunov_function() -> None:
     _, log = set_point_flight("true", wrong_signal=True)
     assert np.diff(log.lyapunov).max() > 2e-5 * log.lyapunov[0]
@@ -135,6 +137,7 @@ def flown(name: str, allocation: str) -> tuple:
     return simulation, keep.log
 
 
+@pytest.mark.slow
 def test_with_gravity_compensation_the_adaptive_law_stops_short_of_the_set_point_without_any_fault() -> None:
     """The thesis: "adaptation has to work only if there is failure, otherwise the drone will end up hovering in its
     place". Measured: the nominal allocation reaches the set point, the adaptive law stops 0.81 m short and hovers

@@ -4,6 +4,7 @@ the true Λ, must not increase after a constant fault; the thesis's T e_η term 
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from conftest import fly, scenario_from
 
 from hexarotor.controllers.allocation import AdaptiveAllocator
@@ -153,6 +154,7 @@ OCTOROTOR = SCENARIO.replace("[vehicle]\n", '[vehicle]\nairframe = "tilted_octor
 ).replace(f"gain = {GAIN}", f"gain = {OCTOROTOR_GAIN}")
 
 
+@pytest.mark.slow
 def test_lyapunov_function_never_increases_after_the_fault_on_an_octorotor() -> None:
     simulation, log = fly(scenario_from(OCTOROTOR))
     assert simulation.vehicle.rotor_count == 8 and log.allocator_state.shape[1] == 48

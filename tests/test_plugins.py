@@ -57,6 +57,7 @@ class ScaledNominal(NominalAllocator):
         return KernelSpec(scaled_kernel, parameters, energy=no_energy)
 
 
+@pytest.mark.slow
 def test_a_new_plugin_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> None:
     scaled = Plugin("allocation", "scaled", "nominal thrusts times a factor",
                     lambda v, context: ScaledNominal(context.vehicle.allocation_matrix, v["factor"]),
@@ -103,6 +104,7 @@ def disturbed(force: np.ndarray, torque: np.ndarray):
     return simulation.vehicle, keep.log
 
 
+@pytest.mark.slow
 def test_a_constant_disturbance_accelerates_the_vehicle_by_f_over_m() -> None:
     # At hover equilibrium every error is zero, so the controller's wrench is exactly the hover wrench during the
     # first control step, and the external wrench alone accelerates the vehicle: a = F/m, ω̇ = J⁻¹τ.
@@ -170,6 +172,7 @@ class BiasedSensors:
         return KernelSpec(biased_kernel, self.bias)
 
 
+@pytest.mark.slow
 def test_a_new_sensor_model_is_one_registration(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(registry._REGISTRY, "sensors", plugins("sensors"))
     register(Plugin("sensors", "biased", "a constant position bias",

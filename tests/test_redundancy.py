@@ -3,6 +3,7 @@ after the total loss of one (the shipped octorotor_rotor_loss), reversible thrus
 estimating allocators identify a partial fault on eight rotors."""
 
 import numpy as np
+import pytest
 from conftest import KeepLog, scenario_from
 
 from hexarotor.scenario.build import build_simulation
@@ -15,6 +16,7 @@ def fly(scenario):
     return result, keep.log
 
 
+@pytest.mark.slow
 def test_seven_reversible_rotors_hold_the_pose_after_a_total_loss() -> None:
     scenario = load_scenario("octorotor_rotor_loss")
     assert scenario.rotor_count == 8 and scenario.airframe.rotors[0].thrust_min == -8.0
@@ -33,6 +35,7 @@ def test_seven_reversible_rotors_hold_the_pose_after_a_total_loss() -> None:
     assert nominal.metrics.post_fault_position_rms_m > 0.3  # measured 442 mm
 
 
+@pytest.mark.slow
 def test_rls_identifies_a_partial_fault_among_eight_rotors() -> None:
     text = ('duration = 20.0\n[vehicle]\nairframe = "tilted_octorotor"\n[reference]\ntype = "circle"\n'
             '[allocation]\ntype = "rls"\n[[faults]]\nrotors = [3]\neffectiveness = 0.6\nstart = 8.0\n')

@@ -115,6 +115,7 @@ def test_from_a_disturbed_equilibrium_the_mode_settles_in_mujoco(hummingbird) ->
     assert np.linalg.norm(data.qpos[0:3] - [0.0, 0.0, 1.0]) < 0.35
 
 
+@pytest.mark.slow
 def test_a_quadrotor_keeps_its_position_after_losing_a_propeller_only_in_relaxed_hover() -> None:
     scenario = load_scenario("quadrotor_relaxed_hover")
     _, log = fly(scenario)

@@ -106,6 +106,7 @@ def test_projection_keeps_every_row_in_its_ball_and_leaves_the_inner_ball_alone(
     assert (distance > 0.9 * radius).any()  # it did reach the boundary
 
 
+@pytest.mark.slow
 def test_with_projection_the_lyapunov_function_never_increases_and_the_projection_acted() -> None:
     text = SCENARIO.replace('type = "adaptive"', 'type = "robust"\nprojection_min_effectiveness = 0.6\n'
                             "saturation_aware = false")
@@ -182,6 +183,7 @@ def circle_fault_results() -> dict:
     return {kind: build_simulation(base.with_allocation(kind)).run() for kind in ("nominal", "robust")}
 
 
+@pytest.mark.slow
 def test_the_recommended_configuration_keeps_the_thesis_benefit_on_circle_fault(circle_fault_results) -> None:
     """Post-fault position RMS at most 10 % of the nominal allocation's (measured: 9.0 mm against 417 mm)."""
     nominal, recommended = circle_fault_results["nominal"], circle_fault_results["robust"]
@@ -299,6 +301,7 @@ def test_on_a_total_loss_the_fallback_keeps_what_the_nominal_allocation_survives
                       "robust": "completed"}
 
 
+@pytest.mark.slow
 def test_in_wind_keep_weak_keeps_the_compensation_that_zeroing_loses() -> None:
     """Run 189 of the wind campaign: rotors 2, 3, 6 ramped to Λ 0.41, 0.37, 0.29 (infeasible). Zeroing Θ̂ at the
     fallback drops the compensation of rotors 2 and 3 at once and diverges; keep_weak (the default) keeps their

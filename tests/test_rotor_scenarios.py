@@ -124,6 +124,7 @@ def test_propeller_lost_and_damaged_in_the_log():
     assert log.effectiveness[at, 1] == 0.0 and log.effectiveness[at, 2] == 0.7
 
 
+@pytest.mark.slow
 def test_batch_and_single_flights_are_bit_identical_with_rotor_physics():
     """Speed motors, aerodynamics and motor faults: each vehicle of a batch flies exactly its single flight."""
     texts = [open_loop(faults=f) for f in (

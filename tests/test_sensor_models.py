@@ -47,15 +47,18 @@ def log_of(sensors: str):
     return keep.log
 
 
+@pytest.mark.slow
 def test_with_nothing_set_it_is_the_gaussian_model_bit_for_bit() -> None:
     np.testing.assert_array_equal(log_of('type = "realistic"\n' + NOISE).data, log_of(NOISE).data)
 
 
+@pytest.mark.slow
 def test_a_position_bias_moves_the_vehicle_by_the_bias() -> None:
     log = log_of('type = "realistic"\nposition_bias = [0.0, 0.0, 0.05]')
     assert log.position[-1, 2] == pytest.approx(0.95, abs=1e-4)  # it believes it is 5 cm higher
 
 
+@pytest.mark.slow
 def test_a_delayed_flight_on_one_batch_repeats_itself() -> None:
     scenario = scenario_from(HOVER.format(sensors='type = "realistic"\ndelay_steps = 20\nhold_steps = 5\n' + NOISE))
     flight = BatchFlight([build_simulation(scenario), build_simulation(scenario)])

@@ -108,6 +108,7 @@ def test_survival_counts_each_allocation_over_shifted_starts(tmp_path: Path, cap
         (a, 0.5 + k * START_STEP, 1.5 + k * START_STEP) for a in ("nominal", "oracle") for k in range(4)]
 
 
+@pytest.mark.slow
 def test_survival_over_seeds_flies_other_noise(tmp_path: Path, capsys: pytest.CaptureFixture,
                                                monkeypatch: pytest.MonkeyPatch) -> None:
     flown: list = []

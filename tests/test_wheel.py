@@ -18,6 +18,7 @@ pytestmark = [
                        reason="HEXAROTOR_SKIP_WHEEL_TEST=1 (mutation runs)"),
     # One worker builds and installs the wheel once for both tests; as the largest group it is handed out first.
     pytest.mark.xdist_group("wheel"),
+    pytest.mark.slow,  # building and installing the wheel: ≈50 s
 ]
 
 

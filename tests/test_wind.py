@@ -82,6 +82,7 @@ type = "nominal"
 """
 
 
+@pytest.mark.slow
 def test_a_steady_wind_pushes_like_the_equivalent_constant_force() -> None:
     """At rest in a 4 m/s wind the drag is 0.06 · 16 = 0.96 N: the vehicle settles where a constant 0.96 N puts
     it (to 10 µm; measured 0.5 µm once the vehicle has come to rest)."""
