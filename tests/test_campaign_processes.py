@@ -77,7 +77,9 @@ def test_workers_end_when_the_campaign_process_is_killed(tmp_path: Path) -> None
     assert len(workers) >= 2, workers  # the two workers (and multiprocessing's resource tracker)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
-    deadline = time.time() + 20
+    # A worker ends within half a second of noticing; one still importing (on a loaded machine) notices as soon
+    # as it starts, having been told its parent's id.
+    deadline = time.time() + 90
     while time.time() < deadline and any(alive(pid) for pid in workers):
         time.sleep(0.1)
     assert not any(alive(pid) for pid in workers), [pid for pid in workers if alive(pid)]

@@ -55,8 +55,10 @@ class DetectorSettings:
     max_failures: int = 1
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.threshold <= 1.0:
-            raise ValueError(f"threshold must be in (0, 1], got {self.threshold!r}")
+        # open at 1: a rotor is declared when its fitted loss is above the threshold, and a total loss fits 1
+        # (not more), so a threshold of 1 would never declare anything
+        if not 0.0 < self.threshold < 1.0:
+            raise ValueError(f"threshold must be in (0, 1), got {self.threshold!r}")
         for name in ("delay", "warm_up"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be a finite number ≥ 0, got {getattr(self, name)!r}")

@@ -234,10 +234,11 @@ def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
 PARENT_POLL_S = 0.5
 
 
-def _worker_start() -> None:
+def _worker_start(parent: int | None = None) -> None:
     """A local worker leaves signals to the campaign process (which stops it) and flies without stop handlers; it
     ends itself within PARENT_POLL_S of the campaign process's end, however that ended (a `kill -KILL` leaves the
-    pool no chance to stop it, and an orphan would fly its shard to the end for nobody)."""
+    pool no chance to stop it, and an orphan would fly its shard to the end for nobody). `parent`: the campaign
+    process's id, as it handed it over (a worker that starts after its parent died must not take init for it)."""
     import signal
     import threading
 
@@ -245,7 +246,7 @@ def _worker_start() -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     STOP.disabled = True
-    parent = os.getppid()
+    parent = os.getppid() if parent is None else parent
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -483,7 +484,7 @@ class LocalProcesses(Executor):
 
         self.name = f"{workers} local worker processes"
         self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                        initializer=_worker_start)
+                                        initializer=_worker_start, initargs=(os.getpid(),))
 
     def results(self, campaign, shards):
         import signal

@@ -369,8 +369,9 @@ def _fdi(v: Mapping[str, Any], context: BuildContext) -> FdiAllocator:
 
 FDI_FIELDS = {
     **PRIORITY,
-    "threshold": Field("number", default=0.7, low=0.0, low_open=True, high=1.0,
-                       doc="loss fraction 1 − Λ that counts as a failure; smaller losses are ignored"),
+    "threshold": Field("number", default=0.7, low=0.0, low_open=True, high=1.0, high_open=True,
+                       doc="loss fraction 1 − Λ above which a rotor counts as failed (a total loss is 1); smaller "
+                           "losses are ignored"),
     "delay": Field("number", default=0.1, low=0.0, unit="s", doc="how long the loss must persist"),
     "filter_time": FILTER_TIME,
     "warm_up": WARM_UP,
