@@ -121,3 +121,14 @@ def test_resume_flies_again_a_shard_of_another_campaign_and_rebuilds_unreadable_
     assert "statistics.json and report.md written again" in capsys.readouterr().out
     assert (tmp_path / "a" / "statistics.json").read_text() == statistics
     assert (tmp_path / "a" / "report.md").stat().st_size > 0
+
+
+def test_a_worker_whose_campaign_is_already_gone_ends_at_once() -> None:
+    """A worker that starts after its campaign process died (still importing when the parent was killed) is told
+    its parent's id and ends as soon as it starts, instead of taking init for its parent and flying on."""
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()  # a process id that is no one's parent now
+    start = time.monotonic()
+    worker = subprocess.run([sys.executable, "-c", "import time; from hexarotor.campaign.shards import "
+                             f"_worker_start; _worker_start({gone.pid}); time.sleep(60)"], timeout=50)
+    assert worker.returncode == 1 and time.monotonic() - start < 15
