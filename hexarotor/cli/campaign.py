@@ -177,7 +177,7 @@ def _finish(campaign, folder: Path, manifest: dict, record_worst: int, flown: bo
             if flown or not target.exists():
                 os.replace(figure, target)
         shutil.rmtree(folder / ".figures", ignore_errors=True)
-        if report.exists() and _readable(report):  # the user's notes, perhaps: kept beside the new one
+        if _readable(report):  # the user's notes, perhaps: kept beside the new one
             previous, n = folder / "report.previous.md", 1
             while previous.exists():
                 n += 1

@@ -36,18 +36,23 @@ def write_figures(flights: list[FlightSeries], folder: Path, title: str) -> list
         return plt.subplots(rows, columns, figsize=(width, height * rows), squeeze=False, sharex="col",
                             sharey="row")
 
-    figure, axes = grid(3, 2.2)
-    for col, flight in enumerate(flights):
-        for row, axis in enumerate(AXES):
-            ax = axes[row, col]
-            ax.plot(flight.time, flight.position[:, row], label=axis)
-            ax.plot(flight.time, flight.reference_position[:, row], "--", color="grey", label=f"{axis} ref")
-            ax.set(ylabel=f"{axis} [m]")
-            if row == 0:
-                ax.set_title(flight.name)
-                ax.legend(loc="upper right", fontsize="small")
-        axes[-1, col].set(xlabel="time [s]")
-    save(figure, "position.png")
+    def three_rows(values: str, references: str, labels: tuple[str, ...], unit: str, name: str) -> None:
+        """One row per component (x, y, z or roll, pitch, yaw) of a flight attribute and its reference."""
+        figure, axes = grid(3, 2.2)
+        for col, flight in enumerate(flights):
+            value, reference = getattr(flight, values), getattr(flight, references)
+            for row, label in enumerate(labels):
+                ax = axes[row, col]
+                ax.plot(flight.time, value[:, row], label=label)
+                ax.plot(flight.time, reference[:, row], "--", color="grey", label=f"{label} ref")
+                ax.set(ylabel=f"{label} [{unit}]")
+                if row == 0:
+                    ax.set_title(flight.name)
+                    ax.legend(loc="upper right", fontsize="small")
+            axes[-1, col].set(xlabel="time [s]")
+        save(figure, name)
+
+    three_rows("position", "reference_position", AXES, "m", "position.png")
 
     figure, axes = grid(1, 3.0)
     for col, flight in enumerate(flights):
@@ -56,18 +61,7 @@ def write_figures(flights: list[FlightSeries], folder: Path, title: str) -> list
         ax.set(title=flight.name, xlabel="time [s]", ylabel="‖p_ref − p‖ [mm]")
     save(figure, "position_error.png")
 
-    figure, axes = grid(3, 2.2)
-    for col, flight in enumerate(flights):
-        for row, angle in enumerate(ANGLES):
-            ax = axes[row, col]
-            ax.plot(flight.time, flight.attitude_deg[:, row], label=angle)
-            ax.plot(flight.time, flight.reference_attitude_deg[:, row], "--", color="grey", label=f"{angle} ref")
-            ax.set(ylabel=f"{angle} [deg]")
-            if row == 0:
-                ax.set_title(flight.name)
-                ax.legend(loc="upper right", fontsize="small")
-        axes[-1, col].set(xlabel="time [s]")
-    save(figure, "attitude.png")
+    three_rows("attitude_deg", "reference_attitude_deg", ANGLES, "deg", "attitude.png")
 
     figure, axes = grid(1, 3.4)
     for col, flight in enumerate(flights):

@@ -281,19 +281,13 @@ class RunRecorder:
         if rows == 0:
             return
         send = self.stream.send_columns
-        if self.plot_stride == 1:
-            times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time))
+        # every plot_stride-th control step of the run, across chunks (a slice: a view, no copy at full rate)
+        kept = slice((-self._rows_seen) % self.plot_stride, rows, self.plot_stride)
+        if len(range(rows)[kept]):
+            times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[kept]))
             for plot in self.plots:
-                values = np.ascontiguousarray(plot.values(chunk), dtype=np.float64)
+                values = np.ascontiguousarray(plot.values(chunk)[kept], dtype=np.float64)
                 send(f"{self.root}/plots/{plot.name}", indexes=[times], columns=rr.Scalars.columns(scalars=values))
-        else:  # every plot_stride-th control step of the run, across chunks
-            kept = np.arange((-self._rows_seen) % self.plot_stride, rows, self.plot_stride)
-            if kept.size:
-                times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[kept]))
-                for plot in self.plots:
-                    values = np.ascontiguousarray(plot.values(chunk)[kept], dtype=np.float64)
-                    send(f"{self.root}/plots/{plot.name}", indexes=[times],
-                         columns=rr.Scalars.columns(scalars=values))
         first = (-self._rows_seen) % self.stride
         picked = np.arange(first, rows, self.stride)
         self._rows_seen += rows
