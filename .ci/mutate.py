@@ -408,6 +408,9 @@ MUTANTS = (
     Mutant("stopped_vehicle_takes_faults", "hexarotor/engine/flight.py",
            'controlled = statuses[v] != "diverged" and not', "controlled = not",
            ("test_engine.py",), "a vehicle that diverged is still handed its later fault events"),
+    Mutant("batch_substeps_without_rotor_stage", "hexarotor/engine/flight.py",
+           "                rotor_substeps(*arguments)", "                pass",
+           ("test_rotor_scenarios.py",), "a batch's physics steps after the first run without the rotor stage"),
 
     # Flat multirotors (issue 21)
     Mutant("cascade_heading_rate_dropped", "controllers/geometric_cascade.py",

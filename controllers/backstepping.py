@@ -89,7 +89,7 @@ TRANSPOSE_CROSS_TERM = 23
 PARAMETERS = 24
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def backstepping_kernel(
     state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray, errors_out: np.ndarray,

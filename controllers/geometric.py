@@ -40,7 +40,7 @@ def rotation_error(r: np.ndarray, rd: np.ndarray) -> tuple:
     return e, e_r, 0.5 * (3.0 - e[0] - e[4] - e[8])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def geometric_kernel(
     state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray, errors_out: np.ndarray,

@@ -104,7 +104,7 @@ def commanded_attitude(state: np.ndarray, rotation: np.ndarray, reference: np.nd
     return rc, omega_c, e_x, e_v, thrust
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def geometric_cascade_kernel(
     state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray, errors_out: np.ndarray,

@@ -29,7 +29,7 @@ GRAVITY, COMPENSATION = 20, 21
 PARAMETERS = 22
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def impedance_kernel(
     state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray, wrench_out: np.ndarray,
     adaptation_signal_out: np.ndarray, errors_out: np.ndarray,

@@ -73,7 +73,7 @@ def rotation_entries(phi: float, theta: float, psi: float) -> tuple:
             -stheta, ctheta * sphi, ctheta * cphi)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rotation_from_euler(eta: np.ndarray, out: np.ndarray) -> None:
     """R = Rz(ψ) Ry(θ) Rx(φ) (3×3, body to world)."""
     _fill(out, rotation_entries(eta[0], eta[1], eta[2]))

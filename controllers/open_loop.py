@@ -16,7 +16,7 @@ from .kernel import KernelSpec
 OPEN_LOOP_ERROR_FIELDS = (("position_error", 3),)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def open_loop_control(state: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray,
                       wrench_out: np.ndarray, xi_out: np.ndarray, errors_out: np.ndarray) -> float:
     """No wrench and no adaptation signal; the position error e_x = X_d − X (m, world) for the log."""
@@ -108,7 +108,7 @@ class OpenLoopAllocator:
         return KernelSpec(open_loop_allocate_logged, np.concatenate([self.parameters, [0.0]]), np.empty(0))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def open_loop_allocate_logged(wrench: np.ndarray, xi: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
                               effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray,
                               estimate_out: np.ndarray) -> None:

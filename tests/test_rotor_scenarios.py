@@ -11,6 +11,7 @@ import pytest
 from conftest import KeepLog, fly, scenario_from
 
 from hexarotor.engine.flight import BatchFlight
+from hexarotor.engine.parallel import MIN_SHARE
 from hexarotor.scenario.build import build_simulation
 from hexarotor.scenario.schema import ScenarioError
 
@@ -127,15 +128,25 @@ def test_propeller_lost_and_damaged_in_the_log():
 @pytest.mark.slow
 def test_batch_and_single_flights_are_bit_identical_with_rotor_physics():
     """Speed motors, aerodynamics and motor faults: each vehicle of a batch flies exactly its single flight."""
-    texts = [open_loop(faults=f) for f in (
-        "", '[[faults]]\ntype = "motor_off"\nrotors = [2]\nstart = 0.12',
-        '[[faults]]\ntype = "delayed"\nrotors = [4]\nsteps = 3\nstart = 0.05')]
+    faults = ("", '[[faults]]\ntype = "motor_off"\nrotors = [2]\nstart = 0.12',
+              '[[faults]]\ntype = "delayed"\nrotors = [4]\nsteps = 3\nstart = 0.05')
+    texts = [open_loop(faults=f) for f in faults]
     singles = [fly(scenario_from(t))[1] for t in texts]
     simulations = [build_simulation(scenario_from(t)) for t in texts]
     keeps = [KeepLog() for _ in texts]
     BatchFlight(simulations).run([[k] for k in keeps])
     for single, keep in zip(singles, keeps, strict=True):
         np.testing.assert_array_equal(keep.log.data, single.data)
+    # 64 vehicles on two threads: the step kernel in two shares (hexarotor.engine.parallel), and at 250 Hz
+    # control, four physics steps a control step with the rotor stage between them.
+    for rate in (1000.0, 250.0):
+        rated = [open_loop(rate=rate, faults=f) for f in faults]
+        alone = [fly(scenario_from(t))[1] for t in rated]
+        keeps = [KeepLog() for _ in range(2 * MIN_SHARE)]
+        flight = BatchFlight([build_simulation(scenario_from(rated[v % 3])) for v in range(len(keeps))], threads=2)
+        flight.run([[k] for k in keeps])
+        for v in (0, 1, 2, 2 * MIN_SHARE - 3, 2 * MIN_SHARE - 2, 2 * MIN_SHARE - 1):
+            np.testing.assert_array_equal(keeps[v].log.data, alone[v % 3].data)
 
 
 def test_closed_loop_x500_hovers_with_its_motor_model():

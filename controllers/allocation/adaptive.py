@@ -67,7 +67,7 @@ def parameter_error_energy(
     return total / (2.0 * gain)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def adaptive_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
@@ -77,7 +77,7 @@ def adaptive_kernel(
                       adaptation_signal, section(p, GAIN)[0] * dt, thrust_out, estimate_out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def adaptive_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray) -> float:
     """(1/2δ) tr(Θ̃ᵀΛΘ̃) for the kernel's parameters and state."""
     return parameter_error_energy(state, section(p, INVERSE), effectiveness, section(p, GAIN)[0])

@@ -82,7 +82,7 @@ def leverage(allocation_matrix: np.ndarray, inverse: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ji->i", inverse, allocation_matrix)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def no_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray) -> float:
     """The parameter-error energy of an allocator without adaptive parameters: 0."""
     return 0.0

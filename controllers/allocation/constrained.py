@@ -124,7 +124,7 @@ def constrained_kernel(
         estimate_out[i] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def constrained_oracle_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

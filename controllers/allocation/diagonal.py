@@ -15,7 +15,7 @@ from ..kernel import section
 from .base import GAIN, INVERSE, MATRIX, GainAdaptiveAllocator, KernelAllocator
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def diagonal_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
@@ -36,7 +36,7 @@ def diagonal_kernel(
         state[i] += rate * nominal * b_xi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def diagonal_energy(p: np.ndarray, state: np.ndarray, effectiveness: np.ndarray) -> float:
     """(1/2δ) Σ Λᵢ (d̂ᵢ − (1/Λᵢ − 1))²: the adaptive part of V (infinite when a rotor is lost)."""
     total = 0.0

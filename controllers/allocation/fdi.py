@@ -119,7 +119,7 @@ def detect_failures(dt: float, p: np.ndarray, state: np.ndarray, measured: np.nd
                 state[timers + i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def fdi_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

@@ -130,7 +130,7 @@ def relaxed_thrust(p: np.ndarray, state: np.ndarray, measured: np.ndarray, lost:
         estimate_out[j] = 0.0 if j == lost else 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def fdi_relaxed_hover_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

@@ -31,7 +31,7 @@ def pseudo_inverse_times(inverse: np.ndarray, wrench: np.ndarray, out: np.ndarra
         out[i] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def nominal_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

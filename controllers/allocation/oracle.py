@@ -33,7 +33,7 @@ def oracle_thrust(
         thrust_out[i] = acc / max(effectiveness[i], SMALLEST_DIVISOR)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def oracle_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

@@ -113,7 +113,7 @@ def prioritized_thrust(p: np.ndarray, wrench: np.ndarray, thrust_out: np.ndarray
     desaturate(thrust_out, mix, FZ, low, high, True)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def prioritized_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

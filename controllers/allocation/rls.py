@@ -104,7 +104,7 @@ def rls_estimate(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray, 
         covariance[a] *= scale
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rls_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

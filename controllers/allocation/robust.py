@@ -87,7 +87,7 @@ class RobustModifications:
                              f"{self.projection_min_effectiveness!r}")
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def robust_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,

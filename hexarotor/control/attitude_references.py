@@ -22,7 +22,7 @@ from hexarotor.controllers.kinematics import euler_form_of_rotation, rotation_en
 ATTITUDE_REFERENCE_SIZE = 24
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def euler_attitude_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
     """The attitude stage kernel of `EulerAttitude` (p: a `Sinusoid`'s row): the Euler form, then the rotation."""
     sinusoid_kernel(t, p, out[0:9])
@@ -64,7 +64,7 @@ def rotation_from_euler_angles(eta: tuple[float, float, float]) -> np.ndarray:
     return np.array(rotation_entries(float(eta[0]), float(eta[1]), float(eta[2]))).reshape(3, 3)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def axis_rotation_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
     """The attitude stage kernel of `AxisRotation`: p = [R₀ (9, row-major), axis a (3, unit), angle Φ (rad),
     start t₀ (s), duration T (s)]. R_d = R₀ Rot(a, φ(t)), Ω_d = φ̇ a, Ω̇_d = φ̈ a, with φ(s) = Φ (s − sin(2πs)/2π),

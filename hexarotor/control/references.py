@@ -47,13 +47,13 @@ def step_reference(t: float, times: np.ndarray, values: np.ndarray, out: np.ndar
         out[6 + i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def sinusoid_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
     """The reference stage kernel of `Sinusoid`: p = [A, 2πf, φ, offset] (3 each)."""
     sinusoid_reference(t, p[0:3], p[3:6], p[6:9], p[9:12], out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def steps_kernel(t: float, p: np.ndarray, out: np.ndarray) -> None:
     """The reference stage kernel of `Steps`: p = [n, times (n, the first −inf), values (3n, row-major)]."""
     n = int(p[0])

@@ -1,6 +1,6 @@
 """The generated step kernel: a small module, written to a cache folder, that imports the kernels the plug-ins of a
 batch hand over (`kernel()` → hexarotor.controllers.kernel.KernelSpec) and dispatches on a per-vehicle kind number,
-with every stage kernel inlined and compiled without reference counting. numba caches it like any module, and the
+with every stage kernel called without reference counting. numba caches it like any module, and the
 engine names no plug-in. Row offsets come from hexarotor.engine.layout (imported by the generated module, so that
 numba freezes them as constants); the rotor count N is a constant of the module and part of its name.
 """
@@ -52,12 +52,12 @@ from hexarotor.physics.state import sense as _sense
 {inlined}
 
 
-apply_thrust = _inlined(_apply_thrust)
-delivered_mean = _inlined(_delivered_mean)
-rotor_control_step = _inlined(_rotor_control_step)
-rotor_physics_step = _inlined(_rotor_physics_step)
-rotation_from_euler = _inlined(_rotation_from_euler)
-sense = _inlined(_sense)
+apply_thrust = _nrt_free(_apply_thrust)
+delivered_mean = _nrt_free(_delivered_mean)
+rotor_control_step = _nrt_free(_rotor_control_step)
+rotor_physics_step = _nrt_free(_rotor_physics_step)
+rotation_from_euler = _nrt_free(_rotation_from_euler)
+sense = _nrt_free(_sense)
 {imports}
 
 #: The rotor count N of this module's batches.
@@ -281,13 +281,17 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
             mj_step_c(model_address, data_address)
         k += 1
 '''
-#: The compiled module's header: numba, and stage kernels inlined without reference counting.
+#: The compiled module's header: numba, and stage kernels without reference counting.
 COMPILED = (
     "from numba import njit, types",
-    '''def _inlined(kernel):
-    """A kernel compiled into step_batch itself, without reference counting: stage kernels allocate nothing, and
-    the atomic reference counts of the array views they are handed cost more than their arithmetic (measured)."""
-    return njit(inline="always", _nrt=False)(kernel.py_func)
+    '''def _nrt_free(kernel):
+    """A stage kernel without reference counting (stage kernels allocate nothing, and the atomic reference counts
+    of the array views they are handed cost more than their arithmetic, measured): one declared so in its module
+    (`@njit(cache=True, _nrt=False)`, as the testbed's) is called as it is, compiled once per machine for every
+    generated module; any other is compiled so here, for this module."""
+    if kernel.targetoptions.get("_nrt", True) is False:
+        return kernel
+    return njit(_nrt=False)(kernel.py_func)
 ''',
 )
 #: The plain-Python module's header, for a batch with a plug-in written in NumPy: the same stage sequence, run by
@@ -296,7 +300,7 @@ PLAIN = (
     '''def njit(*args, **kwargs):
     """No compilation: this batch has a plug-in written in plain Python."""
     return args[0] if args and callable(args[0]) else (lambda function: function)''',
-    '''def _inlined(kernel):
+    '''def _nrt_free(kernel):
     """A stage kernel as a Python function (a numba kernel's own `py_func`)."""
     return getattr(kernel, "py_func", kernel)
 ''',
@@ -400,7 +404,7 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
             for j, (module, name) in enumerate(spec_names):
                 local = f"{stage}_{i}" + ("_energy" if j == 1 else "")
                 imports.append(f"from {module} import {name} as _{local}")
-                imports.append(f"{local} = _inlined(_{local})")
+                imports.append(f"{local} = _nrt_free(_{local})")
     allocation = [f"allocation_{i}" for i in range(len(stages["allocation"]))]
     numba_import, inlined = COMPILED if compiled else PLAIN
     source = KERNEL_TEMPLATE.format(

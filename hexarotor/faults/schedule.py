@@ -156,7 +156,7 @@ def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np
         m[0], m[1], m[2], m[3], m[4], m[5] = hold, hold_value, tau_factor, delay, torque, off
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray, motor: np.ndarray) -> None:
     """Λ(t), offsets (R = len(out) each) and motor faults (6R) from a flat fault table p = [n, kinds (n), masks
     (R n), targets (R n), times (3n), shapes (3n)], all row-major."""

@@ -7,7 +7,7 @@ from numba import njit
 ABSURD_THRUST = 1e9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def apply_thrust(
     thrust_command: np.ndarray, thrust_min: np.ndarray, thrust_max: np.ndarray, clipped_out: np.ndarray,
     saturated_out: np.ndarray,

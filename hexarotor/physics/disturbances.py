@@ -34,7 +34,7 @@ class Disturbance(Protocol):
         """The engine's disturbance kernel and its parameter row."""
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def no_wrench_kernel(t: float, dt: float, true_state: np.ndarray, draws: np.ndarray, p: np.ndarray,
                      out: np.ndarray) -> None:
     """Zero."""
@@ -42,7 +42,7 @@ def no_wrench_kernel(t: float, dt: float, true_state: np.ndarray, draws: np.ndar
         out[i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def constant_wrench_kernel(t: float, dt: float, true_state: np.ndarray, draws: np.ndarray, p: np.ndarray,
                            out: np.ndarray) -> None:
     """p = [force (3), torque (3)], world frame."""
@@ -118,7 +118,7 @@ def wind_velocity(t: float, dt: float, draws: np.ndarray, p: np.ndarray, out: np
             out[i] += shape * p[GUST + i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def wind_kernel(t: float, dt: float, true_state: np.ndarray, draws: np.ndarray, p: np.ndarray,
                 out: np.ndarray) -> None:
     """The drag of the wind on the body: F_b = −k ⊙ |v_rel,b| ⊙ v_rel,b, v_rel,b = Rᵀ(v − v_wind); F = R F_b."""

@@ -104,7 +104,7 @@ def step_factors(tau: float, h: float) -> tuple[float, float, float]:
     return a, (tau / h) * (1.0 - a), (tau / (2.0 * h)) * (1.0 - a * a)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rotor_control_step(row: np.ndarray, command: np.ndarray, speed_out: np.ndarray) -> None:
     """At the start of a control step: push the clipped commands (N) into the delay ring, write each rotor's speed
     now (rad/s; NaN for a thrust_lag rotor) to `speed_out`, and restart the delivered-thrust sums."""
@@ -125,7 +125,7 @@ def rotor_control_step(row: np.ndarray, command: np.ndarray, speed_out: np.ndarr
     row[state + 2 * n] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.ndarray, offset: np.ndarray,
                        qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, ids: np.ndarray, qfrc: np.ndarray,
                        disturbance: np.ndarray) -> None:
@@ -284,7 +284,7 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.n
         qfrc[5] = r02 * tx + r12 * ty + r22 * tz + mz
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def delivered_mean(row: np.ndarray, out: np.ndarray) -> None:
     """The delivered thrust of each rotor (N) averaged over the physics steps since the control step began."""
     n = out.shape[0]

@@ -26,7 +26,7 @@ class SensorModel(Protocol):
         """f(true_state[12], draws[≥ draws], p, measured_out[12]) and its parameter row."""
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gaussian_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, measured_out: np.ndarray) -> None:
     """measured = true + σ ⊙ z, with z the row of standard-normal draws and p = σ (12)."""
     for i in range(STATE_SIZE):
@@ -62,7 +62,7 @@ MAX_DELAY_STEPS = 200
 BIAS, DELAY, HOLD, COUNTER, HEAD, RING = 12, 24, 25, 26, 27, 28
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def realistic_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, measured_out: np.ndarray) -> None:
     """measured = (the true state D steps ago) + bias + σ ⊙ z, refreshed every H steps and held in between (the
     engine keeps `measured_out` from step to step). The ring starts filled with the first true state."""

@@ -53,7 +53,7 @@ def write_initial_state(qpos: np.ndarray, qvel: np.ndarray, position: np.ndarray
     qvel[3:6] = angular_velocity
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def sense(qpos: np.ndarray, qvel: np.ndarray, true_state: np.ndarray) -> float:
     """The true state (12: position, world velocity, Euler angles, body rates) from MuJoCo's qpos and qvel.
     Returns |cos θ|, or −1 when the state is not finite. (A sensor model then makes the measured state.)"""
