@@ -187,3 +187,52 @@ def test_a_new_sensor_model_is_one_registration(monkeypatch: pytest.MonkeyPatch)
     assert keep.log.position[-1, 2] < 1.0 - 1e-4  # so it descends
     with pytest.raises(ScenarioError, match=r"sensors\.type: .*gaussian.*biased"):
         parse_scenario(HOVER + '[sensors]\ntype = "laser"\n', "s.toml")
+
+
+def test_every_shipped_stage_kernel_is_compiled_once_for_all_generated_modules() -> None:
+    """The generated step module calls a stage kernel declared `_nrt=False` as it is (compiled once per machine
+    for every combination of plug-ins) and compiles any other once more for itself: every shipped kernel is
+    declared so, over every shipped scenario, every allocation and every controller that flies its vehicle."""
+    import importlib
+    import re
+
+    from hexarotor.engine import BatchFlight, codegen
+    from hexarotor.scenario.parse import load_scenario, shipped_scenarios
+
+    simulations, seen = [], {"allocation": set(), "controller": set()}
+    allocations = [a for a in plugins("allocation") if not a.endswith("_numpy")]
+    variants = [load_scenario(name) for name in shipped_scenarios()]  # their references, sensors, winds, faults
+    for base in (load_scenario("circle_fault"), load_scenario("quadrotor_relaxed_hover")):  # tilted and flat
+        variants += [base.with_allocation(a) for a in allocations]
+    variants += [load_scenario("circle_fault").with_controller(c) for c in plugins("controller")
+                 if not c.endswith("_numpy")]
+    for scenario in variants:
+        try:
+            simulation = build_simulation(scenario)
+        except (ScenarioError, ValueError):
+            continue  # an allocation or controller that refuses this vehicle
+        simulations.append(simulation)
+        seen["allocation"].add(scenario.allocation)
+        seen["controller"].add(scenario.controller)
+    for stage, names in seen.items():
+        assert names == {n for n in plugins(stage) if not n.endswith("_numpy")}, stage
+    functions = {(module, function) for s in simulations
+                 for spec in (s.controller.kernel(), s.allocator.kernel(), s.position_reference.kernel(),
+                              s.attitude_reference.kernel(), s.sensors.kernel(), s.faults.kernel(),
+                              s.disturbance.kernel())
+                 for module, function in spec.names}
+    # and the stages every generated module calls (sensing, the rotor stage, the thrust)
+    functions |= set(re.findall(r"^from ([\w.]+) import (\w+) as _\w+$", codegen.KERNEL_TEMPLATE, re.MULTILINE))
+    assert len(functions) >= 30
+    for module, function in sorted(functions):
+        kernel = getattr(importlib.import_module(module), function)
+        assert kernel.targetoptions.get("_nrt", True) is False, f"{module}.{function}"
+    # The generated module holds the declared kernel itself, and its own NRT-free copy of a plain @njit one.
+    plain = njit(cache=False)(nominal_kernel.py_func)
+    generated = BatchFlight([simulations[0]]).kernels
+    assert any(getattr(generated, name) is simulations[0].allocator.kernel().function
+               for name in dir(generated) if name.startswith("allocation_"))
+    namespace = {"njit": njit}
+    exec(codegen.COMPILED[1], namespace)
+    wrapped = namespace["_nrt_free"](plain)
+    assert wrapped is not plain and wrapped.targetoptions["_nrt"] is False

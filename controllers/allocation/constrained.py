@@ -111,7 +111,7 @@ def constrained_thrust(p: np.ndarray, estimate: np.ndarray, wrench_desired: np.n
     return bounded_least_squares(a, b, low, high, thrust_out, status, section(p, SOLVER))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def constrained_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
