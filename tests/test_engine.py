@@ -122,3 +122,34 @@ def test_numba_stepping_a_batch_of_one_is_the_python_loop(monkeypatch: pytest.Mo
     monkeypatch.setattr(engine, "FAST_SINGLE", False)
     slow = fly([noisy])[1][0]
     assert same(fast, slow) and fast.log.data.shape[0] == 12000
+
+
+def test_a_share_thread_hands_back_its_result_and_its_error() -> None:
+    """SplitKernel's second share runs on its own thread: its result is added to the first share's, an exception
+    it raises reaches the caller, and the thread flies on (and ends at close())."""
+    import threading
+
+    from hexarotor.engine.parallel import MIN_SHARE, SplitKernel
+
+    calls = []
+
+    def kernel(k, t, dt, ints, *rest):
+        calls.append((threading.get_ident(), ints.shape[0]))
+        if k == 1 and ints[0, 0] == 1:
+            raise FloatingPointError("share 2 at step 1")
+        return int(ints[0, 0]) * 10 + ints.shape[0]
+
+    n = 2 * MIN_SHARE + 1
+    ints = np.zeros((n, 2), dtype=np.int64)
+    ints[MIN_SHARE:, 0] = 1
+    rows = [np.zeros((n, 3)) for _ in range(9)]
+    split = SplitKernel(kernel, 2, ints, rows[0], np.zeros(3), *rows[1:6], rows[6], rows[7], rows[8])
+    before = threading.active_count()
+    assert split(0, 0.0, 0.001, 0) == MIN_SHARE + 10 + MIN_SHARE + 1
+    with pytest.raises(FloatingPointError, match="share 2 at step 1"):
+        split(1, 0.001, 0.001, 1)
+    assert split(2, 0.002, 0.001, 2) == 2 * MIN_SHARE + 11
+    assert len({ident for ident, _ in calls}) == 2 and sorted({size for _, size in calls}) == [MIN_SHARE,
+                                                                                              MIN_SHARE + 1]
+    split.close()
+    assert threading.active_count() == before - 1
