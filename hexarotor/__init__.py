@@ -16,6 +16,19 @@ KEPT_NUMBA_CACHES = 3
 STALE_AFTER_S = 86400.0
 
 
+def _source_cache_folder() -> Path:
+    """$XDG_CACHE_HOME/hexarotor/numba/<digest of this package's source, hexarotor.controllers included>."""
+    roots = [Path(__file__).resolve().parent]
+    spec = find_spec("hexarotor.controllers")
+    if spec is not None and spec.submodule_search_locations:
+        roots += [Path(p).resolve() for p in spec.submodule_search_locations]
+    digest = hashlib.sha256()
+    for path in sorted({f for root in roots for f in root.rglob("*.py")}):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "hexarotor" / "numba"
+    return base / digest.hexdigest()[:16]
+
+
 def _numba_cache_dir() -> None:
     """Point numba's cache at a folder named for a digest of this package's source (hexarotor and
     hexarotor.controllers), unless the user chose one or numba is already imported.
@@ -26,15 +39,8 @@ def _numba_cache_dir() -> None:
     if "NUMBA_CACHE_DIR" in os.environ or "numba" in sys.modules:
         return
     try:
-        roots = [Path(__file__).resolve().parent]
-        spec = find_spec("hexarotor.controllers")
-        if spec is not None and spec.submodule_search_locations:
-            roots += [Path(p).resolve() for p in spec.submodule_search_locations]
-        digest = hashlib.sha256()
-        for path in sorted({f for root in roots for f in root.rglob("*.py")}):
-            digest.update(path.name.encode() + b"\0" + path.read_bytes())
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "hexarotor" / "numba"
-        folder = base / digest.hexdigest()[:16]
+        folder = _source_cache_folder()
+        base = folder.parent
         folder.mkdir(parents=True, exist_ok=True)
         os.environ["NUMBA_CACHE_DIR"] = str(folder)
         older = sorted((p for p in base.iterdir() if p.is_dir() and p != folder), key=lambda p: p.stat().st_mtime,
@@ -45,6 +51,18 @@ def _numba_cache_dir() -> None:
                 shutil.rmtree(stale, ignore_errors=True)
     except OSError:
         pass  # an unwritable home: numba's default cache (next to the sources) as before
+
+
+def numba_cache_follows_source() -> bool:
+    """True when numba caches into the folder of this version of the source (see _numba_cache_dir): then a kernel
+    compiled before any change to the package is never loaded after it. False when the user set NUMBA_CACHE_DIR,
+    numba was imported before hexarotor with another folder, or the home folder cannot be written."""
+    from numba.core import config
+
+    try:
+        return bool(config.CACHE_DIR) and Path(config.CACHE_DIR).resolve() == _source_cache_folder().resolve()
+    except OSError:
+        return False
 
 
 _numba_cache_dir()

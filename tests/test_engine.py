@@ -153,3 +153,45 @@ def test_a_share_thread_hands_back_its_result_and_its_error() -> None:
                                                                                               MIN_SHARE + 1]
     split.close()
     assert threading.active_count() == before - 1
+
+
+def test_a_share_thread_never_answers_for_an_earlier_step() -> None:
+    """The first share raising while the second still runs (as a Ctrl-C does), a call submitted and never waited
+    for, close() before the thread took its call: the next call still returns its own step's result, and close()
+    ends the thread without error."""
+    import time
+
+    from hexarotor.engine.parallel import MIN_SHARE, SplitKernel, _ShareThread
+
+    finished = []
+
+    def kernel(k, t, dt, ints, *rest):
+        if ints[0, 0] == 1:
+            time.sleep(0.02)  # the second share is still busy when the first one raises
+            finished.append(k)
+        elif k == 1:
+            raise KeyboardInterrupt
+        return 1000 * k + int(ints[0, 0])
+
+    n = 2 * MIN_SHARE
+    ints = np.zeros((n, 2), dtype=np.int64)
+    ints[MIN_SHARE:, 0] = 1
+    rows = [np.zeros((n, 3)) for _ in range(9)]
+    split = SplitKernel(kernel, 2, ints, rows[0], np.zeros(3), *rows[1:9])
+    assert split(0, 0.0, 0.001, 0) == 1
+    with pytest.raises(KeyboardInterrupt):
+        split(1, 0.001, 0.001, 1)
+    assert finished == [0, 1]  # raised only once the other share was done with the rows
+    assert split(2, 0.002, 0.001, 2) == 4001 and split(3, 0.003, 0.001, 3) == 6001
+    split.close()
+
+    calls = []
+    thread = _ShareThread(lambda step: calls.append(step) or step)
+    thread.submit(1)  # never waited for
+    thread.submit(2)
+    assert thread.wait() == 2
+    assert calls in ([1, 2], [2])  # call 1 was taken over by call 2, or run and its answer dropped
+    thread.submit(3)
+    thread.close()  # before or while it runs call 3
+    thread.close()
+    assert not thread.thread.is_alive() and calls.count(3) <= 1

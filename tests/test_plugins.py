@@ -236,3 +236,28 @@ def test_every_shipped_stage_kernel_is_compiled_once_for_all_generated_modules()
     exec(codegen.COMPILED[1], namespace)
     wrapped = namespace["_nrt_free"](plain)
     assert wrapped is not plain and wrapped.targetoptions["_nrt"] is False
+
+
+def test_with_a_numba_cache_of_the_users_choice_every_kernel_is_compiled_for_its_module(tmp_path) -> None:
+    """numba keys a kernel's cache by its own file: only when the cache folder follows the testbed's source (the
+    default) may a generated module call the cached stage kernels as they are; with NUMBA_CACHE_DIR set by the
+    user, an edit of a file a kernel calls into would otherwise leave its old machine code in use."""
+    import os
+    import subprocess
+    import sys
+
+    probe = ("import hexarotor\n"
+             "from hexarotor.engine import BatchFlight\n"
+             "from hexarotor.scenario.build import build_simulation\n"
+             "from hexarotor.scenario.parse import load_scenario\n"
+             "s = build_simulation(load_scenario('hover').with_duration(0.01))\n"
+             "module = BatchFlight([s]).kernels\n"
+             "kernel = s.allocator.kernel().function\n"
+             "print(hexarotor.numba_cache_follows_source(),\n"
+             "      any(getattr(module, n) is kernel for n in dir(module) if n.startswith('allocation_')))\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(tmp_path)}
+    default = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
+    chosen = subprocess.run([sys.executable, "-c", probe], env=env | {"NUMBA_CACHE_DIR": str(tmp_path / "mine")},
+                            capture_output=True, text=True, timeout=300)
+    assert default.stdout.split() == ["True", "True"], default.stderr[-2000:]
+    assert chosen.stdout.split() == ["False", "False"], chosen.stderr[-2000:]

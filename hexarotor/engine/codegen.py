@@ -284,12 +284,19 @@ def run_steps(k, max_steps, dt, next_fault, report_every, poll, substeps, model_
 #: The compiled module's header: numba, and stage kernels without reference counting.
 COMPILED = (
     "from numba import njit, types",
-    '''def _nrt_free(kernel):
+    '''from hexarotor import numba_cache_follows_source
+
+#: numba's cache is the folder of this version of the testbed's source: a cached kernel cannot be older than it.
+_SHARED = numba_cache_follows_source()
+
+
+def _nrt_free(kernel):
     """A stage kernel without reference counting (stage kernels allocate nothing, and the atomic reference counts
     of the array views they are handed cost more than their arithmetic, measured): one declared so in its module
     (`@njit(cache=True, _nrt=False)`, as the testbed's) is called as it is, compiled once per machine for every
-    generated module; any other is compiled so here, for this module."""
-    if kernel.targetoptions.get("_nrt", True) is False:
+    generated module, when numba's cache follows the source; any other (or any, when it does not: a kernel's
+    cache is keyed by its own file only) is compiled so here, for this module."""
+    if _SHARED and kernel.targetoptions.get("_nrt", True) is False:
         return kernel
     return njit(_nrt=False)(kernel.py_func)
 ''',

@@ -393,10 +393,6 @@ class BatchFlight:
         ints, work, layout, chunk = self.ints, self.work, self.layout, self.chunk
         qpos, qvel, ctrl, xfrc, qfrc = self.qpos, self.qvel, self.ctrl, self.xfrc, self.qfrc
         physics_step = self._physics_step(substeps)
-        # The kernel's shares of a batch on MuJoCo's thread count (numba kernels release the GIL; plain Python
-        # kernels would only take turns)
-        split = SplitKernel(self.step_kernel, self.threads if self.batch is not None and self.compiled else 1,
-                            ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events)
         fast = self.kernels.run_steps if (self.batch is None and codegen.FAST_SINGLE and self.compiled) else None
         model_address = simulations[0].model._address if fast else 0
         data_address = self.data._address if fast else 0
@@ -414,7 +410,12 @@ class BatchFlight:
         stop.install()
         stop.finishing = False
         k = 0
+        split = None
         try:
+            # The kernel's shares of a batch on MuJoCo's thread count (numba kernels release the GIL; plain Python
+            # kernels would only take turns); their threads end in the `finally` below, whatever ends the flight.
+            split = SplitKernel(self.step_kernel, self.threads if self.batch is not None and self.compiled else 1,
+                                ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events)
             while True:
                 t = k * dt
                 if ran is None:
@@ -458,7 +459,8 @@ class BatchFlight:
                     statuses[v] = stop.status
                     emit(v, int(ints[v, STEPS_DONE]) * dt, stop.status, stop.reason)
         finally:
-            split.close()
+            if split is not None:
+                split.close()
             stop.finishing = True
             stop.uninstall()
             mujoco.set_mju_user_warning(previous_warning)

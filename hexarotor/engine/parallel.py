@@ -21,41 +21,56 @@ def shares(vehicles: int, threads: int) -> list[slice]:
 
 
 class _ShareThread:
-    """A thread that runs one share's kernel call whenever it is handed one: two locks, one to start it and one to
-    say it is done (a lock's hand-over costs a fraction of a ThreadPoolExecutor's Future and queue; measured)."""
+    """A thread that runs one share's kernel call whenever it is handed one, woken and answered through two
+    semaphores (a hand-over costs a fraction of a ThreadPoolExecutor's Future and queue; measured). Each call
+    carries a ticket: an answer to an earlier call whose wait was interrupted is dropped, never taken for the current
+    one, and a call is run once however often its semaphore was released."""
 
     def __init__(self, call) -> None:
-        self.call, self.arguments, self.result, self.error = call, None, 0, None
-        self.start, self.done = threading.Lock(), threading.Lock()
-        self.start.acquire()
-        self.done.acquire()
+        self.call = call
+        self.work: tuple | None = None  # (ticket, arguments); None ends the thread
+        self.answer: tuple = (0, 0, None)  # (ticket, result, error)
+        self.ticket = 0
+        self.start, self.done = threading.Semaphore(0), threading.Semaphore(0)
         self.thread = threading.Thread(target=self._loop, name="hexarotor-share", daemon=True)
         self.thread.start()
 
     def _loop(self) -> None:
+        ran = 0
         while True:
             self.start.acquire()
-            if self.arguments is None:
+            work = self.work
+            if work is None:
                 return
+            ticket, arguments = work
+            if ticket == ran:  # released again for a call already run (the caller was interrupted): nothing to do
+                continue
+            ran = ticket
             try:
-                self.result = self.call(*self.arguments)
+                self.answer = (ticket, self.call(*arguments), None)
             except BaseException as error:  # handed back to the caller's thread
-                self.error = error
+                self.answer = (ticket, 0, error)
             self.done.release()
 
     def submit(self, *arguments) -> None:
-        self.arguments = arguments
+        self.ticket += 1
+        self.work = (self.ticket, arguments)
         self.start.release()
 
     def wait(self) -> int:
-        self.done.acquire()
-        if self.error is not None:
-            error, self.error = self.error, None
+        """The result of the last call submitted (its exception raised here)."""
+        while True:
+            self.done.acquire()
+            ticket, result, error = self.answer
+            if ticket == self.ticket:
+                break
+        if error is not None:
             raise error
-        return self.result
+        return result
 
     def close(self) -> None:
-        self.arguments = None
+        """End the thread once its current call, if any, has returned."""
+        self.work = None
         self.start.release()
         self.thread.join()
 
@@ -77,9 +92,18 @@ class SplitKernel:
         """Step k of every share; returns what one call over all vehicles returns (events · ACTIVE_BASE + active)."""
         for thread, part in zip(self.threads, self.parts[1:], strict=True):
             thread.submit(part, k, t, dt, slot)
-        result = self._call(self.parts[0], k, t, dt, slot)
-        for thread in self.threads:
-            result += thread.wait()
+        failure = None
+        try:
+            result = self._call(self.parts[0], k, t, dt, slot)
+        except BaseException as error:  # (a Ctrl-C included) raised once every share is done
+            failure, result = error, 0
+        for thread in self.threads:  # every share done before the caller goes on: none still writes the rows
+            try:
+                result += thread.wait()
+            except Exception as error:
+                failure = failure or error
+        if failure is not None:
+            raise failure
         return result
 
     def _call(self, part, k: int, t: float, dt: float, slot: int) -> int:
