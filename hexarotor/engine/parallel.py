@@ -22,7 +22,7 @@ def shares(vehicles: int, threads: int) -> list[slice]:
 
 class _ShareThread:
     """A thread that runs one share's kernel call whenever it is handed one, woken and answered through two
-    semaphores (a hand-over costs a fraction of a ThreadPoolExecutor's Future and queue; measured). Each call
+    semaphores (in a 256-vehicle batch as fast as a ThreadPoolExecutor's futures, interleaved A/B). Each call
     carries a ticket: an answer to an earlier call whose wait was interrupted is dropped, never taken for the current
     one, and a call is run once however often its semaphore was released."""
 
