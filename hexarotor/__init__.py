@@ -1,5 +1,6 @@
 """hexarotor: a MuJoCo testbed for fault-tolerant multirotor flight control (any airframe as a rotor table)."""
 
+import functools
 import hashlib
 import os
 import shutil
@@ -16,8 +17,10 @@ KEPT_NUMBA_CACHES = 3
 STALE_AFTER_S = 86400.0
 
 
-def _source_cache_folder() -> Path:
-    """$XDG_CACHE_HOME/hexarotor/numba/<digest of this package's source, hexarotor.controllers included>."""
+@functools.cache
+def _source_digest() -> str:
+    """A digest of this package's source, hexarotor.controllers included: read once a process (the source it runs
+    is the one it imported)."""
     roots = [Path(__file__).resolve().parent]
     spec = find_spec("hexarotor.controllers")
     if spec is not None and spec.submodule_search_locations:
@@ -25,8 +28,13 @@ def _source_cache_folder() -> Path:
     digest = hashlib.sha256()
     for path in sorted({f for root in roots for f in root.rglob("*.py")}):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _source_cache_folder() -> Path:
+    """$XDG_CACHE_HOME/hexarotor/numba/<digest of this package's source>."""
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "hexarotor" / "numba"
-    return base / digest.hexdigest()[:16]
+    return base / _source_digest()
 
 
 def _numba_cache_dir() -> None:

@@ -330,12 +330,8 @@ def _dispatch(kinds: list[str], call: str, indent: str = "        ") -> str:
 
 
 def kernel_cache_folder() -> Path:
-    """Where the generated kernels and numba's cache of them live: $XDG_CACHE_HOME/hexarotor/kernels (default
-    ~/.cache), or a folder in the temporary directory when that cannot be written."""
-    return _cache_folder()
-
-
-def _cache_folder() -> Path:
+    """Where the generated kernels live: $XDG_CACHE_HOME/hexarotor/kernels (default ~/.cache), or a folder in the
+    temporary directory when that cannot be written."""
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     folder = Path(base) / "hexarotor" / "kernels"
     try:
@@ -455,7 +451,7 @@ def step_kernel(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotors: in
     if digest in _LOADED:
         return _LOADED[digest]
     _load_mujoco_symbols()
-    folder = _cache_folder()
+    folder = kernel_cache_folder()
     path = folder / f"step_{digest}.py"
     if not path.exists() or path.read_text() != source:
         temporary = path.with_suffix(f".{os.getpid()}.tmp")
