@@ -2,7 +2,9 @@
 <mujoco model="thesis_hexarotor">
   <compiler angle="radian"/>
 
-  <option timestep="0.001" integrator="RK4"/>
+  <option timestep="0.001" integrator="RK4">
+    <flag contact="disable"/>
+  </option>
 
   <size nkey="1"/>
 

@@ -8,7 +8,7 @@ integrates the motor and sets `ctrl` to each physics step's mean thrust; thrust 
 `body_aerodynamics`: see ROTOR_PHYSICS and BODY_AERODYNAMICS) and visual geoms that carry no mass and never
 collide; an IMU site at the centre of mass with gyro, accelerometer and orientation sensors; a hover keyframe.
 The scene adds a floor (no collisions), light, a tracking camera and the options the testbed flies with (RK4 at 1 ms,
-no fluid drag).
+no fluid drag, no contact detection).
 """
 
 import math
@@ -176,6 +176,10 @@ def _add_options(spec: mujoco.MjSpec) -> None:
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     spec.option.density = 0.0
     spec.option.viscosity = 0.0
+    # No geom collides (the floor neither): contact detection would find nothing, yet MuJoCo's broadphase runs at
+    # every RK4 stage, and costs more the more the vehicle is tilted (≈15 % of a flying step, measured). Disabled,
+    # every result is bit for bit the same.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
 
 def vehicle_spec(airframe: Airframe) -> mujoco.MjSpec:
