@@ -124,66 +124,145 @@ def test_numba_stepping_a_batch_of_one_is_the_python_loop(monkeypatch: pytest.Mo
     assert same(fast, slow) and fast.log.data.shape[0] == 12000
 
 
-def test_a_share_thread_hands_back_its_result_and_its_error() -> None:
-    """SplitKernel's second share runs on its own thread: its result is added to the first share's, an exception
-    it raises reaches the caller, and the thread flies on (and ends at close())."""
+def _split(shared, vehicles: int):
+    """A SplitKernel on two threads over `vehicles` rows, with a shared kernel of the test's (Python, calling the
+    real claim_block)."""
+    from hexarotor.engine.parallel import SplitKernel
+
+    ints = np.zeros((vehicles, 3), dtype=np.int64)
+    rows = [np.zeros((vehicles, 3)) for _ in range(9)]
+    return SplitKernel(None, 2, ints, rows[0], np.zeros(3), *rows[1:9], shared=shared), ints
+
+
+def test_the_threads_claim_every_block_once_and_a_threads_error_reaches_the_caller() -> None:
+    """SplitKernel's threads claim blocks of vehicles until none is left: every vehicle stepped once a step, by
+    either thread, the results summed; an exception in the share thread reaches the caller, and both fly on."""
     import threading
+    import time
 
-    from hexarotor.engine.parallel import MIN_SHARE, SplitKernel
+    from hexarotor.engine.claims import claim_block
+    from hexarotor.engine.parallel import BLOCK, MIN_SHARE
 
-    calls = []
+    main = threading.get_ident()
+    claimed = []
 
-    def kernel(k, t, dt, ints, *rest):
-        calls.append((threading.get_ident(), ints.shape[0]))
-        if k == 1 and ints[0, 0] == 1:
-            raise FloatingPointError("share 2 at step 1")
-        return int(ints[0, 0]) * 10 + ints.shape[0]
+    def shared(claim, ticket, size, k, t, dt, ints, *rest):
+        n = ints.shape[0]
+        result = stepped = 0
+        while (block := claim_block(claim, ticket, -(-n // size))) >= 0:
+            claimed.append((k, threading.get_ident(), block))
+            time.sleep(0.002)  # both threads get blocks
+            if k == 1 and threading.get_ident() != main:
+                raise FloatingPointError("share thread at step 1")
+            ints[block * size:(block + 1) * size, 0] += 1
+            result += 1000 + min(size, n - block * size)
+            stepped += 1
+        return result, stepped
 
-    n = 2 * MIN_SHARE + 1
-    ints = np.zeros((n, 2), dtype=np.int64)
-    ints[MIN_SHARE:, 0] = 1
-    rows = [np.zeros((n, 3)) for _ in range(9)]
-    split = SplitKernel(kernel, 2, ints, rows[0], np.zeros(3), *rows[1:6], rows[6], rows[7], rows[8])
+    vehicles = 2 * MIN_SHARE + 5  # the last block short
+    split, ints = _split(shared, vehicles)
+    blocks = -(-vehicles // BLOCK)
     before = threading.active_count()
-    assert split(0, 0.0, 0.001, 0) == MIN_SHARE + 10 + MIN_SHARE + 1
-    with pytest.raises(FloatingPointError, match="share 2 at step 1"):
+    assert split(0, 0.0, 0.001, 0) == 1000 * blocks + vehicles
+    assert np.all(ints[:, 0] == 1)
+    step0 = [(ident, block) for k, ident, block in claimed if k == 0]
+    assert sorted(block for _, block in step0) == list(range(blocks)) and len({i for i, _ in step0}) == 2
+    with pytest.raises(FloatingPointError, match="share thread at step 1"):
         split(1, 0.001, 0.001, 1)
-    assert split(2, 0.002, 0.001, 2) == 2 * MIN_SHARE + 11
-    assert len({ident for ident, _ in calls}) == 2 and sorted({size for _, size in calls}) == [MIN_SHARE,
-                                                                                              MIN_SHARE + 1]
+    assert split(2, 0.002, 0.001, 2) == 1000 * blocks + vehicles
     split.close()
     assert threading.active_count() == before - 1
 
 
-def test_a_share_thread_never_answers_for_an_earlier_step() -> None:
-    """The first share raising while the second still runs (as a Ctrl-C does), a call submitted and never waited
-    for, close() before the thread took its call: the next call still returns its own step's result, and close()
-    ends the thread without error."""
+def test_a_late_thread_never_steps_a_vehicle_and_an_error_waits_for_the_other_thread() -> None:
+    """A share thread that wakes after the caller claimed every block claims nothing, then or at a later step (the
+    claim word holds the step's ticket); the caller raising (as a Ctrl-C does) waits until the share thread is done
+    with the rows; close() ends the thread."""
+    import threading
     import time
 
-    from hexarotor.engine.parallel import MIN_SHARE, SplitKernel, _ShareThread
+    from hexarotor.engine.claims import claim_block
 
-    finished = []
+    main = threading.get_ident()
+    late, busy, stepped_by = [True], [], []
 
-    def kernel(k, t, dt, ints, *rest):
-        if ints[0, 0] == 1:
-            time.sleep(0.02)  # the second share is still busy when the first one raises
-            finished.append(k)
-        elif k == 1:
-            raise KeyboardInterrupt
-        return 1000 * k + int(ints[0, 0])
+    def shared(claim, ticket, size, k, t, dt, ints, *rest):
+        n = ints.shape[0]
+        mine = threading.get_ident() != main
+        if mine and late[0]:
+            time.sleep(0.05)  # wakes after the caller is done with the step, and after the next one began
+        result = stepped = 0
+        while (block := claim_block(claim, ticket, -(-n // size))) >= 0:
+            stepped_by.append((k, mine))
+            if mine and not late[0]:
+                time.sleep(0.02)
+                busy.append(k)
+            elif not mine and k == 1:
+                time.sleep(0.02)  # 80 ms for the step: the late thread's claims for step 0 come in the middle
+            elif not mine and k == 3:
+                deadline = time.monotonic() + 5.0
+                while (3, True) not in stepped_by and time.monotonic() < deadline:
+                    time.sleep(0.001)  # until the share thread has claimed a block
+                raise KeyboardInterrupt
+            ints[block * size:(block + 1) * size, 0] = k
+            result += 1
+            stepped += 1
+        return result, stepped
 
-    n = 2 * MIN_SHARE
-    ints = np.zeros((n, 2), dtype=np.int64)
-    ints[MIN_SHARE:, 0] = 1
-    rows = [np.zeros((n, 3)) for _ in range(9)]
-    split = SplitKernel(kernel, 2, ints, rows[0], np.zeros(3), *rows[1:9])
-    assert split(0, 0.0, 0.001, 0) == 1
+    split, ints = _split(shared, 64)
+    assert split(0, 0.0, 0.001, 0) == 4
+    assert split(1, 0.001, 0.001, 1) == 4  # the caller's blocks slow: the thread of step 0 wakes during it
+    time.sleep(0.15)  # the thread's late calls of steps 0 and 1 have run
+    assert all(not mine for _, mine in stepped_by) and np.all(ints[:, 0] == 1)
+    late[0] = False
+    assert split(2, 0.002, 0.001, 2) == 4
     with pytest.raises(KeyboardInterrupt):
-        split(1, 0.001, 0.001, 1)
-    assert finished == [0, 1]  # raised only once the other share was done with the rows
-    assert split(2, 0.002, 0.001, 2) == 4001 and split(3, 0.003, 0.001, 3) == 6001
+        split(3, 0.003, 0.001, 3)
+    assert 3 in busy  # raised only once the share thread was done with its block
+    assert split(4, 0.004, 0.001, 4) == 4 and np.all(ints[:, 0] == 4)
     split.close()
+    split.close()
+    assert not split.threads[0].thread.is_alive()
+
+
+def test_two_threads_never_claim_the_same_block() -> None:
+    """claim_block's compare-and-swap: two threads claiming a million blocks as fast as they can (numba, no GIL) get
+    every block exactly once between them, 10 times over."""
+    import threading
+
+    from numba import njit
+
+    from hexarotor.engine.claims import claim_block, claim_word
+
+    @njit(nogil=True)
+    def claim_all(claim, ticket, blocks, counts):
+        got = 0
+        while True:
+            block = claim_block(claim, ticket, blocks)
+            if block < 0:
+                return got
+            counts[block] += 1
+            got += 1
+
+    claim, blocks = np.zeros(1, dtype=np.int64), 1_000_000
+    claim_all(claim, 0, 1, np.zeros(1, dtype=np.int64))  # compiled before the threads start
+    both = threading.Barrier(2)
+    for ticket in range(1, 11):
+        claim[0] = claim_word(ticket)
+        mine, theirs = np.zeros(blocks, dtype=np.int64), np.zeros(blocks, dtype=np.int64)
+        other = threading.Thread(target=lambda t=ticket, out=theirs: both.wait() or claim_all(claim, t, blocks, out))
+        other.start()
+        both.wait()
+        claim_all(claim, ticket, blocks, mine)
+        other.join()
+        assert np.all(mine + theirs == 1), ticket
+    assert claim_block(claim, 9, blocks) == -1  # another step's ticket claims nothing
+
+
+def test_a_share_thread_never_answers_for_an_earlier_call() -> None:
+    """A call submitted and never waited for, close() before the thread took its call: wait() returns the answer of
+    the last call, and close() ends the thread without error."""
+    from hexarotor.engine.parallel import _ShareThread
 
     calls = []
     thread = _ShareThread(lambda step: calls.append(step) or step)

@@ -239,6 +239,7 @@ def rotor_substeps(ints, work, layout, qpos, qvel, ctrl, qfrc):
 
 
 {run_steps}
+{step_shared}
 
 
 @njit(cache=True)
@@ -254,6 +255,33 @@ def _event(events, iv, v, k, code, rotor, value):
         iv[DROPPED] += 1
 '''
 
+
+STEP_SHARED = '''
+from hexarotor.engine.claims import claim_block as _claim_block
+
+claim_block = _nrt_free(_claim_block)
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def step_shared(claim, ticket, size, k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise,
+                events):
+    """step_batch on blocks of `size` vehicles claimed one at a time from claim[0] for step `ticket`
+    (hexarotor.engine.claims), by every thread that calls it at once; returns (what step_batch returns summed over
+    the caller's blocks, how many blocks the caller stepped)."""
+    n = ints.shape[0]
+    blocks = (n + size - 1) // size
+    result = 0
+    stepped = 0
+    while True:
+        block = claim_block(claim, ticket, blocks)
+        if block < 0:
+            return result, stepped
+        a = block * size
+        b = min(a + size, n)
+        result += step_batch(k, t, dt, ints[a:b], work[a:b], layout, qpos[a:b], qvel[a:b], ctrl[a:b], xfrc[a:b],
+                             qfrc[a:b], chunk[a:b], slot, noise[a:b], events[a:b])
+        stepped += 1
+'''
 
 RUN_STEPS = '''
 # MuJoCo's own mj_step, by name (the engine loads libmujoco's symbols first): numba calls it without Python.
@@ -412,6 +440,7 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
     numba_import, inlined = COMPILED if compiled else PLAIN
     source = KERNEL_TEMPLATE.format(
         numba_import=numba_import, inlined=inlined, run_steps=RUN_STEPS if compiled else "",
+        step_shared=STEP_SHARED if compiled else "step_shared = None  # a plain-Python batch steps on one thread\n",
         rotors=int(rotors),
         imports="\n".join(imports),
         singularity=repr(SINGULARITY_COS_THETA),

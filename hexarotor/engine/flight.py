@@ -412,10 +412,12 @@ class BatchFlight:
         k = 0
         split = None
         try:
-            # The kernel's shares of a batch on MuJoCo's thread count (numba kernels release the GIL; plain Python
-            # kernels would only take turns); their threads end in the `finally` below, whatever ends the flight.
+            # The kernel of a batch on MuJoCo's thread count, its vehicles claimed in blocks by each thread (numba
+            # kernels release the GIL; plain Python kernels would only take turns); the threads end in the
+            # `finally` below, whatever ends the flight.
             split = SplitKernel(self.step_kernel, self.threads if self.batch is not None and self.compiled else 1,
-                                ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events)
+                                ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events,
+                                shared=self.kernels.step_shared)
             while True:
                 t = k * dt
                 if ran is None:

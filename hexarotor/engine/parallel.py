@@ -1,15 +1,26 @@
-"""The step kernel of a batch over contiguous shares of its vehicles, one share per thread.
+"""The step kernel of a batch on several threads at once, the vehicles claimed in blocks by whichever thread is free.
 
 MuJoCo's `Batch.step` steps the vehicles on all of the batch's threads, but the step kernel (sense → … → log row)
 is one numba call: on its own it would leave every core but one idle for ≈1 µs a vehicle at every control step. The
-kernel releases the GIL (`nogil`) and each vehicle reads and writes only its own rows, so its shares can run at
-once on views of the same arrays: the results are bit for bit those of one call, whatever the number of threads.
+kernel releases the GIL (`nogil`) and each vehicle reads and writes only its own rows, so threads can step
+different vehicles at once: the results are bit for bit those of one call, whatever the number of threads and
+whichever thread steps a vehicle. The vehicles are not split in fixed shares: a thread woken for a step starts
+≈40 µs late on a shared machine (measured), and is sometimes preempted, so the calling thread would wait for it.
+Instead every thread claims blocks of BLOCK vehicles one at a time (hexarotor.engine.claims) until none is left;
+the caller waits only for the threads that claimed a block.
 """
 
 import threading
 
+import numpy as np
+
+from hexarotor.engine.claims import claim_word
+
 #: Fewest vehicles a share gets: below this, handing a share to another thread (≈20 µs) costs more than it saves.
 MIN_SHARE = 32
+#: Vehicles a thread claims at once (≈20 µs of kernel): small enough to balance the threads, large enough that
+#: claiming costs nothing.
+BLOCK = 16
 
 
 def shares(vehicles: int, threads: int) -> list[slice]:
@@ -77,38 +88,58 @@ class _ShareThread:
 
 class SplitKernel:
     """`step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise, events)` of the
-    engine, called on each share of the vehicles on its own thread (the first share on the calling one). The
-    per-vehicle arrays are fixed at construction (their views are taken once); each call passes only the step.
+    engine over all vehicles, on `threads` threads when the batch is large enough (hexarotor.engine.parallel.shares):
+    `shared` (the generated module's `step_shared`) claims blocks of vehicles on the calling thread and on each
+    share thread at once. The per-vehicle arrays are fixed at construction; each call passes only the step.
     `close()` ends the threads."""
 
     def __init__(self, kernel, threads: int, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise,
-                 events) -> None:
+                 events, shared=None) -> None:
         self.kernel = kernel
-        self.parts = [(ints[s], work[s], layout, qpos[s], qvel[s], ctrl[s], xfrc[s], qfrc[s], chunk[s], noise[s],
-                       events[s]) for s in shares(ints.shape[0], threads)]
-        self.threads = [_ShareThread(self._call) for _ in self.parts[1:]]
+        self.shared = shared
+        self.rows = (ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk)
+        self.noise, self.events = noise, events
+        self.blocks = -(-ints.shape[0] // BLOCK)
+        self.claim = np.zeros(1, dtype=np.int64)
+        self.ticket = 0
+        count = len(shares(ints.shape[0], threads)) if shared is not None else 1
+        self.threads = [_ShareThread(self._share) for _ in range(count - 1)]
 
     def __call__(self, k: int, t: float, dt: float, slot: int) -> int:
-        """Step k of every share; returns what one call over all vehicles returns (events · ACTIVE_BASE + active)."""
-        for thread, part in zip(self.threads, self.parts[1:], strict=True):
-            thread.submit(part, k, t, dt, slot)
-        failure = None
+        """Step k of every vehicle; returns what one call over all vehicles returns (events · ACTIVE_BASE +
+        active)."""
+        if not self.threads:
+            return self.kernel(k, t, dt, *self.rows, slot, self.noise, self.events)
+        self.ticket += 1
+        ticket = self.ticket
+        self.claim[0] = claim_word(ticket)
+        for thread in self.threads:
+            thread.submit(ticket, k, t, dt, slot)
         try:
-            result = self._call(self.parts[0], k, t, dt, slot)
-        except BaseException as error:  # (a Ctrl-C included) raised once every share is done
-            failure, result = error, 0
-        for thread in self.threads:  # every share done before the caller goes on: none still writes the rows
+            result, stepped = self._share(ticket, k, t, dt, slot)
+        except BaseException:  # (a Ctrl-C included) raised once no thread steps a vehicle any more
+            self.claim[0] = 0  # no block of this step is claimed any more
+            for thread in self.threads:
+                try:
+                    thread.wait()
+                except Exception:
+                    pass
+            raise
+        if stepped == self.blocks:  # the threads woke too late to claim a block: nothing to wait for
+            return result
+        failure = None
+        for thread in self.threads:  # every block done before the caller goes on: none still writes the rows
             try:
-                result += thread.wait()
+                result += thread.wait()[0]
             except Exception as error:
                 failure = failure or error
         if failure is not None:
             raise failure
         return result
 
-    def _call(self, part, k: int, t: float, dt: float, slot: int) -> int:
-        ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events = part
-        return self.kernel(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise, events)
+    def _share(self, ticket: int, k: int, t: float, dt: float, slot: int) -> tuple[int, int]:
+        """The blocks one thread claims and steps: (their result, their count)."""
+        return self.shared(self.claim, ticket, BLOCK, k, t, dt, *self.rows, slot, self.noise, self.events)
 
     def close(self) -> None:
         """End the share threads (after the flight)."""

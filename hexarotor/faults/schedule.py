@@ -112,7 +112,7 @@ class Fault:
         return ()
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np.ndarray, times: np.ndarray,
                      shapes: np.ndarray, out: np.ndarray, offset: np.ndarray, motor: np.ndarray) -> None:
     """Λ(t), the thrust offsets (N, newtons) and the motor faults (6 per rotor: hexarotor.physics.rotors) of the R
