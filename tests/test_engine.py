@@ -63,8 +63,10 @@ def test_a_batch_of_256_flies_each_vehicle_as_alone(alone) -> None:
     scenarios[200] = replace(scenarios[200], divergence_limit=1e-4)
     results, logs = fly(scenarios, threads=2)
     for i in (0, 5, 30, 128, 255, 200):
-        short = fly([scenarios[i]])[1][0]
-        assert same(short, logs[i]), i
+        short_results, short_logs = fly([scenarios[i]])
+        assert same(short_logs[0], logs[i]), i
+        # the metrics too: a batch adds its chunks on both threads (195 rows a vehicle, then the last 105 on one)
+        assert short_results[0].metrics == results[i].metrics, i
     assert results[200].status == "diverged" and logs[200].log.data.shape[0] < 300
     assert all(log.log.data.shape[0] == 300 for i, log in enumerate(logs) if i != 200)
 
@@ -184,13 +186,22 @@ def test_a_late_thread_never_steps_a_vehicle_and_an_error_waits_for_the_other_th
     from hexarotor.engine.claims import claim_block
 
     main = threading.get_ident()
-    late, busy, stepped_by = [True], [], []
+    late, busy, stepped_by, entered = [True], [], [], []
+
+    def until(condition) -> None:
+        deadline = time.monotonic() + 5.0
+        while not condition() and time.monotonic() < deadline:
+            time.sleep(0.001)
 
     def shared(claim, ticket, size, k, t, dt, ints, *rest):
         n = ints.shape[0]
         mine = threading.get_ident() != main
+        if mine:
+            entered.append(k)
+        elif k == 0:
+            until(lambda: 0 in entered)  # the thread has taken step 0's call (not only a later one)
         if mine and late[0]:
-            time.sleep(0.05)  # wakes after the caller is done with the step, and after the next one began
+            time.sleep(0.05)  # claims after the caller is done with the step, while the next one runs
         result = stepped = 0
         while (block := claim_block(claim, ticket, -(-n // size))) >= 0:
             stepped_by.append((k, mine))
@@ -200,9 +211,7 @@ def test_a_late_thread_never_steps_a_vehicle_and_an_error_waits_for_the_other_th
             elif not mine and k == 1:
                 time.sleep(0.02)  # 80 ms for the step: the late thread's claims for step 0 come in the middle
             elif not mine and k == 3:
-                deadline = time.monotonic() + 5.0
-                while (3, True) not in stepped_by and time.monotonic() < deadline:
-                    time.sleep(0.001)  # until the share thread has claimed a block
+                until(lambda: (3, True) in stepped_by)  # the share thread has claimed a block
                 raise KeyboardInterrupt
             ints[block * size:(block + 1) * size, 0] = k
             result += 1
@@ -213,7 +222,7 @@ def test_a_late_thread_never_steps_a_vehicle_and_an_error_waits_for_the_other_th
     assert split(0, 0.0, 0.001, 0) == 4
     assert split(1, 0.001, 0.001, 1) == 4  # the caller's blocks slow: the thread of step 0 wakes during it
     time.sleep(0.15)  # the thread's late calls of steps 0 and 1 have run
-    assert all(not mine for _, mine in stepped_by) and np.all(ints[:, 0] == 1)
+    assert (0, True) not in stepped_by and np.all(ints[:, 0] == 1)  # (its call for step 1 may help with step 1)
     late[0] = False
     assert split(2, 0.002, 0.001, 2) == 4
     with pytest.raises(KeyboardInterrupt):
@@ -274,3 +283,18 @@ def test_a_share_thread_never_answers_for_an_earlier_call() -> None:
     thread.close()  # before or while it runs call 3
     thread.close()
     assert not thread.thread.is_alive() and calls.count(3) <= 1
+
+
+def test_a_fault_is_reported_in_a_batch_when_the_kernel_has_nothing_to_say() -> None:
+    """A mild fault on a calm hover (no saturation, no other kernel event at its time): the batch reports its start
+    and end at their times, as the vehicle flown alone does."""
+    calm = scenario_from('duration = 0.6\n[initial]\nposition = [0, 0, 1]\n[reference]\ntype = "hover"\n'
+                         'position = [0, 0, 1]\n[allocation]\ntype = "nominal"\n')
+    faulty = scenario_from('duration = 0.6\n[initial]\nposition = [0, 0, 1]\n[reference]\ntype = "hover"\n'
+                           'position = [0, 0, 1]\n[allocation]\ntype = "nominal"\n'
+                           '[[faults]]\nrotors = [2]\neffectiveness = 0.95\nstart = 0.2\nend = 0.4\n')
+    results, logs = fly([calm, faulty, calm])
+    _, alone = fly([faulty])
+    assert same(alone[0], logs[1])
+    kinds = [e.kind for e in results[1].events]
+    assert "saturation_start" not in kinds and sum(k.startswith("fault") for k in kinds) >= 2, kinds

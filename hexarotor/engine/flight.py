@@ -68,6 +68,7 @@ from hexarotor.engine.metrics import (
     FINAL_WINDOW,
     MetricsAccumulator,
     accumulate_batch,
+    accumulate_shared,
     final_window,
     metric_columns,
     sums_size,
@@ -339,10 +340,11 @@ class BatchFlight:
         records = [EventRecord() for _ in range(n)]
         views = []
         for v in range(n):
-            view = LogChunk(self.layouts[v], rows)
-            view.data = self.chunk[v, :, : self.layouts[v].width]
-            views.append(view)
+            views.append(LogChunk(self.layouts[v], rows, self.chunk[v, :, : self.layouts[v].width]))
         chunks_sent = [0] * n
+        # The metrics of a flush on every thread of the step kernel while they exist; on the calling thread before
+        # and after (the final flush runs once the threads have ended).
+        accumulate = accumulate_batch
 
         def emit(v: int, t: float, kind: str, message: str) -> None:
             event = Event(round(t, 9), kind, message)
@@ -355,7 +357,7 @@ class BatchFlight:
             flush_rows[:] = 0
             for v in vehicles:
                 flush_rows[v] = max(0, int(self.ints[v, STEPS_DONE]) - chunks_sent[v] * rows)
-            accumulate_batch(chunk, flush_rows, metric_at, fault_starts, metric_sums, metric_final)
+            accumulate(chunk, flush_rows, metric_at, fault_starts, metric_sums, metric_final)
             for v in vehicles:
                 count = int(flush_rows[v])
                 if count == 0:
@@ -418,6 +420,8 @@ class BatchFlight:
             split = SplitKernel(self.step_kernel, self.threads if self.batch is not None and self.compiled else 1,
                                 ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events,
                                 shared=self.kernels.step_shared)
+            if split.threads:
+                accumulate = functools.partial(split.run, accumulate_shared)
             while True:
                 t = k * dt
                 if ran is None:
@@ -436,7 +440,7 @@ class BatchFlight:
                     result, ran = ran, None
                 produced, active = divmod(result, ACTIVE_BASE)
                 if produced or t >= next_fault - 1e-12:
-                    next_fault = self._events(k, t, events, pending_faults, emit, statuses, flush)
+                    next_fault = self._events(k, t, events, pending_faults, emit, statuses, flush, next_fault)
                 if k > 0 and (k - 1) % rows == rows - 1:
                     flush(*[v for v in range(n) if ints[v, STEPS_DONE] == k])
                 if progress is not None and k and k % report_every == 0:
@@ -461,6 +465,7 @@ class BatchFlight:
                     statuses[v] = stop.status
                     emit(v, int(ints[v, STEPS_DONE]) * dt, stop.status, stop.reason)
         finally:
+            accumulate = accumulate_batch
             if split is not None:
                 split.close()
             stop.finishing = True
@@ -485,18 +490,23 @@ class BatchFlight:
                                      result_metrics, dict(records[v].omitted)))
         return results
 
-    def _events(self, k, t, events, pending_faults, emit, statuses, flush) -> float:
+    def _events(self, k, t, events, pending_faults, emit, statuses, flush, next_fault: float) -> float:
         """Turn the kernel's event rows of step k into events, with the scheduled fault events of time t between
-        a vehicle's sensing events and its saturation events (the order of the single-vehicle loop)."""
+        a vehicle's sensing events and its saturation events (the order of the single-vehicle loop). Returns the
+        time of the next scheduled fault event (`next_fault` before this step's)."""
         dt = self.simulations[0].control_period
-        n = len(self.simulations)
-        for v in range(n):
-            dropped = int(self.ints[v, DROPPED])
+        ints = self.ints
+        faults_due = t >= next_fault - 1e-12
+        # Before the next fault's time only vehicles with kernel events have anything to report.
+        vehicles = range(len(self.simulations)) if faults_due else np.flatnonzero(
+            ints[:, EVENTS] + ints[:, DROPPED]).tolist()
+        for v in vehicles:
+            dropped = int(ints[v, DROPPED])
             if dropped:
                 emit(v, k * dt, "events_dropped", f"{dropped} kernel event(s) did not fit the event rows of step {k} "
                                                   f"(capacity {events.shape[1]}); the log itself is complete")
-                self.ints[v, DROPPED] = 0
-            rows = events[v, : self.ints[v, EVENTS]]
+                ints[v, DROPPED] = 0
+            rows = events[v, : ints[v, EVENTS]].tolist()
             late = [row for row in rows if row[2] >= EV_SATURATION]
             stopped_before_control = False
             for row in rows:
@@ -520,7 +530,7 @@ class BatchFlight:
                 elif code == EV_SINGULAR_END:
                     emit(v, when, "euler_singularity_end", f"pitch {math.degrees(row[4]):.3f} deg")
             # (a vehicle that diverged at an earlier step has no faults to come: it flies no more)
-            controlled = statuses[v] != "diverged" and not stopped_before_control and k < self.ints[v, STEPS_TOTAL]
+            controlled = statuses[v] != "diverged" and not stopped_before_control and k < ints[v, STEPS_TOTAL]
             pending = pending_faults[v]
             while controlled and pending and t >= pending[0][0] - 1e-12:
                 emit(v, *pending.pop(0))
@@ -537,4 +547,6 @@ class BatchFlight:
                 else:
                     kind = "saturation_start" if code == EV_SATURATION else "saturation_end"
                     emit(v, when, kind, f"rotor {rotor + 1}: command {row[4]:.3f} N")
+        if not faults_due:
+            return next_fault
         return min((p[0][0] for p in pending_faults if p), default=math.inf)

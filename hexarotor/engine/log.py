@@ -101,9 +101,10 @@ class LogLayout:
 class LogChunk:
     """Up to `capacity` consecutive rows. Columns are read as attributes: `chunk.position` (rows × 3)."""
 
-    def __init__(self, layout: LogLayout, capacity: int) -> None:
+    def __init__(self, layout: LogLayout, capacity: int, data: np.ndarray | None = None) -> None:
+        """`data`: the (capacity × layout.width) rows to hold, e.g. a view of a batch's chunk (default: zeros)."""
         self.layout = layout
-        self.data = np.zeros((capacity, layout.width))
+        self.data = np.zeros((capacity, layout.width)) if data is None else data
         self.rows = 0
         self.index = 0  # sequence number of this chunk in the run
 

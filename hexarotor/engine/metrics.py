@@ -16,6 +16,7 @@ from numba import njit
 
 from hexarotor.controllers.geometric import rotation_error
 from hexarotor.controllers.kinematics import rotation_from_euler, wrap_angle
+from hexarotor.engine.claims import claim_block
 from hexarotor.engine.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
@@ -144,6 +145,23 @@ def accumulate_batch(chunk: np.ndarray, rows: np.ndarray, at: np.ndarray, fault_
     vehicle v (0: none), sums (vehicles, sums_size(N)), final (vehicles, window)."""
     for v in range(chunk.shape[0]):
         _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
+
+
+@njit(cache=True, nogil=True)
+def accumulate_shared(claim: np.ndarray, ticket: int, size: int, chunk: np.ndarray, rows: np.ndarray,
+                      at: np.ndarray, fault_start: np.ndarray, sums: np.ndarray, final: np.ndarray) -> tuple[int, int]:
+    """accumulate_batch on blocks of `size` vehicles claimed from claim[0] for step `ticket`
+    (hexarotor.engine.claims) by every thread that calls it at once; returns (0, the blocks the caller added)."""
+    n = chunk.shape[0]
+    blocks = (n + size - 1) // size
+    added = 0
+    while True:
+        block = claim_block(claim, ticket, blocks)
+        if block < 0:
+            return 0, added
+        for v in range(block * size, min(block * size + size, n)):
+            _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
+        added += 1
 
 
 def metric_columns(layout) -> np.ndarray:

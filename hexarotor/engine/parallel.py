@@ -91,7 +91,8 @@ class SplitKernel:
     engine over all vehicles, on `threads` threads when the batch is large enough (hexarotor.engine.parallel.shares):
     `shared` (the generated module's `step_shared`) claims blocks of vehicles on the calling thread and on each
     share thread at once. The per-vehicle arrays are fixed at construction; each call passes only the step.
-    `close()` ends the threads."""
+    `run()` runs any function that claims blocks the same way (the metrics' accumulation). `close()` ends the
+    threads."""
 
     def __init__(self, kernel, threads: int, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise,
                  events, shared=None) -> None:
@@ -110,13 +111,19 @@ class SplitKernel:
         active)."""
         if not self.threads:
             return self.kernel(k, t, dt, *self.rows, slot, self.noise, self.events)
+        return self.run(self.shared, k, t, dt, *self.rows, slot, self.noise, self.events)
+
+    def run(self, function, *arguments) -> int:
+        """`function(claim, ticket, BLOCK, *arguments)` — a numba function that claims blocks of the vehicles with
+        hexarotor.engine.claims.claim_block and returns (its result, its blocks) — on the calling thread and on
+        each share thread at once; returns the results summed, once every block is done."""
         self.ticket += 1
         ticket = self.ticket
         self.claim[0] = claim_word(ticket)
         for thread in self.threads:
-            thread.submit(ticket, k, t, dt, slot)
+            thread.submit(ticket, function, arguments)
         try:
-            result, stepped = self._share(ticket, k, t, dt, slot)
+            result, stepped = self._share(ticket, function, arguments)
         except BaseException:  # (a Ctrl-C included) raised once no thread steps a vehicle any more
             self.claim[0] = 0  # no block of this step is claimed any more
             for thread in self.threads:
@@ -137,9 +144,9 @@ class SplitKernel:
             raise failure
         return result
 
-    def _share(self, ticket: int, k: int, t: float, dt: float, slot: int) -> tuple[int, int]:
-        """The blocks one thread claims and steps: (their result, their count)."""
-        return self.shared(self.claim, ticket, BLOCK, k, t, dt, *self.rows, slot, self.noise, self.events)
+    def _share(self, ticket: int, function, arguments: tuple) -> tuple[int, int]:
+        """The blocks one thread claims and runs: (their result, their count)."""
+        return function(self.claim, ticket, BLOCK, *arguments)
 
     def close(self) -> None:
         """End the share threads (after the flight)."""
