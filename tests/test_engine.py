@@ -298,3 +298,17 @@ def test_a_fault_is_reported_in_a_batch_when_the_kernel_has_nothing_to_say() -> 
     assert same(alone[0], logs[1])
     kinds = [e.kind for e in results[1].events]
     assert "saturation_start" not in kinds and sum(k.startswith("fault") for k in kinds) >= 2, kinds
+
+
+def test_the_final_window_rms_is_over_the_last_five_seconds_of_each_log() -> None:
+    """final_position_rms_m against the logs themselves: all rows of a run shorter than the window, the last 5000
+    of a longer one, in one batch (whose window ring is sized by its longest run)."""
+    from hexarotor.engine.metrics import FINAL_WINDOW
+
+    for durations, rows in (((0.4, 0.7), (400, 700)), ((0.4, FINAL_WINDOW + 1.0), (400, 5000))):
+        results, logs = fly([BASE.with_duration(d) for d in durations])
+        for result, keep, count in zip(results, logs, rows, strict=True):
+            assert keep.log.data.shape[0] >= count
+            error = keep.log.position[-count:] - keep.log.reference_position[-count:]
+            expected = np.sqrt(np.mean(np.sum(error * error, axis=1)))
+            assert result.metrics.final_position_rms_m == pytest.approx(expected, rel=1e-12), durations

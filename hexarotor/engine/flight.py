@@ -285,10 +285,15 @@ class BatchFlight:
             mujoco.mj_resetData(self.simulations[0].model, self.data)
         xfrc = self.xfrc
         body = self.simulations[0].model.body(VEHICLE_BODY).id
+        written: dict[int, int] = {}  # the copies of a vehicle in a batch share their initial state: written once
         for v, s in enumerate(self.simulations):
             initial = s.initial
-            write_initial_state(self.qpos[v], self.qvel[v], initial.position, initial.attitude, initial.velocity,
-                                initial.angular_velocity)
+            first = written.setdefault(id(initial), v)
+            if first == v:
+                write_initial_state(self.qpos[v], self.qvel[v], initial.position, initial.attitude,
+                                    initial.velocity, initial.angular_velocity)
+            else:
+                self.qpos[v], self.qvel[v] = self.qpos[first], self.qvel[first]
             xfrc[v, body] = 0.0  # the kernel writes the disturbance at every step
             self.qfrc[v] = 0.0  # the rotor stage writes its aerodynamics (and then the disturbance) there
             s.allocator.reset()
@@ -330,7 +335,8 @@ class BatchFlight:
         rows = self.rows
         substeps = simulations[0].substeps
         # Every vehicle's metrics accumulate in rows of shared arrays, a whole batch of chunks in one kernel call.
-        window = final_window(simulations[0].settings.control_rate)
+        # (the final window's ring needs no more rows than the longest run logs: it then never wraps, as it would not)
+        window = min(final_window(simulations[0].settings.control_rate), max(s.steps for s in simulations))
         metric_sums, metric_final = np.zeros((n, sums_size(self.rotors))), np.zeros((n, window))
         metrics = [MetricsAccumulator(s.settings.control_rate, s.faults.first_start, metric_sums[v], metric_final[v])
                    for v, s in enumerate(simulations)]
@@ -378,10 +384,14 @@ class BatchFlight:
         noise = np.zeros((n, rows, max(STATE_SIZE, *draws)))  # zeros for a vehicle without draws
         events = np.zeros((n, event_capacity(self.rotors), 5))
         statuses = ["completed"] * n
+        reexpressed_of: dict[int, str | None] = {}
         for v, s in enumerate(simulations):
             emit(v, 0.0, "run_start", f"{s.name} with {s.allocator.name} allocation: {s.steps} control steps of "
                                       f"{dt * 1e3:g} ms, {substeps} physics step(s) each")
-            reexpressed = s.reexpressed_initial_attitude(np.ascontiguousarray(self.qpos[v, 3:7]))
+            key = id(s.initial)  # (the copies of a vehicle in a batch share their initial state)
+            if key not in reexpressed_of:
+                reexpressed_of[key] = s.reexpressed_initial_attitude(np.ascontiguousarray(self.qpos[v, 3:7]))
+            reexpressed = reexpressed_of[key]
             if reexpressed:
                 emit(v, 0.0, "euler_reexpressed", reexpressed)
 
