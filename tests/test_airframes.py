@@ -70,6 +70,26 @@ def test_models_folder_holds_what_the_builder_writes(path: str, what: str) -> No
     assert model.nu == 6 and all(model.actuator_trntype == mujoco.mjtTrn.mjTRN_SITE)
 
 
+@pytest.mark.parametrize("name", ["thesis_hexarotor", "x500", "quadrotor_x"])
+def test_no_geom_collides_and_contact_detection_is_off(name: str) -> None:
+    """Contact detection is off (MuJoCo's broadphase is ≈15 % of a flying step) and that changes nothing: no geom of
+    the flown scene could collide, and a tumbling fall through the floor steps bit for bit with and without it."""
+    model = mujoco.MjModel.from_xml_string(mjcf_text(scene_spec(load_airframe(name)), load_airframe(name), "scene"))
+    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert not np.any(model.geom_contype) and not np.any(model.geom_conaffinity)
+    with_contact = mujoco.MjModel.from_xml_string(
+        mjcf_text(scene_spec(load_airframe(name)), load_airframe(name), "scene"))
+    with_contact.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    runs = []
+    for flown in (model, with_contact):
+        data = mujoco.MjData(flown)
+        data.qpos[2], data.qvel[3:6] = 0.3, (2.0, -1.0, 0.5)  # falls through the floor, tumbling
+        for _ in range(1000):
+            mujoco.mj_step(flown, data)
+        runs.append(np.concatenate([data.qpos, data.qvel]))
+    assert runs[0][2] < -1.0 and np.array_equal(runs[0], runs[1])
+
+
 def applied_wrench(model: mujoco.MjModel, actuator: int) -> np.ndarray:
     """Body-frame force and moment about the centre of mass MuJoCo applies for a unit command on one actuator."""
     data = mujoco.MjData(model)
