@@ -312,3 +312,68 @@ def test_the_final_window_rms_is_over_the_last_five_seconds_of_each_log() -> Non
             error = keep.log.position[-count:] - keep.log.reference_position[-count:]
             expected = np.sqrt(np.mean(np.sum(error * error, axis=1)))
             assert result.metrics.final_position_rms_m == pytest.approx(expected, rel=1e-12), durations
+
+
+def test_a_ctrl_c_at_any_line_of_a_threaded_step_raises_only_once_no_thread_holds_a_block() -> None:
+    """KeyboardInterrupt injected (by a tracer) at each line of SplitKernel.run in turn: whichever line it lands on,
+    it reaches the caller only once no share thread is inside a claimed block, and close() still ends the threads."""
+    import inspect
+    import sys
+    import threading
+    import time
+
+    from hexarotor.engine.claims import claim_block
+    from hexarotor.engine.parallel import SplitKernel
+
+    n = 128
+    rows = np.zeros((n, 1))
+    split = SplitKernel(None, 2, np.zeros((n, 4)), *([rows] * 10), shared=lambda *a: (0, 0))
+    busy, lock = [0], threading.Lock()
+
+    def blocks(claim, ticket, size):
+        stepped = 0
+        while claim_block(claim, ticket, split.blocks) >= 0:
+            stepped += 1
+            if threading.current_thread() is not threading.main_thread():
+                with lock:
+                    busy[0] += 1
+                time.sleep(0.002)
+                with lock:
+                    busy[0] -= 1
+            else:
+                time.sleep(0.001)  # the share thread wakes in time to claim blocks
+        return 0, stepped
+
+    lines, first = inspect.getsourcelines(SplitKernel.run)
+    # (a line that is only a NOP, as `try:` is, is outside every handler's range, but a signal is never raised there)
+    import dis
+
+    nops = {i.positions.lineno for i in dis.get_instructions(SplitKernel.run) if i.opname == "NOP"} - {
+        i.positions.lineno for i in dis.get_instructions(SplitKernel.run) if i.opname != "NOP"}
+    caught = 0
+    for target in sorted(set(range(first + 1, first + len(lines))) - nops):
+        fired = []  # one Ctrl-C a call (a second one inside the handler is a case of its own)
+
+        def tracer(frame, event, arg, target=target, fired=fired):
+            if frame.f_code is SplitKernel.run.__code__:
+                def local(frame, event, arg):
+                    if event == "line" and frame.f_lineno == target and not fired:
+                        fired.append(target)
+                        raise KeyboardInterrupt
+                    return local
+                return local
+            return None
+
+        sys.settrace(tracer)
+        try:
+            split.run(blocks)
+        except KeyboardInterrupt:
+            caught += 1
+            assert busy[0] == 0, f"raised at line {target - first} of run while a share thread held a block"
+        finally:
+            sys.settrace(None)
+    assert caught >= 5
+    closing = threading.Thread(target=split.close)
+    closing.start()
+    closing.join(timeout=10.0)
+    assert not closing.is_alive()

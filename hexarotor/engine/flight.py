@@ -470,6 +470,8 @@ class BatchFlight:
                     if result >= 0:
                         ran = result
         except KeyboardInterrupt:
+            if split is not None:  # no share thread still writes the rows read here
+                split.close()
             for v in range(n):
                 if ints[v, ACTIVE] and not stopped[v]:
                     statuses[v] = stop.status

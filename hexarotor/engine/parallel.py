@@ -11,6 +11,7 @@ the caller waits only for the threads that claimed a block.
 """
 
 import threading
+import time
 
 import numpy as np
 
@@ -21,6 +22,9 @@ MIN_SHARE = 32
 #: Vehicles a thread claims at once (≈20 µs of kernel): small enough to balance the threads, large enough that
 #: claiming costs nothing.
 BLOCK = 16
+#: Longest wait (s) for a share thread after an error or a Ctrl-C in the caller: a thread holds a block for
+#: ≈20 µs, so this only bounds the wait for one that never got its call (a Ctrl-C inside its hand-over).
+ERROR_WAIT = 10.0
 
 
 def shares(vehicles: int, threads: int) -> list[slice]:
@@ -68,10 +72,12 @@ class _ShareThread:
         self.work = (self.ticket, arguments)
         self.start.release()
 
-    def wait(self) -> int:
-        """The result of the last call submitted (its exception raised here)."""
+    def wait(self, timeout: float | None = None):
+        """The result of the last call submitted (its exception raised here); None if `timeout` (s) passes first."""
+        deadline = None if timeout is None else time.monotonic() + timeout
         while True:
-            self.done.acquire()
+            if not self.done.acquire(timeout=None if deadline is None else max(0.0, deadline - time.monotonic())):
+                return None
             ticket, result, error = self.answer
             if ticket == self.ticket:
                 break
@@ -80,10 +86,12 @@ class _ShareThread:
         return result
 
     def close(self) -> None:
-        """End the thread once its current call, if any, has returned."""
+        """End the thread once its current call, if any, has returned. (Released until it has ended: a Ctrl-C
+        inside an earlier release, which is Python code, can leave a stale waiter that takes one wake-up.)"""
         self.work = None
-        self.start.release()
-        self.thread.join()
+        while self.thread.is_alive():
+            self.start.release()
+            self.thread.join(timeout=0.05)
 
 
 class SplitKernel:
@@ -119,27 +127,30 @@ class SplitKernel:
         each share thread at once; returns the results summed, once every block is done."""
         self.ticket += 1
         ticket = self.ticket
-        self.claim[0] = claim_word(ticket)
-        for thread in self.threads:
-            thread.submit(ticket, function, arguments)
+        failure = None
         try:
+            self.claim[0] = claim_word(ticket)
+            for thread in self.threads:
+                thread.submit(ticket, function, arguments)
             result, stepped = self._share(ticket, function, arguments)
-        except BaseException:  # (a Ctrl-C included) raised once no thread steps a vehicle any more
+            if stepped == self.blocks:  # the threads woke too late to claim a block: nothing to wait for
+                return result
+            for thread in self.threads:  # every block done before the caller goes on: none still writes the rows
+                try:
+                    result += thread.wait()[0]
+                except Exception as error:
+                    failure = failure or error
+        except BaseException:  # (a Ctrl-C included, wherever it lands) raised once no thread steps a vehicle
             self.claim[0] = 0  # no block of this step is claimed any more
             for thread in self.threads:
-                try:
-                    thread.wait()
-                except Exception:
-                    pass
+                work = thread.work
+                # handed this step, and not yet answered it (its answer is in once answer holds its ticket)
+                if work is not None and work[1][0] == ticket and thread.answer[0] != thread.ticket:
+                    try:
+                        thread.wait(timeout=ERROR_WAIT)
+                    except Exception:
+                        pass
             raise
-        if stepped == self.blocks:  # the threads woke too late to claim a block: nothing to wait for
-            return result
-        failure = None
-        for thread in self.threads:  # every block done before the caller goes on: none still writes the rows
-            try:
-                result += thread.wait()[0]
-            except Exception as error:
-                failure = failure or error
         if failure is not None:
             raise failure
         return result
