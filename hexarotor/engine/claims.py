@@ -52,6 +52,12 @@ def _load(typingctx, array, index):
     return signature, codegen
 
 
+@njit(cache=True, _nrt=False)
+def block_count(vehicles: int, size: int) -> int:
+    """Blocks of `size` vehicles that cover `vehicles` (the last one may be short)."""
+    return (vehicles + size - 1) // size
+
+
 @njit(cache=True, nogil=True, _nrt=False)
 def claim_block(claim: np.ndarray, ticket: int, blocks: int) -> int:
     """The next unclaimed block (0 … blocks − 1) of step `ticket` from claim[0], now claimed by the caller; −1 when

@@ -257,8 +257,10 @@ def _event(events, iv, v, k, code, rotor, value):
 
 
 STEP_SHARED = '''
+from hexarotor.engine.claims import block_count as _block_count
 from hexarotor.engine.claims import claim_block as _claim_block
 
+block_count = _nrt_free(_block_count)
 claim_block = _nrt_free(_claim_block)
 
 
@@ -269,7 +271,7 @@ def step_shared(claim, ticket, size, k, t, dt, ints, work, layout, qpos, qvel, c
     (hexarotor.engine.claims), by every thread that calls it at once; returns (what step_batch returns summed over
     the caller's blocks, how many blocks the caller stepped)."""
     n = ints.shape[0]
-    blocks = (n + size - 1) // size
+    blocks = block_count(n, size)
     result = 0
     stepped = 0
     while True:

@@ -278,7 +278,7 @@ class BatchFlight:
 
         return steps
 
-    def _reset(self) -> None:
+    def _reset(self) -> list[str | None]:
         if self.batch is not None:
             self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         else:
@@ -286,14 +286,17 @@ class BatchFlight:
         xfrc = self.xfrc
         body = self.simulations[0].model.body(VEHICLE_BODY).id
         written: dict[int, int] = {}  # the copies of a vehicle in a batch share their initial state: written once
+        reexpressed: list[str | None] = []
         for v, s in enumerate(self.simulations):
             initial = s.initial
             first = written.setdefault(id(initial), v)
             if first == v:
                 write_initial_state(self.qpos[v], self.qvel[v], initial.position, initial.attitude,
                                     initial.velocity, initial.angular_velocity)
+                reexpressed.append(s.reexpressed_initial_attitude(np.ascontiguousarray(self.qpos[v, 3:7])))
             else:
                 self.qpos[v], self.qvel[v] = self.qpos[first], self.qvel[first]
+                reexpressed.append(reexpressed[first])
             xfrc[v, body] = 0.0  # the kernel writes the disturbance at every step
             self.qfrc[v] = 0.0  # the rotor stage writes its aerodynamics (and then the disturbance) there
             s.allocator.reset()
@@ -314,6 +317,7 @@ class BatchFlight:
         self.ints[:, SINGULAR] = 0
         self.ints[:, ISOLATED] = 0
         self.ints[:, DROPPED] = 0
+        return reexpressed
 
     def run(self, sinks: Sequence[Sequence] = (), progress: Callable[[float], None] | None = None) -> list:
         """Fly every vehicle to its end (or divergence, or a stop signal), streaming each one's log to its sinks.
@@ -325,7 +329,7 @@ class BatchFlight:
         n = len(simulations)
         sinks = list(sinks) or [()] * n
         self._bind()
-        self._reset()
+        reexpressed_initial = self._reset()  # per vehicle: why its initial attitude reads back otherwise, or None
         for v in range(n):
             for sink in sinks[v]:
                 attach = getattr(sink, "attach", None)
@@ -384,16 +388,11 @@ class BatchFlight:
         noise = np.zeros((n, rows, max(STATE_SIZE, *draws)))  # zeros for a vehicle without draws
         events = np.zeros((n, event_capacity(self.rotors), 5))
         statuses = ["completed"] * n
-        reexpressed_of: dict[int, str | None] = {}
         for v, s in enumerate(simulations):
             emit(v, 0.0, "run_start", f"{s.name} with {s.allocator.name} allocation: {s.steps} control steps of "
                                       f"{dt * 1e3:g} ms, {substeps} physics step(s) each")
-            key = id(s.initial)  # (the copies of a vehicle in a batch share their initial state)
-            if key not in reexpressed_of:
-                reexpressed_of[key] = s.reexpressed_initial_attitude(np.ascontiguousarray(self.qpos[v, 3:7]))
-            reexpressed = reexpressed_of[key]
-            if reexpressed:
-                emit(v, 0.0, "euler_reexpressed", reexpressed)
+            if reexpressed_initial[v]:
+                emit(v, 0.0, "euler_reexpressed", reexpressed_initial[v])
 
         stop = STOP
         stopped = [False] * n

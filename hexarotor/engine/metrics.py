@@ -16,7 +16,7 @@ from numba import njit
 
 from hexarotor.controllers.geometric import rotation_error
 from hexarotor.controllers.kinematics import rotation_from_euler, wrap_angle
-from hexarotor.engine.claims import claim_block
+from hexarotor.engine.claims import block_count, claim_block
 from hexarotor.engine.log import LogChunk
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
@@ -153,7 +153,7 @@ def accumulate_shared(claim: np.ndarray, ticket: int, size: int, chunk: np.ndarr
     """accumulate_batch on blocks of `size` vehicles claimed from claim[0] for step `ticket`
     (hexarotor.engine.claims) by every thread that calls it at once; returns (0, the blocks the caller added)."""
     n = chunk.shape[0]
-    blocks = (n + size - 1) // size
+    blocks = block_count(n, size)
     added = 0
     while True:
         block = claim_block(claim, ticket, blocks)

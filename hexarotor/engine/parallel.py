@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from hexarotor.engine.claims import claim_word
+from hexarotor.engine.claims import block_count, claim_word
 
 #: Fewest vehicles a share gets: below this, handing a share to another thread (≈20 µs) costs more than it saves.
 MIN_SHARE = 32
@@ -108,7 +108,7 @@ class SplitKernel:
         self.shared = shared
         self.rows = (ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk)
         self.noise, self.events = noise, events
-        self.blocks = -(-ints.shape[0] // BLOCK)
+        self.blocks = block_count(ints.shape[0], BLOCK)  # as the claiming functions count them
         self.claim = np.zeros(1, dtype=np.int64)
         self.ticket = 0
         count = len(shares(ints.shape[0], threads)) if shared is not None else 1
