@@ -10,8 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 from conftest import KeepLog, fly, scenario_from
 
-from hexarotor.engine.flight import BatchFlight
-from hexarotor.engine.parallel import MIN_SHARE
+from hexarotor.engine.flight import BLOCK, BatchFlight
 from hexarotor.scenario.build import build_simulation
 from hexarotor.scenario.schema import ScenarioError
 
@@ -137,15 +136,15 @@ def test_batch_and_single_flights_are_bit_identical_with_rotor_physics():
     BatchFlight(simulations).run([[k] for k in keeps])
     for single, keep in zip(singles, keeps, strict=True):
         np.testing.assert_array_equal(keep.log.data, single.data)
-    # 64 vehicles on two threads: the step kernel in two shares (hexarotor.engine.parallel), and at 250 Hz
-    # control, four physics steps a control step with the rotor stage between them.
+    # 4 blocks and a short one on MuJoCo's two threads (hexarotor.engine.mjbatch: kernel and physics per block),
+    # and at 250 Hz control, four physics steps a control step with the rotor stage between them.
     for rate in (1000.0, 250.0):
         rated = [open_loop(rate=rate, faults=f) for f in faults]
         alone = [fly(scenario_from(t))[1] for t in rated]
-        keeps = [KeepLog() for _ in range(2 * MIN_SHARE)]
+        keeps = [KeepLog() for _ in range(4 * BLOCK + 3)]
         flight = BatchFlight([build_simulation(scenario_from(rated[v % 3])) for v in range(len(keeps))], threads=2)
         flight.run([[k] for k in keeps])
-        for v in (0, 1, 2, 2 * MIN_SHARE - 3, 2 * MIN_SHARE - 2, 2 * MIN_SHARE - 1):
+        for v in (0, 1, 2, BLOCK - 1, BLOCK, 4 * BLOCK, 4 * BLOCK + 1, 4 * BLOCK + 2):
             np.testing.assert_array_equal(keeps[v].log.data, alone[v % 3].data)
 
 

@@ -72,7 +72,7 @@ ROTOR_FAULTS_AT = ROTOR_BODY_AT + BODY_SIZE
 ROTOR_FAULTS_SIZE = MOTOR_FAULTS * N
 
 
-@njit(cache=True, nogil=True, _nrt=False)  # nogil: shares of a batch run on threads (hexarotor.engine.parallel)
+@njit(cache=True, nogil=True, _nrt=False)  # nogil: blocks of a batch run on MuJoCo's threads (step_block)
 def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise,
                events):
     """One control step k (time t = k dt) of every active vehicle; returns events · ACTIVE_BASE + vehicles still
@@ -239,7 +239,7 @@ def rotor_substeps(ints, work, layout, qpos, qvel, ctrl, qfrc):
 
 
 {run_steps}
-{step_shared}
+{step_pooled}
 
 
 @njit(cache=True)
@@ -256,33 +256,60 @@ def _event(events, iv, v, k, code, rotor, value):
 '''
 
 
-STEP_SHARED = '''
-from hexarotor.engine.claims import block_count as _block_count
-from hexarotor.engine.claims import claim_block as _claim_block
+STEP_POOLED = '''
+from numba import cfunc as _cfunc
 
-block_count = _nrt_free(_block_count)
-claim_block = _nrt_free(_claim_block)
+from hexarotor.engine.frame import (F_BLOCK, F_PERIOD, F_SLOT, F_STATE, F_STATE_WIDTH, F_STEP, F_SUBSTEPS, F_TIME,
+                                    KERNEL_RAISED, frame_arrays)
+from hexarotor.engine.mjbatch import APPLY_SIGNATURE, STATE_ROW
+
+mj_set_state_c = types.ExternalFunction("mj_setState", types.void(types.intp, types.intp, types.intp, types.int32))
+mj_get_state_c = types.ExternalFunction("mj_getState", types.void(types.intp, types.intp, types.intp, types.int32))
 
 
-@njit(cache=True, nogil=True, _nrt=False)
-def step_shared(claim, ticket, size, k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise,
-                events):
-    """step_batch on blocks of `size` vehicles claimed one at a time from claim[0] for step `ticket`
-    (hexarotor.engine.claims), by every thread that calls it at once; returns (what step_batch returns summed over
-    the caller's blocks, how many blocks the caller stepped)."""
+def _step_block(model, data, block, frame_address):
+    """mjb_apply's function: control step k of the block-th block of vehicles (step_batch), then the physics of
+    each vehicle whose control step ran (PENDING): `substeps` times, the rotor stage before each after the first,
+    its state row loaded into this thread's MjData, mj_step, saved back — what Batch.step does per simulation.
+    The block's result goes to results[block] (KERNEL_RAISED if a kernel raised: its physics is then not run)."""
+    (frame, numbers, ints, work, layout, state, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise,
+     events, results) = frame_arrays(frame_address)
     n = ints.shape[0]
-    blocks = block_count(n, size)
-    result = 0
-    stepped = 0
-    while True:
-        block = claim_block(claim, ticket, blocks)
-        if block < 0:
-            return result, stepped
-        a = block * size
-        b = min(a + size, n)
-        result += step_batch(k, t, dt, ints[a:b], work[a:b], layout, qpos[a:b], qvel[a:b], ctrl[a:b], xfrc[a:b],
-                             qfrc[a:b], chunk[a:b], slot, noise[a:b], events[a:b])
-        stepped += 1
+    size = frame[F_BLOCK]
+    a = block * size
+    b = min(a + size, n)
+    try:
+        result = step_batch(frame[F_STEP], numbers[F_TIME], numbers[F_PERIOD], ints[a:b], work[a:b], layout,
+                            qpos[a:b], qvel[a:b], ctrl[a:b], xfrc[a:b], qfrc[a:b], chunk[a:b], frame[F_SLOT],
+                            noise[a:b], events[a:b])
+    except Exception:  # (its message cannot leave MuJoCo's thread: the engine says where it happened)
+        results[block] = KERNEL_RAISED
+        return
+    results[block] = result
+    rows, row_bytes = frame[F_STATE], frame[F_STATE_WIDTH] * 8
+    for substep in range(frame[F_SUBSTEPS]):
+        if substep > 0:
+            rotor_substeps(ints[a:b], work[a:b], layout, qpos[a:b], qvel[a:b], ctrl[a:b], qfrc[a:b])
+        for v in range(a, b):
+            if ints[v, PENDING] == 1:
+                row = rows + v * row_bytes
+                mj_set_state_c(model, data, row, STATE_ROW)
+                mj_step_c(model, data)
+                mj_get_state_c(model, data, row, STATE_ROW)
+
+
+_STEP_BLOCK = []
+
+
+def step_block():
+    """_step_block as a C function for mjb_apply (compiled, or loaded from numba's cache, at its first use: a
+    batch of one never needs it)."""
+    if not _STEP_BLOCK:
+        try:
+            _STEP_BLOCK.append(_cfunc(APPLY_SIGNATURE, nogil=True, cache=True)(_step_block))
+        except RuntimeError:  # numba finds no cache for this file (pruned from the cache folder since its import)
+            _STEP_BLOCK.append(_cfunc(APPLY_SIGNATURE, nogil=True)(_step_block))
+    return _STEP_BLOCK[0]
 '''
 
 RUN_STEPS = '''
@@ -442,7 +469,7 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
     numba_import, inlined = COMPILED if compiled else PLAIN
     source = KERNEL_TEMPLATE.format(
         numba_import=numba_import, inlined=inlined, run_steps=RUN_STEPS if compiled else "",
-        step_shared=STEP_SHARED if compiled else "step_shared = None  # a plain-Python batch steps on one thread\n",
+        step_pooled=STEP_POOLED if compiled else "step_block = None  # a plain-Python batch steps from Python\n",
         rotors=int(rotors),
         imports="\n".join(imports),
         singularity=repr(SINGULARITY_COS_THETA),

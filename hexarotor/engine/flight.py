@@ -1,5 +1,6 @@
-"""BatchFlight: many vehicles flown in lockstep on one `mujoco.batch.Batch`, with one numba call per control step
-for all of them (sense → references → controller → faults → allocator → limits → log row), then one `Batch.step`.
+"""BatchFlight: many vehicles flown in lockstep on one MuJoCo batch (hexarotor.engine.mjbatch), each control step one
+call that runs, on the batch's threads and per block of vehicles, the generated step kernel (sense → references →
+controller → faults → allocator → limits → log row) and then those vehicles' physics.
 A vehicle that diverges stops on its own; the others fly on. Each vehicle's log is the one it would have flown
 alone, bit for bit. The step kernel is generated (hexarotor.engine.codegen); the rows it reads are laid out by
 hexarotor.engine.layout from the rotor count N.
@@ -13,7 +14,6 @@ from dataclasses import replace
 
 import mujoco
 import numpy as np
-from mujoco.batch import Batch
 
 import hexarotor.engine.codegen as codegen
 from hexarotor.controllers.allocation.base import no_energy
@@ -28,6 +28,7 @@ from hexarotor.engine.codegen import (
     step_kernel,
 )
 from hexarotor.engine.events import Event, EventRecord
+from hexarotor.engine.frame import KERNEL_RAISED, StepFrame
 from hexarotor.engine.layout import (
     ACTIVE,
     ACTIVE_BASE,
@@ -67,13 +68,13 @@ from hexarotor.engine.log import REFERENCE_FIELDS, STATE_FIELDS, LogChunk, LogLa
 from hexarotor.engine.metrics import (
     FINAL_WINDOW,
     MetricsAccumulator,
+    PooledAccumulation,
     accumulate_batch,
-    accumulate_shared,
     final_window,
     metric_columns,
     sums_size,
 )
-from hexarotor.engine.parallel import SplitKernel
+from hexarotor.engine.mjbatch import MjBatch
 from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
 from hexarotor.physics.disturbances import NoDisturbance
@@ -85,6 +86,10 @@ from hexarotor.vehicle.builder import ROOT_JOINT, VEHICLE_BODY
 POLL_STEPS = 256
 #: Log rows held at once by a batch, over all its vehicles (≈ 50 MB of chunk).
 CHUNK_BUDGET = 50_000
+#: Vehicles a call on MuJoCo's threads steps at once (≈20 µs of kernel and ≈80 µs of physics): small enough that
+#: the threads share the work evenly and a block's rows stay in its core's cache, large enough that the call per
+#: block costs nothing.
+BLOCK = 16
 
 
 def _same_physics(a: mujoco.MjModel, b: mujoco.MjModel) -> bool:
@@ -118,7 +123,7 @@ def rotor_row(simulation, faults=None) -> np.ndarray:
 
 
 class _DataView:
-    """A batch of one MjData, with Batch's `bind(name)` → (1, …) arrays."""
+    """A batch of one MjData, with MjBatch's `bind(name)` → (1, …) arrays."""
 
     def __init__(self, data: mujoco.MjData) -> None:
         self.data = data
@@ -241,8 +246,9 @@ class BatchFlight:
 
 
     def _bind(self) -> None:
-        """The physics: one MjData for a batch of one (mujoco.batch's per-call copies of the state rows cost
-        ≈3 µs a step, a third of the physics), else a mujoco.batch.Batch. Both are bit-identical to mj_step."""
+        """The physics: one MjData for a batch of one (a batch's per-call copies of the state rows cost ≈3 µs a
+        step, a third of the physics), else a MuJoCo batch (hexarotor.engine.mjbatch). Both are bit-identical to
+        mj_step."""
         first = self.simulations[0]
         if len(self.simulations) == 1:
             self.batch = None
@@ -253,16 +259,16 @@ class BatchFlight:
             self.qfrc = data.qfrc_applied[None, :6]
             return
         self.data = None
-        self.batch = Batch(first.model, len(self.simulations), self.threads)
+        self.batch = MjBatch(first.model, len(self.simulations), self.threads)
         self.qpos, self.qvel, self.ctrl = self.batch.bind("qpos"), self.batch.bind("qvel"), self.batch.bind("ctrl")
         self.xfrc = self.batch.bind("xfrc_applied")
         self.qfrc = self.batch.bind("qfrc_applied")[:, :6]
 
     def _physics_step(self, substeps: int) -> Callable[[], None]:
-        """The physics of one control step: `substeps` MuJoCo steps, the rotor stage before each after the first
-        (the step kernel ran it before the first)."""
+        """The physics of one control step from Python (a batch of one, or a plain-Python batch): `substeps` MuJoCo
+        steps, the rotor stage before each after the first (the step kernel ran it before the first)."""
         if self.batch is not None:
-            one = functools.partial(self.batch.step, nstep=1)
+            one = self.batch.step
         else:
             one = functools.partial(mujoco.mj_step, self.simulations[0].model, self.data)
         if substeps == 1:
@@ -278,9 +284,35 @@ class BatchFlight:
 
         return steps
 
+    def _pooled_step(self, substeps: int, noise: np.ndarray, events: np.ndarray) -> Callable[..., int]:
+        """step(k, t, dt, slot) of a compiled batch: control step k of every vehicle and then its physics, run by
+        the generated module's step_block on the batch's threads (hexarotor.engine.mjbatch.MjBatch.applier), a
+        block of BLOCK vehicles a call; returns what step_batch returns over all vehicles."""
+        n = len(self.simulations)
+        frame = StepFrame(self.batch, self.ints, self.work, self.layout, self.chunk, noise, events, substeps,
+                          self.simulations[0].control_period, BLOCK)
+        blocks = np.arange(-(-n // BLOCK), dtype=np.int32)
+        results = frame.results[: blocks.shape[0]]
+        apply = self.batch.applier(blocks, self.kernels.step_block().address, frame.address, "a control step")
+
+        def step(k: int, t: float, dt: float, slot: int) -> int:
+            frame.set_step(k, t, slot)
+            apply()
+            total = int(results.sum())
+            if total < 0:  # a block's kernel raised (KERNEL_RAISED)
+                failed = int(np.flatnonzero(results == KERNEL_RAISED)[0]) * BLOCK
+                raise RuntimeError(
+                    f"a compiled plug-in raised at control step {k} (t = {t:.6g} s) in vehicle(s) {failed}–"
+                    f"{min(failed + BLOCK, n) - 1} of the batch; its message stays on MuJoCo's thread: fly one of "
+                    f"them alone to read it")
+            return total
+
+        step.frame = frame  # (alive with the step)
+        return step
+
     def _reset(self) -> list[str | None]:
         if self.batch is not None:
-            self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+            self.batch.reset()
         else:
             mujoco.mj_resetData(self.simulations[0].model, self.data)
         xfrc = self.xfrc
@@ -352,9 +384,11 @@ class BatchFlight:
         for v in range(n):
             views.append(LogChunk(self.layouts[v], rows, self.chunk[v, :, : self.layouts[v].width]))
         chunks_sent = [0] * n
-        # The metrics of a flush on every thread of the step kernel while they exist; on the calling thread before
-        # and after (the final flush runs once the threads have ended).
-        accumulate = accumulate_batch
+        # The metrics of a flush: on MuJoCo's threads during a compiled batch's flight, else (and at the last flush)
+        # on this thread.
+        accumulate_here = functools.partial(accumulate_batch, self.chunk, flush_rows, metric_at, fault_starts,
+                                            metric_sums, metric_final)
+        accumulate = accumulate_here
 
         def emit(v: int, t: float, kind: str, message: str) -> None:
             event = Event(round(t, 9), kind, message)
@@ -367,7 +401,7 @@ class BatchFlight:
             flush_rows[:] = 0
             for v in vehicles:
                 flush_rows[v] = max(0, int(self.ints[v, STEPS_DONE]) - chunks_sent[v] * rows)
-            accumulate(chunk, flush_rows, metric_at, fault_starts, metric_sums, metric_final)
+            accumulate()
             for v in vehicles:
                 count = int(flush_rows[v])
                 if count == 0:
@@ -417,20 +451,24 @@ class BatchFlight:
                     emit(v, t, "mujoco_warning", message)
             warnings.clear()
 
+        # A compiled batch steps on MuJoCo's threads: one call a control step runs, per block of vehicles, the step
+        # kernel and then those vehicles' physics. A batch of one and a plain-Python batch step from here.
+        pooled = self.batch is not None and self.compiled
+        if pooled:
+            step = self._pooled_step(substeps, noise, events)
+            accumulate = PooledAccumulation(self.batch, BLOCK, chunk, flush_rows, metric_at, fault_starts,
+                                            metric_sums, metric_final)
+        else:
+            kernel = self.step_kernel
+
+            def step(k: int, t: float, dt: float, slot: int) -> int:
+                return kernel(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise, events)
+
         wall_start = time.perf_counter()
         stop.install()
         stop.finishing = False
         k = 0
-        split = None
         try:
-            # The kernel of a batch on MuJoCo's thread count, its vehicles claimed in blocks by each thread (numba
-            # kernels release the GIL; plain Python kernels would only take turns); the threads end in the
-            # `finally` below, whatever ends the flight.
-            split = SplitKernel(self.step_kernel, self.threads if self.batch is not None and self.compiled else 1,
-                                ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise, events,
-                                shared=self.kernels.step_shared)
-            if split.threads:
-                accumulate = functools.partial(split.run, accumulate_shared)
             while True:
                 t = k * dt
                 if ran is None:
@@ -444,7 +482,7 @@ class BatchFlight:
                     if slot == 0:
                         for v in noisy:
                             noise[v, :, : draws[v]] = generators[v].standard_normal((rows, draws[v]))
-                    result = split(k, t, dt, slot)
+                    result = step(k, t, dt, slot)
                 else:  # numba flew up to this step and ran its kernel
                     result, ran = ran, None
                 produced, active = divmod(result, ACTIVE_BASE)
@@ -456,7 +494,8 @@ class BatchFlight:
                     progress(k / max_steps)
                 if k >= max_steps or not active:
                     break
-                physics_step()
+                if not pooled:
+                    physics_step()
                 if warnings:
                     report_warnings(t, [v for v in range(n) if ints[v, ACTIVE]])
                 k += 1
@@ -468,17 +507,13 @@ class BatchFlight:
                         report_warnings((k - 1) * dt, [0])
                     if result >= 0:
                         ran = result
-        except KeyboardInterrupt:
-            if split is not None:  # no share thread still writes the rows read here
-                split.close()
+        except KeyboardInterrupt:  # (raised between calls: no thread of MuJoCo's writes the rows read here)
             for v in range(n):
                 if ints[v, ACTIVE] and not stopped[v]:
                     statuses[v] = stop.status
                     emit(v, int(ints[v, STEPS_DONE]) * dt, stop.status, stop.reason)
         finally:
-            accumulate = accumulate_batch
-            if split is not None:
-                split.close()
+            accumulate = accumulate_here
             stop.finishing = True
             stop.uninstall()
             mujoco.set_mju_user_warning(previous_warning)

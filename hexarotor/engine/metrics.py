@@ -12,12 +12,13 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import njit
+from numba import carray, cfunc, njit
 
 from hexarotor.controllers.geometric import rotation_error
 from hexarotor.controllers.kinematics import rotation_from_euler, wrap_angle
-from hexarotor.engine.claims import block_count, claim_block
+from hexarotor.engine.addresses import address_of, pointer
 from hexarotor.engine.log import LogChunk
+from hexarotor.engine.mjbatch import APPLY_SIGNATURE
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
 FINAL_WINDOW = 5.0
@@ -147,21 +148,67 @@ def accumulate_batch(chunk: np.ndarray, rows: np.ndarray, at: np.ndarray, fault_
         _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
 
 
-@njit(cache=True, nogil=True)
-def accumulate_shared(claim: np.ndarray, ticket: int, size: int, chunk: np.ndarray, rows: np.ndarray,
-                      at: np.ndarray, fault_start: np.ndarray, sums: np.ndarray, final: np.ndarray) -> tuple[int, int]:
-    """accumulate_batch on blocks of `size` vehicles claimed from claim[0] for step `ticket`
-    (hexarotor.engine.claims) by every thread that calls it at once; returns (0, the blocks the caller added)."""
-    n = chunk.shape[0]
-    blocks = block_count(n, size)
-    added = 0
-    while True:
-        block = claim_block(claim, ticket, blocks)
-        if block < 0:
-            return 0, added
+# The frame of accumulate_block (int64 slots): the batch's arrays by address and shape.
+(M_VEHICLES, M_BLOCK, M_CHUNK, M_CHUNK_ROWS, M_CHUNK_WIDTH, M_ROWS, M_AT, M_AT_SIZE, M_FAULT_START, M_SUMS,
+ M_SUMS_WIDTH, M_FINAL, M_FINAL_WIDTH, M_FAILED) = range(14)
+ACCUMULATE_FRAME = 14
+
+
+def _accumulate_block(model, data, block, frame_address):
+    """mjb_apply's function: accumulate_batch for the block-th block of vehicles of the frame at `frame_address`
+    (frame[M_FAILED] set to 1 if it raised)."""
+    frame = carray(pointer(frame_address), (ACCUMULATE_FRAME,), np.int64)
+    n, size = frame[M_VEHICLES], frame[M_BLOCK]
+    chunk = carray(pointer(frame[M_CHUNK]), (n, frame[M_CHUNK_ROWS], frame[M_CHUNK_WIDTH]), np.float64)
+    rows = carray(pointer(frame[M_ROWS]), (n,), np.int64)
+    at = carray(pointer(frame[M_AT]), (frame[M_AT_SIZE],), np.int64)
+    fault_start = carray(pointer(frame[M_FAULT_START]), (n,), np.float64)
+    sums = carray(pointer(frame[M_SUMS]), (n, frame[M_SUMS_WIDTH]), np.float64)
+    final = carray(pointer(frame[M_FINAL]), (n, frame[M_FINAL_WIDTH]), np.float64)
+    try:
         for v in range(block * size, min(block * size + size, n)):
             _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
-        added += 1
+    except Exception:
+        frame[M_FAILED] = 1
+
+
+_ACCUMULATE_BLOCK = []
+
+
+def accumulate_block():
+    """_accumulate_block as a C function for mjb_apply (compiled, or loaded from numba's cache, at its first
+    use)."""
+    if not _ACCUMULATE_BLOCK:
+        _ACCUMULATE_BLOCK.append(cfunc(APPLY_SIGNATURE, nogil=True, cache=True)(_accumulate_block))
+    return _ACCUMULATE_BLOCK[0]
+
+
+class PooledAccumulation:
+    """accumulate_batch(chunk, rows, at, fault_start, sums, final) of fixed arrays on a MuJoCo batch's threads
+    (hexarotor.engine.mjbatch.MjBatch.apply), `block` vehicles a call: the metrics of a batch's flush, each
+    vehicle's sums bit for bit those of accumulate_batch (one vehicle is added by one thread)."""
+
+    def __init__(self, batch, block: int, chunk: np.ndarray, rows: np.ndarray, at: np.ndarray,
+                 fault_start: np.ndarray, sums: np.ndarray, final: np.ndarray) -> None:
+        n = chunk.shape[0]
+        self.arrays = (batch, chunk, rows, at, fault_start, sums, final)  # alive as long as the frame
+        self.frame = frame = np.zeros(ACCUMULATE_FRAME, dtype=np.int64)
+        frame[M_VEHICLES], frame[M_BLOCK] = n, block
+        frame[M_CHUNK], frame[M_CHUNK_ROWS], frame[M_CHUNK_WIDTH] = address_of(chunk, "the chunk"), *chunk.shape[1:]
+        frame[M_ROWS] = address_of(rows, "the flushed rows")
+        frame[M_AT], frame[M_AT_SIZE] = address_of(at, "the metric columns"), at.shape[0]
+        frame[M_FAULT_START] = address_of(fault_start, "the fault starts")
+        frame[M_SUMS], frame[M_SUMS_WIDTH] = address_of(sums, "the sums"), sums.shape[1]
+        frame[M_FINAL], frame[M_FINAL_WIDTH] = address_of(final, "the final window"), final.shape[1]
+        self.apply = batch.applier(np.arange(-(-n // block), dtype=np.int32), accumulate_block().address,
+                                   frame.ctypes.data, "the metrics of a flush")
+
+    def __call__(self) -> None:
+        """Add every vehicle's flushed rows (rows[v] of chunk[v]) to its sums."""
+        self.apply()
+        if self.frame[M_FAILED]:
+            self.frame[M_FAILED] = 0
+            raise RuntimeError("the metrics of a flush raised on MuJoCo's threads")
 
 
 def metric_columns(layout) -> np.ndarray:
