@@ -170,18 +170,40 @@ def test_a_compiled_plugin_that_raises_in_a_batch_is_reported_with_its_vehicles(
     naming its vehicles; flown alone, the plug-in's own exception comes through."""
     simulations = [replace(build_simulation(BASE.with_duration(0.05)), sensors=RaisingSensors(v == 20))
                    for v in range(40)]
-    with pytest.raises(RuntimeError, match=r"control step 0 .* vehicle\(s\) 16–31 of the batch"):
+    with pytest.raises(RuntimeError, match=r"control step 0 .* block\(s\) of vehicles 16–31 of the batch"):
         BatchFlight(simulations, threads=2).run()
     with pytest.raises(ValueError, match="a plug-in's bug"):
         BatchFlight([simulations[20]]).run()
     results = BatchFlight(simulations[:20], threads=2).run()  # the others fly
     assert all(r.status == "completed" for r in results)
+    # However many blocks raise (their results must not be summed away), every one is named.
+    for blocks in (3, 4):
+        raising = [replace(simulations[0], sensors=RaisingSensors(True)) for _ in range(16 * blocks + 1)]
+        with pytest.raises(RuntimeError, match="vehicles 0–15, 16–31, 32–47" + (", 48–63" if blocks == 4 else "")):
+            BatchFlight(raising, threads=2).run()
+
+
+def test_a_batchs_mujoco_memory_and_threads_are_freed_after_each_run() -> None:
+    """Each run of a batch makes MuJoCo's batch anew: the one before it, its threads and memory, is freed."""
+    import gc
+    import os
+
+    flight = BatchFlight([build_simulation(BASE.with_duration(0.01)) for _ in range(20)], threads=2)
+    flight.run()
+    gc.collect()
+    threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else None
+    for _ in range(6):
+        flight.run()
+    gc.collect()
+    if threads is not None:
+        assert len(os.listdir("/proc/self/task")) <= threads
 
 
 def test_the_batch_rows_step_as_mujocos_own_batch_and_outlive_it() -> None:
     """MjBatch (MuJoCo's mjBatch through its C API): reset and steps bit for bit those of mujoco.batch.Batch; the
     state fields as live views (xfrc_applied per body); a derived field refused; the rows alive while viewed."""
     import gc
+    import weakref
 
     from mujoco.batch import Batch
 
@@ -206,6 +228,10 @@ def test_the_batch_rows_step_as_mujocos_own_batch_and_outlive_it() -> None:
         ours.bind("xpos")
     qpos = ours.bind("qpos")
     expected = qpos.copy()
+    owner = weakref.ref(ours._owner)
     del ours
     gc.collect()
-    assert np.array_equal(qpos, expected)  # (MuJoCo's memory is freed with the last view)
+    assert np.array_equal(qpos, expected) and owner() is not None  # the rows are alive while viewed
+    del qpos
+    gc.collect()
+    assert owner() is None  # and freed with the last view

@@ -267,35 +267,36 @@ mj_set_state_c = types.ExternalFunction("mj_setState", types.void(types.intp, ty
 mj_get_state_c = types.ExternalFunction("mj_getState", types.void(types.intp, types.intp, types.intp, types.int32))
 
 
-def _step_block(model, data, block, frame_address):
-    """mjb_apply's function: control step k of the block-th block of vehicles (step_batch), then the physics of
-    each vehicle whose control step ran (PENDING): `substeps` times, the rotor stage before each after the first,
-    its state row loaded into this thread's MjData, mj_step, saved back — what Batch.step does per simulation.
-    The block's result goes to results[block] (KERNEL_RAISED if a kernel raised: its physics is then not run)."""
+def _step_block(model, data, first, frame_address):
+    """mjb_apply's function, called with the first vehicle of a block (MuJoCo loads that vehicle's row into this
+    thread's MjData first: a row of this block): control step k of the block's vehicles (step_batch), then the
+    physics of each vehicle whose control step ran (PENDING): `substeps` times, the rotor stage before each after
+    the first, its state row loaded into the MjData, mj_step, saved back — what Batch.step does per simulation.
+    The block's result goes to results[block]; KERNEL_RAISED if a kernel raised (the rest of the block is then not
+    run)."""
     (frame, numbers, ints, work, layout, state, qpos, qvel, ctrl, xfrc, qfrc, chunk, noise,
      events, results) = frame_arrays(frame_address)
     n = ints.shape[0]
     size = frame[F_BLOCK]
-    a = block * size
+    block = first // size
+    a = first
     b = min(a + size, n)
     try:
-        result = step_batch(frame[F_STEP], numbers[F_TIME], numbers[F_PERIOD], ints[a:b], work[a:b], layout,
-                            qpos[a:b], qvel[a:b], ctrl[a:b], xfrc[a:b], qfrc[a:b], chunk[a:b], frame[F_SLOT],
-                            noise[a:b], events[a:b])
+        results[block] = step_batch(frame[F_STEP], numbers[F_TIME], numbers[F_PERIOD], ints[a:b], work[a:b],
+                                    layout, qpos[a:b], qvel[a:b], ctrl[a:b], xfrc[a:b], qfrc[a:b], chunk[a:b],
+                                    frame[F_SLOT], noise[a:b], events[a:b])
+        rows, row_bytes = frame[F_STATE], frame[F_STATE_WIDTH] * 8
+        for substep in range(frame[F_SUBSTEPS]):
+            if substep > 0:
+                rotor_substeps(ints[a:b], work[a:b], layout, qpos[a:b], qvel[a:b], ctrl[a:b], qfrc[a:b])
+            for v in range(a, b):
+                if ints[v, PENDING] == 1:
+                    row = rows + v * row_bytes
+                    mj_set_state_c(model, data, row, STATE_ROW)
+                    mj_step_c(model, data)
+                    mj_get_state_c(model, data, row, STATE_ROW)
     except Exception:  # (its message cannot leave MuJoCo's thread: the engine says where it happened)
         results[block] = KERNEL_RAISED
-        return
-    results[block] = result
-    rows, row_bytes = frame[F_STATE], frame[F_STATE_WIDTH] * 8
-    for substep in range(frame[F_SUBSTEPS]):
-        if substep > 0:
-            rotor_substeps(ints[a:b], work[a:b], layout, qpos[a:b], qvel[a:b], ctrl[a:b], qfrc[a:b])
-        for v in range(a, b):
-            if ints[v, PENDING] == 1:
-                row = rows + v * row_bytes
-                mj_set_state_c(model, data, row, STATE_ROW)
-                mj_step_c(model, data)
-                mj_get_state_c(model, data, row, STATE_ROW)
 
 
 _STEP_BLOCK = []
@@ -307,7 +308,9 @@ def step_block():
     if not _STEP_BLOCK:
         try:
             _STEP_BLOCK.append(_cfunc(APPLY_SIGNATURE, nogil=True, cache=True)(_step_block))
-        except RuntimeError:  # numba finds no cache for this file (pruned from the cache folder since its import)
+        except RuntimeError as error:  # no cache for this file: pruned from the cache folder since its import
+            if "cannot cache" not in str(error):
+                raise
             _STEP_BLOCK.append(_cfunc(APPLY_SIGNATURE, nogil=True)(_step_block))
     return _STEP_BLOCK[0]
 '''

@@ -123,7 +123,8 @@ def rotor_row(simulation, faults=None) -> np.ndarray:
 
 
 class _DataView:
-    """A batch of one MjData, with MjBatch's `bind(name)` → (1, …) arrays."""
+    """A batch of one MjData, with a batch's `bind(name)` → (1, …) arrays (of any MjData field, where a batch of
+    several binds only the state fields)."""
 
     def __init__(self, data: mujoco.MjData) -> None:
         self.data = data
@@ -287,27 +288,28 @@ class BatchFlight:
     def _pooled_step(self, substeps: int, noise: np.ndarray, events: np.ndarray) -> Callable[..., int]:
         """step(k, t, dt, slot) of a compiled batch: control step k of every vehicle and then its physics, run by
         the generated module's step_block on the batch's threads (hexarotor.engine.mjbatch.MjBatch.applier), a
-        block of BLOCK vehicles a call; returns what step_batch returns over all vehicles."""
+        block of BLOCK vehicles a call; returns what step_batch returns over all vehicles. (dt is the frame's:
+        the control period, the same at every step.)"""
         n = len(self.simulations)
         frame = StepFrame(self.batch, self.ints, self.work, self.layout, self.chunk, noise, events, substeps,
                           self.simulations[0].control_period, BLOCK)
-        blocks = np.arange(-(-n // BLOCK), dtype=np.int32)
-        results = frame.results[: blocks.shape[0]]
-        apply = self.batch.applier(blocks, self.kernels.step_block().address, frame.address, "a control step")
+        firsts = np.arange(0, n, BLOCK, dtype=np.int32)  # each block is called with its first vehicle
+        results = frame.results[: firsts.shape[0]]
+        apply = self.batch.applier(firsts, self.kernels.step_block().address, frame.address,
+                                   "a control step (a call a block of vehicles)")
 
         def step(k: int, t: float, dt: float, slot: int) -> int:
             frame.set_step(k, t, slot)
             apply()
-            total = int(results.sum())
-            if total < 0:  # a block's kernel raised (KERNEL_RAISED)
-                failed = int(np.flatnonzero(results == KERNEL_RAISED)[0]) * BLOCK
+            if results.min() < 0:  # a block's kernel raised (KERNEL_RAISED)
+                raised = [f"{b * BLOCK}–{min(b * BLOCK + BLOCK, n) - 1}"
+                          for b in np.flatnonzero(results == KERNEL_RAISED).tolist()]
                 raise RuntimeError(
-                    f"a compiled plug-in raised at control step {k} (t = {t:.6g} s) in vehicle(s) {failed}–"
-                    f"{min(failed + BLOCK, n) - 1} of the batch; its message stays on MuJoCo's thread: fly one of "
-                    f"them alone to read it")
-            return total
+                    f"a compiled plug-in raised at control step {k} (t = {t:.6g} s) in the block(s) of vehicles "
+                    f"{', '.join(raised[:5])}{', …' if len(raised) > 5 else ''} of the batch; its message stays "
+                    f"on MuJoCo's thread: fly one of them alone to read it")
+            return int(results.sum())
 
-        step.frame = frame  # (alive with the step)
         return step
 
     def _reset(self) -> list[str | None]:
@@ -365,7 +367,8 @@ class BatchFlight:
         for v in range(n):
             for sink in sinks[v]:
                 attach = getattr(sink, "attach", None)
-                if attach is not None:  # a sink that reads MuJoCo's own data at each chunk (tests do)
+                if attach is not None:  # a sink that reads MuJoCo's own data at each chunk (tests do; in a
+                    # batch of several, the state fields only: MuJoCo's threads keep no derived field per vehicle)
                     attach(self.batch if self.batch is not None else _DataView(self.data), v)
         dt = simulations[0].control_period
         rows = self.rows
@@ -428,6 +431,22 @@ class BatchFlight:
             if reexpressed_initial[v]:
                 emit(v, 0.0, "euler_reexpressed", reexpressed_initial[v])
 
+        # A compiled batch steps on MuJoCo's threads: one call a control step runs, per block of vehicles, the step
+        # kernel and then those vehicles' physics. A batch of one and a plain-Python batch step from here. (Set up,
+        # and its kernel compiled, before MuJoCo's warning handler is taken over.)
+        ints, work, layout, chunk = self.ints, self.work, self.layout, self.chunk
+        qpos, qvel, ctrl, xfrc, qfrc = self.qpos, self.qvel, self.ctrl, self.xfrc, self.qfrc
+        pooled = self.batch is not None and self.compiled
+        if pooled:
+            step = self._pooled_step(substeps, noise, events)
+            accumulate = PooledAccumulation(self.batch, BLOCK, chunk, flush_rows, metric_at, fault_starts,
+                                            metric_sums, metric_final)
+        else:
+            kernel = self.step_kernel
+
+            def step(k: int, t: float, dt: float, slot: int) -> int:
+                return kernel(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise, events)
+
         stop = STOP
         stopped = [False] * n
         warnings: list[str] = []
@@ -435,8 +454,6 @@ class BatchFlight:
         mujoco.set_mju_user_warning(warnings.append)
         max_steps = max(s.steps for s in simulations)
         report_every = max(1, max_steps // 20)
-        ints, work, layout, chunk = self.ints, self.work, self.layout, self.chunk
-        qpos, qvel, ctrl, xfrc, qfrc = self.qpos, self.qvel, self.ctrl, self.xfrc, self.qfrc
         physics_step = self._physics_step(substeps)
         fast = self.kernels.run_steps if (self.batch is None and codegen.FAST_SINGLE and self.compiled) else None
         model_address = simulations[0].model._address if fast else 0
@@ -450,19 +467,6 @@ class BatchFlight:
                 for v in vehicles:
                     emit(v, t, "mujoco_warning", message)
             warnings.clear()
-
-        # A compiled batch steps on MuJoCo's threads: one call a control step runs, per block of vehicles, the step
-        # kernel and then those vehicles' physics. A batch of one and a plain-Python batch step from here.
-        pooled = self.batch is not None and self.compiled
-        if pooled:
-            step = self._pooled_step(substeps, noise, events)
-            accumulate = PooledAccumulation(self.batch, BLOCK, chunk, flush_rows, metric_at, fault_starts,
-                                            metric_sums, metric_final)
-        else:
-            kernel = self.step_kernel
-
-            def step(k: int, t: float, dt: float, slot: int) -> int:
-                return kernel(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk, slot, noise, events)
 
         wall_start = time.perf_counter()
         stop.install()

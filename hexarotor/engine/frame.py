@@ -19,9 +19,8 @@ from hexarotor.engine.addresses import pointer
  F_CHUNK, F_CHUNK_ROWS, F_CHUNK_WIDTH, F_NOISE, F_NOISE_ROWS, F_NOISE_WIDTH, F_EVENTS, F_EVENT_ROWS,
  F_RESULTS) = range(33)
 FRAME_SIZE = 33
-#: A block's result when its kernel raised (the vehicles' rows are then part-written): below any sum of results, so
-#: that the sum over the blocks is negative if any raised.
-KERNEL_RAISED = -(1 << 62)
+#: A block's result when its kernel raised (the vehicles' rows are then part-written): no step returns a negative.
+KERNEL_RAISED = -1
 
 
 @njit(cache=True, nogil=True)

@@ -154,11 +154,12 @@ def accumulate_batch(chunk: np.ndarray, rows: np.ndarray, at: np.ndarray, fault_
 ACCUMULATE_FRAME = 14
 
 
-def _accumulate_block(model, data, block, frame_address):
-    """mjb_apply's function: accumulate_batch for the block-th block of vehicles of the frame at `frame_address`
-    (frame[M_FAILED] set to 1 if it raised)."""
+def _accumulate_block(model, data, first, frame_address):
+    """mjb_apply's function: accumulate_batch for the block of vehicles from `first` on of the frame at
+    `frame_address` (frame[M_FAILED] set to 1 if it raised)."""
     frame = carray(pointer(frame_address), (ACCUMULATE_FRAME,), np.int64)
     n, size = frame[M_VEHICLES], frame[M_BLOCK]
+    block = first // size
     chunk = carray(pointer(frame[M_CHUNK]), (n, frame[M_CHUNK_ROWS], frame[M_CHUNK_WIDTH]), np.float64)
     rows = carray(pointer(frame[M_ROWS]), (n,), np.int64)
     at = carray(pointer(frame[M_AT]), (frame[M_AT_SIZE],), np.int64)
@@ -185,7 +186,7 @@ def accumulate_block():
 
 class PooledAccumulation:
     """accumulate_batch(chunk, rows, at, fault_start, sums, final) of fixed arrays on a MuJoCo batch's threads
-    (hexarotor.engine.mjbatch.MjBatch.apply), `block` vehicles a call: the metrics of a batch's flush, each
+    (hexarotor.engine.mjbatch.MjBatch.applier), `block` vehicles a call: the metrics of a batch's flush, each
     vehicle's sums bit for bit those of accumulate_batch (one vehicle is added by one thread)."""
 
     def __init__(self, batch, block: int, chunk: np.ndarray, rows: np.ndarray, at: np.ndarray,
@@ -200,8 +201,8 @@ class PooledAccumulation:
         frame[M_FAULT_START] = address_of(fault_start, "the fault starts")
         frame[M_SUMS], frame[M_SUMS_WIDTH] = address_of(sums, "the sums"), sums.shape[1]
         frame[M_FINAL], frame[M_FINAL_WIDTH] = address_of(final, "the final window"), final.shape[1]
-        self.apply = batch.applier(np.arange(-(-n // block), dtype=np.int32), accumulate_block().address,
-                                   frame.ctypes.data, "the metrics of a flush")
+        self.apply = batch.applier(np.arange(0, n, block, dtype=np.int32), accumulate_block().address,
+                                   frame.ctypes.data, "the metrics of a flush (a call a block of vehicles)")
 
     def __call__(self) -> None:
         """Add every vehicle's flushed rows (rows[v] of chunk[v]) to its sums."""

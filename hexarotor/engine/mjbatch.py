@@ -72,9 +72,32 @@ class SimulationError(RuntimeError):
     """MuJoCo raised an error in some simulations of a batch call (they kept their state from before it)."""
 
 
+class _Owner:
+    """Owns MuJoCo's batch and frees it (with its threads) when the last holder is gone: the MjBatch and every
+    array of its rows hold this object, and it holds neither (no cycle, which NumPy arrays would hide from the
+    garbage collector)."""
+
+    def __init__(self, library: ctypes.CDLL, batch: int) -> None:
+        self.library, self.batch = library, batch
+
+    def __del__(self) -> None:
+        if self.batch:
+            self.library.mjb_deleteBatch(self.batch)
+            self.batch = None
+
+
+class _Rows:
+    """The state rows of a batch as NumPy sees them (`__array_interface__`), holding its owner."""
+
+    def __init__(self, owner: _Owner, address: int, shape: tuple[int, int]) -> None:
+        self.owner = owner
+        self.__array_interface__ = {"data": (address, False), "shape": shape, "typestr": "<f8", "version": 3}
+
+
 class MjBatch:
     """`count` simulations of a copy of `model` on `threads` threads (the caller's included), one state row each
-    (`state`, (count, nstate), live). Close it (or let it be collected) to free MuJoCo's memory."""
+    (`state`, (count, nstate), live). MuJoCo's batch is freed once neither this object nor any view of its rows is
+    left."""
 
     def __init__(self, model: mujoco.MjModel, count: int, threads: int) -> None:
         self._library = library()
@@ -82,17 +105,19 @@ class MjBatch:
         self._library.mjb_defaultConfig(ctypes.byref(config))
         config.nthread, config.persistent = max(1, int(threads)), 0
         error = ctypes.create_string_buffer(1000)
-        self._batch = self._library.mjb_makeBatch(model._address, int(count), ctypes.byref(config), error, 1000)
-        if not self._batch:
+        batch = self._library.mjb_makeBatch(model._address, int(count), ctypes.byref(config), error, 1000)
+        if not batch:
             raise SimulationError(f"MuJoCo could not make a batch of {count}: {error.value.decode()}")
+        self._owner = _Owner(self._library, batch)
+        self._batch = batch
         self.model = model
         self.count = int(count)
         self.threads = self._library.mjb_nthread(self._batch)
         self.width = self._library.mjb_nstate(self._batch)
         address = self._library.mjb_state(self._batch)
         self._address = address
-        # The rows as an array whose base holds this batch: MuJoCo's memory lives as long as any view of it.
-        self.state = np.asarray(_Rows(self, address, (self.count, self.width)))
+        # The rows as an array whose base holds the owner: MuJoCo's memory lives as long as any view of it.
+        self.state = np.asarray(_Rows(self._owner, address, (self.count, self.width)))
 
     def offset(self, component: int) -> tuple[int, int]:
         """(column, width) of a state component (one mjtState bit) in a row."""
@@ -113,14 +138,15 @@ class MjBatch:
             return view[:, 0]
         return view.reshape(self.count, -1, 6) if name == "xfrc_applied" else view
 
-    def _check(self, failed: int, what: str) -> None:
+    def _check(self, failed: int, what: str, calls: int | None = None) -> None:
+        """SimulationError if `failed` of the call's `calls` (simulations, or ids of an apply) raised in MuJoCo."""
         if failed:
             status = self._library.mjb_status(self._batch)
             ids = [i for i in range(self.count) if status[i]]
             first = ids[0] if ids else 0
             message = self._library.mjb_error(self._batch, first).decode()
-            raise SimulationError(f"MuJoCo raised in {failed} of {self.count} simulations during {what} "
-                                  f"(simulation {first}: {message})")
+            of = f"{failed} of {self.count} simulations" if calls is None else f"{failed} of its {calls} calls"
+            raise SimulationError(f"MuJoCo raised during {what}, in {of} (at simulation {first}: {message})")
 
     def step(self, substeps: int = 1) -> None:
         """`substeps` mj_step of every simulation."""
@@ -138,7 +164,8 @@ class MjBatch:
         """A call of function(model, data, id, argument) — a C function at address `function` — for each of `ids`
         (int32 simulation indices, C-contiguous, kept alive by the call) on the batch's threads, the state not saved
         back (the function writes the rows); `what` names it in MuJoCo's errors. Everything but the call is
-        prepared here: a batch makes one a control step."""
+        prepared here: a batch makes one a control step. (MuJoCo loads simulation id's row into the thread's MjData
+        before each call: a function that writes other rows should be handed ids whose rows are its own.)"""
         if ids.dtype != np.int32 or not ids.flags.c_contiguous or ids.ndim != 1:
             raise ValueError("apply's ids must be a C-contiguous int32 vector")
         if ids.size and not (0 <= ids.min() and ids.max() < self.count):
@@ -147,23 +174,11 @@ class MjBatch:
                                  argument, 0)
         check = self._check
 
+        calls = ids.shape[0]
+
         def apply(ids=ids) -> None:
             failed = call()
             if failed:
-                check(failed, what)
+                check(failed, what, calls)
 
         return apply
-
-    def __del__(self) -> None:
-        """MuJoCo's batch is freed with the last view of its rows (each holds this object)."""
-        if getattr(self, "_batch", None):
-            self._library.mjb_deleteBatch(self._batch)
-            self._batch = None
-
-
-class _Rows:
-    """The state rows of a batch as NumPy sees them (`__array_interface__`), holding the batch alive."""
-
-    def __init__(self, batch: MjBatch, address: int, shape: tuple[int, int]) -> None:
-        self.batch = batch
-        self.__array_interface__ = {"data": (address, False), "shape": shape, "typestr": "<f8", "version": 3}
