@@ -257,11 +257,10 @@ def _event(events, iv, v, k, code, rotor, value):
 
 
 STEP_POOLED = '''
-from numba import cfunc as _cfunc
-
 from hexarotor.engine.frame import (F_BLOCK, F_PERIOD, F_SLOT, F_STATE, F_STATE_WIDTH, F_STEP, F_SUBSTEPS, F_TIME,
                                     KERNEL_RAISED, frame_arrays)
-from hexarotor.engine.mjbatch import APPLY_SIGNATURE, STATE_ROW
+from hexarotor.engine.mjbatch import STATE_ROW
+from hexarotor.engine.mjbatch import apply_function as _apply_function
 
 mj_set_state_c = types.ExternalFunction("mj_setState", types.void(types.intp, types.intp, types.intp, types.int32))
 mj_get_state_c = types.ExternalFunction("mj_getState", types.void(types.intp, types.intp, types.intp, types.int32))
@@ -299,20 +298,9 @@ def _step_block(model, data, first, frame_address):
         results[block] = KERNEL_RAISED
 
 
-_STEP_BLOCK = []
-
-
 def step_block():
-    """_step_block as a C function for mjb_apply (compiled, or loaded from numba's cache, at its first use: a
-    batch of one never needs it)."""
-    if not _STEP_BLOCK:
-        try:
-            _STEP_BLOCK.append(_cfunc(APPLY_SIGNATURE, nogil=True, cache=True)(_step_block))
-        except RuntimeError as error:  # no cache for this file: pruned from the cache folder since its import
-            if "cannot cache" not in str(error):
-                raise
-            _STEP_BLOCK.append(_cfunc(APPLY_SIGNATURE, nogil=True)(_step_block))
-    return _STEP_BLOCK[0]
+    """_step_block as a C function for mjb_apply (compiled at its first use: a batch of one never needs it)."""
+    return _apply_function(_step_block)
 '''
 
 RUN_STEPS = '''

@@ -7,11 +7,11 @@ once; each step writes only the step number, the log slot and the time. The fram
 outlive the calls (the flight holds them).
 """
 
+import mujoco
 import numpy as np
 from numba import carray, njit
 
-from hexarotor.engine.addresses import address_of as _address
-from hexarotor.engine.addresses import pointer
+from hexarotor.engine.addresses import address_of, pointer
 
 (F_STEP, F_SLOT, F_TIME, F_PERIOD, F_SUBSTEPS, F_BLOCK, F_VEHICLES,
  F_STATE, F_STATE_WIDTH, F_QPOS, F_NQ, F_QVEL, F_NV, F_CTRL, F_NU, F_QFRC, F_XFRC, F_NBODY,
@@ -56,8 +56,6 @@ class StepFrame:
 
     def __init__(self, batch, ints: np.ndarray, work: np.ndarray, layout: np.ndarray, chunk: np.ndarray,
                  noise: np.ndarray, events: np.ndarray, substeps: int, period: float, block: int) -> None:
-        import mujoco
-
         n = ints.shape[0]
         if not (batch.state.shape[0] == work.shape[0] == chunk.shape[0] == noise.shape[0] == events.shape[0] == n):
             raise ValueError("every array of a step frame has one row per vehicle")
@@ -68,7 +66,7 @@ class StepFrame:
         f = self.frame
         f[F_SUBSTEPS], f[F_BLOCK], f[F_VEHICLES] = substeps, block, n
         self.numbers[F_PERIOD] = period
-        f[F_STATE], f[F_STATE_WIDTH] = _address(batch.state, "the state rows"), batch.width
+        f[F_STATE], f[F_STATE_WIDTH] = address_of(batch.state, "the state rows"), batch.width
         state = mujoco.mjtState
         f[F_QPOS], f[F_NQ] = batch.offset(state.mjSTATE_QPOS)
         f[F_QVEL], f[F_NV] = batch.offset(state.mjSTATE_QVEL)
@@ -76,12 +74,12 @@ class StepFrame:
         f[F_QFRC], _ = batch.offset(state.mjSTATE_QFRC_APPLIED)
         f[F_XFRC], size = batch.offset(state.mjSTATE_XFRC_APPLIED)
         f[F_NBODY] = size // 6
-        f[F_INTS], f[F_INTS_WIDTH] = _address(ints, "ints"), ints.shape[1]
-        f[F_WORK], f[F_WORK_WIDTH] = _address(work, "work"), work.shape[1]
-        f[F_LAYOUT], f[F_LAYOUT_SIZE] = _address(layout, "layout"), layout.shape[0]
-        f[F_CHUNK], f[F_CHUNK_ROWS], f[F_CHUNK_WIDTH] = _address(chunk, "the chunk"), chunk.shape[1], chunk.shape[2]
-        f[F_NOISE], f[F_NOISE_ROWS], f[F_NOISE_WIDTH] = _address(noise, "noise"), noise.shape[1], noise.shape[2]
-        f[F_EVENTS], f[F_EVENT_ROWS] = _address(events, "events"), events.shape[1]
+        f[F_INTS], f[F_INTS_WIDTH] = address_of(ints, "ints"), ints.shape[1]
+        f[F_WORK], f[F_WORK_WIDTH] = address_of(work, "work"), work.shape[1]
+        f[F_LAYOUT], f[F_LAYOUT_SIZE] = address_of(layout, "layout"), layout.shape[0]
+        f[F_CHUNK], f[F_CHUNK_ROWS], f[F_CHUNK_WIDTH] = address_of(chunk, "the chunk"), chunk.shape[1], chunk.shape[2]
+        f[F_NOISE], f[F_NOISE_ROWS], f[F_NOISE_WIDTH] = address_of(noise, "noise"), noise.shape[1], noise.shape[2]
+        f[F_EVENTS], f[F_EVENT_ROWS] = address_of(events, "events"), events.shape[1]
         f[F_RESULTS] = self.results.ctypes.data
         self.address = f.ctypes.data
 

@@ -12,13 +12,13 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import carray, cfunc, njit
+from numba import carray, njit
 
 from hexarotor.controllers.geometric import rotation_error
 from hexarotor.controllers.kinematics import rotation_from_euler, wrap_angle
 from hexarotor.engine.addresses import address_of, pointer
 from hexarotor.engine.log import LogChunk
-from hexarotor.engine.mjbatch import APPLY_SIGNATURE
+from hexarotor.engine.mjbatch import apply_function
 
 #: Length (s) of the window `final_position_rms_m` covers: the last seconds of the run.
 FINAL_WINDOW = 5.0
@@ -159,7 +159,6 @@ def _accumulate_block(model, data, first, frame_address):
     `frame_address` (frame[M_FAILED] set to 1 if it raised)."""
     frame = carray(pointer(frame_address), (ACCUMULATE_FRAME,), np.int64)
     n, size = frame[M_VEHICLES], frame[M_BLOCK]
-    block = first // size
     chunk = carray(pointer(frame[M_CHUNK]), (n, frame[M_CHUNK_ROWS], frame[M_CHUNK_WIDTH]), np.float64)
     rows = carray(pointer(frame[M_ROWS]), (n,), np.int64)
     at = carray(pointer(frame[M_AT]), (frame[M_AT_SIZE],), np.int64)
@@ -167,21 +166,10 @@ def _accumulate_block(model, data, first, frame_address):
     sums = carray(pointer(frame[M_SUMS]), (n, frame[M_SUMS_WIDTH]), np.float64)
     final = carray(pointer(frame[M_FINAL]), (n, frame[M_FINAL_WIDTH]), np.float64)
     try:
-        for v in range(block * size, min(block * size + size, n)):
+        for v in range(first, min(first + size, n)):
             _accumulate(chunk[v], rows[v], at, fault_start[v], sums[v], final[v])
     except Exception:
         frame[M_FAILED] = 1
-
-
-_ACCUMULATE_BLOCK = []
-
-
-def accumulate_block():
-    """_accumulate_block as a C function for mjb_apply (compiled, or loaded from numba's cache, at its first
-    use)."""
-    if not _ACCUMULATE_BLOCK:
-        _ACCUMULATE_BLOCK.append(cfunc(APPLY_SIGNATURE, nogil=True, cache=True)(_accumulate_block))
-    return _ACCUMULATE_BLOCK[0]
 
 
 class PooledAccumulation:
@@ -201,7 +189,7 @@ class PooledAccumulation:
         frame[M_FAULT_START] = address_of(fault_start, "the fault starts")
         frame[M_SUMS], frame[M_SUMS_WIDTH] = address_of(sums, "the sums"), sums.shape[1]
         frame[M_FINAL], frame[M_FINAL_WIDTH] = address_of(final, "the final window"), final.shape[1]
-        self.apply = batch.applier(np.arange(0, n, block, dtype=np.int32), accumulate_block().address,
+        self.apply = batch.applier(np.arange(0, n, block, dtype=np.int32), apply_function(_accumulate_block).address,
                                    frame.ctypes.data, "the metrics of a flush (a call a block of vehicles)")
 
     def __call__(self) -> None:

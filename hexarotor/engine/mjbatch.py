@@ -17,7 +17,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from numba import types
+from numba import cfunc, types
 
 #: A state row: mj_stateSize(m, mjSTATE_INTEGRATION), in mj_getState order (the batch's rows).
 STATE_ROW = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -28,6 +28,25 @@ STATE_FIELDS = {"qpos": mujoco.mjtState.mjSTATE_QPOS, "qvel": mujoco.mjtState.mj
                 "ctrl": mujoco.mjtState.mjSTATE_CTRL, "qfrc_applied": mujoco.mjtState.mjSTATE_QFRC_APPLIED,
                 "xfrc_applied": mujoco.mjtState.mjSTATE_XFRC_APPLIED, "act": mujoco.mjtState.mjSTATE_ACT,
                 "time": mujoco.mjtState.mjSTATE_TIME}
+
+
+_APPLY_FUNCTIONS: dict = {}
+
+
+def apply_function(function) -> object:
+    """`function(model, data, id, argument)` (numba-compilable Python) as the C function mjb_apply calls (its
+    `.address`), compiled or loaded from numba's cache at its first use, once a process. (A generated module may
+    have been pruned from the cache folder since its import: then it is compiled without a cache.)"""
+    compiled = _APPLY_FUNCTIONS.get(function)
+    if compiled is None:
+        try:
+            compiled = cfunc(APPLY_SIGNATURE, nogil=True, cache=True)(function)
+        except RuntimeError as error:  # numba's "cannot cache function …: no locator available for file …"
+            if "cannot cache" not in str(error):
+                raise
+            compiled = cfunc(APPLY_SIGNATURE, nogil=True)(function)
+        _APPLY_FUNCTIONS[function] = compiled
+    return compiled
 
 
 class _Config(ctypes.Structure):
