@@ -666,6 +666,19 @@ MUTANTS = (
     Mutant("relaxed_hover_position_not_latched", "controllers/allocation/fdi_relaxed_hover.py",
            "if state[hold + 3] == 0.0:  # latch", "if True:  # latch",
            ("test_estimator_known_answers.py",), "the held position follows the vehicle: nothing is held"),
+    # Issue 31: campaigns (a resume pins what its flights read, ...)
+    Mutant("resume_ignores_airframe_contents", "hexarotor/campaign/shards.py",
+           "items())] for pin in campaign.inputs]", "items())] for pin in campaign.inputs[:2]]",
+           ("test_campaign.py",), "a resume after an airframe was edited flies the other vehicle (exit 0)"),
+    Mutant("runs_read_the_airframe_file_again", "hexarotor/campaign/runs.py",
+           '{campaign.name}-{spec.index:06d}",\n'
+           "                          airframe=pinned_airframe(campaign, document))",
+           '{campaign.name}-{spec.index:06d}")',
+           ("test_campaign.py",), "a flight reads the airframe file as it is then, not as the campaign pinned it"),
+    Mutant("pins_compare_numbers_as_written", "hexarotor/campaign/inputs.py",
+           'return literal(tomllib.loads(f"v = {written}")["v"], alike=True)',
+           'return literal(tomllib.loads(f"v = {written}")["v"], alike=False)',
+           ("test_campaign.py",), "`mass = 2` for `mass = 2.0` refuses a resume"),
 )
 
 # The style check is left out: a mutant that only breaks the line length is not caught by a test of the law.

@@ -374,6 +374,159 @@ def test_the_shipped_campaigns_load() -> None:
     assert len(load_campaign("adaptive_gain_motor_lag").cells) == 16
 
 
+def airframe_file(folder: Path, mass: str | None = None, comment: str = "") -> Path:
+    """A copy of the shipped thesis airframe as frame.toml in `folder`, its body mass replaced by `mass` (as
+    written) and `comment` after it."""
+    import re
+
+    from hexarotor.vehicle.airframe import AIRFRAMES_DIR
+
+    text = (AIRFRAMES_DIR / "thesis_hexarotor.toml").read_text()
+    assert len(re.findall(r"(?m)^mass = \S+", text)) == 1
+    if mass is not None or comment:
+        text = re.sub(r"(?m)^mass = (\S+).*$", lambda m: f"mass = {mass or m.group(1)}{comment}", text)
+    path = folder / "frame.toml"
+    path.write_text(text)
+    return path
+
+
+#: Three ways a campaign names an airframe file: its base scenario, a sweep of vehicle.airframe, --vehicle.
+NAMED_BY = {
+    "base": (BASE.replace("[initial]", '[vehicle]\nairframe = "frame.toml"\n[initial]'), "", [],
+             "the base scenario's vehicle.airframe"),
+    "sweep": (BASE, '[[sweep]]\nkey = "vehicle.airframe"\nvalues = ["thesis_hexarotor", "frame.toml"]\n', [],
+              "sweep[1].values[1]"),
+    "vehicle": (BASE, "", ["--vehicle", "frame.toml"], "--vehicle"),
+}
+
+
+@pytest.mark.parametrize("named_by", list(NAMED_BY))
+def test_a_resume_refuses_an_airframe_that_changed_and_names_what_differs(
+        tmp_path: Path, named_by: str, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 31, item 5: an airframe edited between an interrupt and --resume once gave a campaign of two vehicles
+    (exit 0). The manifest pins every file a flight reads by content: a resume refuses, naming the file and what
+    differs; a comment (or 2 for 2.0) changes nothing a flight reads and does not block it."""
+    base, sweep, vehicle, role = NAMED_BY[named_by]
+    monkeypatch.chdir(tmp_path)  # --vehicle names a file relative to the working folder
+    airframe_file(tmp_path)
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2" if sweep else "runs = 4") + sweep, base)
+    out = tmp_path / "out"
+    command = ["campaign", str(path), "--workers", "1", *vehicle]
+    assert main([*command, "--out", str(tmp_path / "whole")]) == 0
+    whole = rows_of(tmp_path / "whole")
+    campaign = load_campaign(str(path), vehicle=vehicle[1] if vehicle else None)
+    folder, manifest = prepare_folder(campaign, out, None)
+    with pytest.raises(KeyboardInterrupt):
+        fly_campaign(campaign, folder, manifest, StopsAfter(1))
+    pins = {pin["role"]: pin for pin in read_manifest(out)["inputs"]}
+    assert pins[role]["path"] == str((tmp_path / "frame.toml").resolve())
+    assert pins[role]["content"]["body.mass"] == "2.0" and pins[role]["content"]["rotor[6].spin"] == '"cw"'
+    capsys.readouterr()
+    airframe_file(tmp_path, mass="3.2")
+    for resume in ([*command, "--resume", str(out)], ["campaign", "--resume", str(out)]):
+        assert main(resume) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert (f"the airframe {(tmp_path / 'frame.toml').resolve()} ({role}) has changed since the campaign "
+                "started: body.mass 2.0 → 3.2; put it back as it was" in err), err
+    assert read_manifest(out)["done"] == [0]  # nothing flown, nothing written
+    airframe_file(tmp_path, mass="2", comment="  # the same vehicle, written otherwise")
+    assert main([*command, "--resume", str(out)]) == 0
+    assert rows_of(out) == whole
+
+
+def test_the_flights_fly_the_airframe_the_campaign_pinned(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """An airframe read once when the campaign is loaded: a file edited while it flies changes no flight of it, and
+    a shipped airframe (read from the package, which a new release may change) is pinned as well."""
+    from hexarotor.campaign.runs import scenario
+
+    airframe_file(tmp_path)
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2"),
+                 BASE.replace("[initial]", '[vehicle]\nairframe = "frame.toml"\n[initial]'))
+    campaign = load_campaign(str(path))
+    airframe_file(tmp_path, mass="3.2")
+    assert scenario(campaign, run(campaign, 1), "nominal").airframe.mass == 2.0
+    assert load_campaign(str(path)).airframe(str((tmp_path / "frame.toml").resolve())).mass == 3.2
+    # The default airframe of a base that names none: pinned from the package, shipped.
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2"))
+    assert main(["campaign", str(path), "--workers", "1", "--out", str(tmp_path / "out"), "--runs", "1"]) == 0
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    (shipped,) = [pin for pin in manifest["inputs"] if pin["role"] == "the base scenario's vehicle.airframe"]
+    assert shipped["shipped"] and shipped["path"].endswith("thesis_hexarotor.toml") and shipped["content"]
+    # Another release, whose thesis_hexarotor is heavier: a resume of the unfinished campaign is refused.
+    import hexarotor.vehicle.airframe as airframes
+
+    release = tmp_path / "release"
+    release.mkdir()
+    for name, shipped_path in airframes.shipped_airframes().items():
+        (release / f"{name}.toml").write_text(shipped_path.read_text())
+    airframe_file(release, mass="2.5").rename(release / "thesis_hexarotor.toml")
+    monkeypatch.setattr(airframes, "AIRFRAMES_DIR", release)
+    manifest["done"], manifest["complete"] = [], False
+    (tmp_path / "out" / "manifest.json").write_text(json.dumps(manifest))
+    capsys.readouterr()
+    assert main(["campaign", "--resume", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert ("the shipped airframe thesis_hexarotor (the base scenario's vehicle.airframe; another hexarotor "
+            "version?) has changed since the campaign started: body.mass 2.0 → 2.5" in err), err
+    assert err.count("\n") == 1, err
+
+
+def test_a_resume_says_what_else_differs_and_reads_an_older_manifest(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture) -> None:
+    from hexarotor.campaign.shards import legacy_digest
+
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 4"))
+    campaign = load_campaign(str(path))
+    folder, manifest = prepare_folder(campaign, tmp_path / "out", None)
+    with pytest.raises(KeyboardInterrupt):
+        fly_campaign(campaign, folder, manifest, StopsAfter(1))
+    capsys.readouterr()
+    cases = (
+        (["--runs", "5"], "its campaign has 4 runs, not 5: give --runs 4, or leave FILE and --runs out"),
+        (["--vehicle", "tilted_octorotor"], "its campaign was started without --vehicle: leave --vehicle out"),
+    )
+    for options, expected in cases:
+        assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder), *options]) == 2
+        err = capsys.readouterr().err
+        assert expected in err and err.count("\n") == 1, err
+    path.write_text(CAMPAIGN.replace("runs = 6", "runs = 4").replace("seed = 11", "seed = 12"))
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder)]) == 2
+    assert f"the campaign file {path} has changed since the campaign started: seed 11 → 12;" in capsys.readouterr().err
+    path.write_text("# a comment, and the keys in another order\n" + CAMPAIGN.replace("runs = 6", "runs = 4").replace(
+        'name = "small"\n', "").replace("seed = 11\n", 'seed = 11\nname  =  "small"  # the same\n'))
+    assert load_campaign(str(path)).inputs[0].content == campaign.inputs[0].content
+    # A manifest of an earlier version (no pins, the digest of the raw texts): a resume that would fly is refused,
+    # the rows it holds stay readable, and the resume of a finished one still writes its results.
+    from hexarotor.campaign.shards import SHARD_IDENTITY, write_shard
+
+    def as_earlier_version(done: list[int]) -> None:
+        """The folder as the version before pins wrote it: no inputs, the digest of the raw texts, in its shards
+        too."""
+        old = read_manifest(folder)
+        old.pop("inputs", None)
+        old["digest"], old["done"] = legacy_digest(campaign), done
+        for index in done:
+            shard = folder / "shards" / f"shard-{index:06d}.parquet"
+            identity = json.loads(pq.read_schema(shard).metadata[SHARD_IDENTITY])
+            write_shard(folder, index, pq.read_table(shard).to_pylist(), {**identity, "digest": old["digest"]})
+        (folder / "manifest.json").write_text(json.dumps(old))
+
+    path.write_text(CAMPAIGN.replace("runs = 6", "runs = 4"))
+    as_earlier_version([0])
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert "its manifest is from an earlier hexarotor" in err and err.count("\n") == 1, err
+    assert len(read_rows(folder)) == 4
+    fly_campaign(campaign, *prepare_folder(campaign, tmp_path / "ref", None), InProcess())  # its other shard
+    shard = Path("shards") / "shard-000001.parquet"
+    (folder / shard).write_bytes((tmp_path / "ref" / shard).read_bytes())
+    as_earlier_version([0, 1])
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder)]) == 0
+    assert "flown again" not in capsys.readouterr().err and (folder / "report.md").exists()
+
+
 if os.environ.get("HEXAROTOR_SKIP_SLOW"):  # pragma: no cover
     pytest.skip("slow", allow_module_level=True)
 

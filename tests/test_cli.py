@@ -316,7 +316,7 @@ def test_resume_needs_only_the_folder(tmp_path: Path, capsys: pytest.CaptureFixt
         assert rows_of(tmp_path / "a") == rows_of(tmp_path / "b")
         assert (tmp_path / "a" / "statistics.json").exists()
         assert main(["campaign", "--runs", "3", "--resume", str(tmp_path / "a")]) == 2  # given and different
-        assert "another campaign" in capsys.readouterr().err
+        assert "its campaign has 2 runs, not 3: give --runs 2" in capsys.readouterr().err
         assert main(["campaign", "--workers", "1"]) == 2
         assert "--resume DIR" in capsys.readouterr().err
     finally:

@@ -15,10 +15,17 @@ from typing import Any
 
 import numpy as np
 
+from hexarotor.campaign.inputs import Input, airframe_reference, pin_airframe, text_input
 from hexarotor.plugins.registry import plugins
-from hexarotor.scenario.parse import parse_scenario, resolve
+from hexarotor.scenario.parse import VEHICLE, parse_scenario, resolve
 from hexarotor.scenario.schema import MAX_DURATION, MAX_INTEGER, Field, ScenarioError, Validator, read_toml
-from hexarotor.vehicle.airframe import MAX_ROTORS, load_airframe, resolve_airframe, shipped_airframes
+from hexarotor.vehicle.airframe import (
+    DEFAULT_AIRFRAME,
+    MAX_ROTORS,
+    Airframe,
+    resolve_airframe,
+    shipped_airframes,
+)
 
 #: Allocations flown when a campaign names none.
 DEFAULT_ALLOCATIONS = ("nominal", "adaptive")
@@ -156,6 +163,14 @@ class Campaign:
     #: Runs whose time series are written (`log`), and where (the campaign folder's logs/, set when it flies).
     log_runs: tuple[int, ...] = ()
     log_folder: Path | None = None
+    #: Every file its flights read, pinned (hexarotor.campaign.inputs): the campaign file, the base scenario, each
+    #: airframe flown; and those airframes as read then (a run's airframe reference → Airframe), which the runs fly.
+    inputs: tuple[Input, ...] = ()
+    airframes: tuple[tuple[str, Airframe], ...] = ()
+
+    def airframe(self, reference: str) -> Airframe | None:
+        """The airframe pinned for a run's vehicle.airframe (airframe_reference), or None if none is."""
+        return next((airframe for name, airframe in self.airframes if name == reference), None)
 
     @property
     def cells(self) -> tuple[tuple[Any, ...], ...]:
@@ -311,6 +326,8 @@ def read_campaign(text: str, where: str, default_name: str = "campaign", folder:
     swept airframe files; `vehicle`, a shipped airframe or an absolute path, replaces the base's airframe). The
     schema only: hexarotor.campaign.load also checks the runs themselves."""
 
+    # The airframe --vehicle names first: a bad one is its own file's error, naming its key.
+    pinned = [_vehicle_airframe(vehicle)] if vehicle is not None else []
     check = Validator(where)
     text = text.removeprefix("\ufeff")
     document = read_toml(text, where, "campaign")
@@ -324,21 +341,25 @@ def read_campaign(text: str, where: str, default_name: str = "campaign", folder:
     if vehicle is not None and any(axis.key == "vehicle.airframe" for axis in sweep):
         raise ScenarioError(f"--vehicle: {where} sweeps vehicle.airframe; leave --vehicle out or the sweep")
     base = v["base"]
-    airframe = None
+    swept = _swept_airframes(check, sweep, folder)
     try:
-        if vehicle is not None:
-            airframe = load_airframe(vehicle)
         base_path = _base_path(base, folder)
         base_text = base_path.read_text(encoding="utf-8")
         flown = parse_scenario(base_text, str(base_path), base_path.stem, duration=v["duration"],
-                               folder=base_path.parent, airframe=airframe)
+                               folder=base_path.parent, airframe=pinned[0][1] if pinned else None)
+        if not pinned and not swept:  # the base scenario's own airframe flies every run
+            named = read_toml(base_text, str(base_path), "scenario").get("vehicle", {}).get("airframe",
+                                                                                           DEFAULT_AIRFRAME)
+            reference = airframe_reference(named, base_path.parent)
+            pinned = [(reference, *pin_airframe(reference, "the base scenario's vehicle.airframe"))]
     except ScenarioError as error:
         check.fail("base", str(error))
     except (OSError, UnicodeDecodeError) as error:
         check.fail("base", f"cannot read {base}: {error}")
+    pinned += swept
     # Rotor numbers are checked against the largest airframe the campaign flies here, and against each cell's
     # own by check_runs.
-    check.rotor_count = max([flown.rotor_count, *_swept_rotor_counts(check, sweep, folder)])
+    check.rotor_count = max([flown.rotor_count, *(airframe.rotor_count for _, airframe, _ in swept)])
     faults = _fault_distribution(check, check.table(document.get("faults"), "faults"))
     cells = 1
     for axis in sweep:
@@ -356,24 +377,42 @@ def read_campaign(text: str, where: str, default_name: str = "campaign", folder:
         base_path=base_path, base_text=base_text, allocations=tuple(allocations), runs=v["runs"], seed=v["seed"],
         duration=v["duration"], shard_size=v["shard_size"], faults=faults, sweep=sweep, vehicle=vehicle,
         folder=folder, log_runs=tuple(sorted(set(logged))),
+        inputs=(text_input("campaign", where, text, "campaign"), text_input("base", str(base_path), base_text,
+                                                                            "scenario"),
+                *(pin for _, _, pin in pinned)),
+        airframes=tuple((reference, airframe) for reference, airframe, _ in pinned),
     )
     return campaign
 
 
-def _swept_rotor_counts(check: Validator, sweep: tuple[SweepAxis, ...], folder: Path | None) -> list[int]:
-    """N of every airframe a sweep of vehicle.airframe names (relative to the campaign file)."""
-    counts = []
+def _vehicle_airframe(vehicle: str) -> tuple[str, Airframe, Input]:
+    """The airframe --vehicle names (a shipped name, or a file relative to the working folder), pinned; a missing
+    one is an error naming --vehicle, a bad table names its own file and key (as `run --vehicle` does)."""
+    try:
+        return (vehicle, *pin_airframe(vehicle, "--vehicle"))
+    except ScenarioError as error:
+        message = str(error)
+        raise ScenarioError(f"--vehicle: {message}" if "no such airframe" in message else message) from None
+
+
+def _swept_airframes(check: Validator, sweep: tuple[SweepAxis, ...],
+                     folder: Path | None) -> list[tuple[str, Airframe, Input]]:
+    """Every airframe a sweep of vehicle.airframe names (files relative to the campaign file), pinned: (the runs'
+    reference, the airframe, its pin). A value is checked as a scenario's vehicle.airframe is."""
+    found = []
     for n, axis in enumerate(sweep, start=1):
         if axis.key != "vehicle.airframe":
             continue
         for i, value in enumerate(axis.values):
-            if not isinstance(value, str):
-                check.fail(f"sweep[{n}].values[{i}]", f"must be an airframe name or file, got {value!r}")
+            key = f"sweep[{n}].values[{i}]"
+            check.value(value, key, VEHICLE["airframe"])
             try:
-                counts.append(load_airframe(value, folder).rotor_count)
+                resolve_airframe(value, folder)  # a missing file named relative to the campaign file
+                reference = airframe_reference(value, folder)
+                found.append((reference, *pin_airframe(reference, key)))
             except ScenarioError as error:
-                check.fail(f"sweep[{n}].values[{i}]", str(error))
-    return counts
+                check.fail(key, str(error).replace("relative to the scenario file", "relative to the campaign file"))
+    return found
 
 
 def _allocations(check: Validator, value: Any) -> tuple[str, ...]:

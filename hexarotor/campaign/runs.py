@@ -4,18 +4,18 @@ distribution with a generator seeded by (campaign seed, sample), so that a run i
 
 import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hexarotor.campaign.file import Campaign, FaultDistribution
+from hexarotor.campaign.inputs import airframe_reference
 from hexarotor.engine.simulation import last_control_time
 from hexarotor.io.toml_text import dumps
 from hexarotor.scenario.build import build_model_for, build_simulation
 from hexarotor.scenario.parse import Scenario, parse_scenario
 from hexarotor.scenario.schema import MAX_INTEGER, ScenarioError, read_toml
-from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, load_airframe, resolve_airframe, shipped_airframes
+from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe
 
 
 @dataclass(frozen=True)
@@ -147,24 +147,13 @@ def _set(document: dict[str, Any], key: str, value: Any) -> None:
     target[name] = value
 
 
-def _airframe_reference(value: Any, folder: Path | None) -> Any:
-    """An airframe as a run's scenario names it: a shipped name as it is, a file as an absolute path (a run's TOML
-    is parsed from text and printed by --scenario, far from the file that named it)."""
-    if not isinstance(value, str) or value in shipped_airframes():
-        return value
-    try:
-        return str(resolve_airframe(value, folder).resolve())
-    except ScenarioError:
-        return value  # the run's own parse names the key and the missing file
-
-
 def _base_document(campaign: Campaign) -> dict[str, Any]:
     """The base scenario's document (a fresh one each time) with the campaign's --vehicle; an airframe file the
     base names is resolved relative to the base scenario."""
     document = read_toml(campaign.base_text, campaign.source, "scenario")
     vehicle = document.get("vehicle")
     if isinstance(vehicle, dict) and "airframe" in vehicle:
-        vehicle["airframe"] = _airframe_reference(vehicle["airframe"], campaign.base_path.parent)
+        vehicle["airframe"] = airframe_reference(vehicle["airframe"], campaign.base_path.parent)
     if campaign.vehicle is not None:
         _set(document, "vehicle.airframe", campaign.vehicle)
     return document
@@ -173,7 +162,7 @@ def _base_document(campaign: Campaign) -> dict[str, Any]:
 def _apply_sweep(campaign: Campaign, document: dict[str, Any], cell_values: tuple[tuple[str, Any], ...]) -> None:
     """Set a sweep cell's values (a swept airframe file is relative to the campaign file)."""
     for key, value in cell_values:
-        _set(document, key, _airframe_reference(value, campaign.folder) if key == "vehicle.airframe" else value)
+        _set(document, key, airframe_reference(value, campaign.folder) if key == "vehicle.airframe" else value)
 
 
 def cell_document(campaign: Campaign, cell_values: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
@@ -183,10 +172,22 @@ def cell_document(campaign: Campaign, cell_values: tuple[tuple[str, Any], ...]) 
     return document
 
 
+def pinned_airframe(campaign: Campaign, document: dict[str, Any]) -> Airframe | None:
+    """The airframe a run's document names, as the campaign read it when it was loaded (None if it pinned none:
+    then the run's parse reads the file and names what is wrong with it)."""
+    vehicle = document.get("vehicle", {})
+    name = vehicle.get("airframe", DEFAULT_AIRFRAME) if isinstance(vehicle, dict) else DEFAULT_AIRFRAME
+    return campaign.airframe(name) if isinstance(name, str) else None
+
+
 def cell_rotor_count(campaign: Campaign, cell: int) -> int:
     """N of the airframe that sweep cell `cell` flies (the fault draw depends on it)."""
     values = tuple((axis.key, value) for axis, value in zip(campaign.sweep, campaign.cells[cell], strict=True))
-    vehicle = cell_document(campaign, values).get("vehicle", {})
+    document = cell_document(campaign, values)
+    airframe = pinned_airframe(campaign, document)
+    if airframe is not None:
+        return airframe.rotor_count
+    vehicle = document.get("vehicle", {})
     name = vehicle.get("airframe", DEFAULT_AIRFRAME) if isinstance(vehicle, dict) else DEFAULT_AIRFRAME
     try:
         return load_airframe(name).rotor_count if isinstance(name, str) else 6
@@ -229,9 +230,11 @@ def scenario_text(campaign: Campaign, index: int, allocation: str | None = None)
 
 
 def scenario(campaign: Campaign, spec: Run, allocation: str) -> Scenario:
-    """Run `spec` flown by `allocation`, parsed from its own TOML text exactly as `hexarotor run` would."""
-    text = dumps(scenario_document(campaign, spec, allocation))
-    return parse_scenario(text, f"{campaign.source} run {spec.index}", f"{campaign.name}-{spec.index:06d}")
+    """Run `spec` flown by `allocation`, parsed from its own TOML text exactly as `hexarotor run` would, on the
+    airframe the campaign pinned (the one its file named when the campaign was loaded, whatever the file says now)."""
+    document = scenario_document(campaign, spec, allocation)
+    return parse_scenario(dumps(document), f"{campaign.source} run {spec.index}", f"{campaign.name}-{spec.index:06d}",
+                          airframe=pinned_airframe(campaign, document))
 
 
 _MODELS: dict[tuple, Any] = {}
@@ -257,7 +260,8 @@ def _check_fault_start(campaign: Campaign, spec: Run, where: str, axes: str) -> 
     document = scenario_document(campaign, spec, campaign.allocations[0])
     document.pop("faults", None)
     try:
-        cell = parse_scenario(dumps(document), f"{campaign.source} run {spec.index}")
+        cell = parse_scenario(dumps(document), f"{campaign.source} run {spec.index}",
+                              airframe=pinned_airframe(campaign, document))
     except ScenarioError:
         return  # the cell itself is wrong: its own parse names the key
     last = last_control_time(cell.duration, cell.control_rate)

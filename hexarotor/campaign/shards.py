@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from hexarotor.campaign.file import Campaign
+from hexarotor.campaign.inputs import changes, compared
 from hexarotor.campaign.runs import Run, physics_key, rotor_columns, run, scenario, shared_model
 from hexarotor.faults.feasibility import thrust_margin
 from hexarotor.scenario.schema import ScenarioError
@@ -37,7 +38,16 @@ class CampaignError(ScenarioError):
 
 
 def digest(campaign: Campaign) -> str:
-    """What a resume must match: the campaign file, the base scenario, the number of runs and --vehicle."""
+    """What a resume must match: the number of runs and every file the flights read (the campaign file, the base
+    scenario, each airframe flown, and which names it), by content (hexarotor.campaign.inputs: a comment changes
+    nothing)."""
+    pins = [[pin.role, sorted(compared(dict(pin.content)).items())] for pin in campaign.inputs]
+    return hashlib.sha256(json.dumps({"runs": campaign.runs, "inputs": pins}).encode()).hexdigest()
+
+
+def legacy_digest(campaign: Campaign) -> str:
+    """The digest of a manifest without `inputs` (hexarotor before airframes were pinned): the campaign file's and
+    the base scenario's texts, the number of runs and the --vehicle string."""
     h = hashlib.sha256()
     for part in (campaign.text, campaign.base_text, str(campaign.runs), campaign.vehicle or ""):
         h.update(part.encode() + b"\0")
@@ -316,11 +326,11 @@ def _write_atomic(path: Path, data: bytes) -> None:
 SHARD_IDENTITY = b"hexarotor.shard"
 
 
-def shard_identity(campaign: Campaign, index: int) -> dict[str, Any]:
-    """What shard `index` of `campaign` is: the campaign's digest (file, base, runs, --vehicle), its index and its
-    runs [start, stop)."""
+def shard_identity(campaign: Campaign, index: int, campaign_digest: str | None = None) -> dict[str, Any]:
+    """What shard `index` of `campaign` is: the campaign's digest (`campaign_digest`, default digest(campaign)), its
+    index and its runs [start, stop)."""
     runs = shard_ranges(campaign)[index]
-    return {"digest": digest(campaign), "shard": index, "runs": [runs.start, runs.stop]}
+    return {"digest": campaign_digest or digest(campaign), "shard": index, "runs": [runs.start, runs.stop]}
 
 
 def write_shard(folder: Path, index: int, rows: list[dict[str, Any]], identity: dict[str, Any] | None = None) -> None:
@@ -384,6 +394,8 @@ def new_manifest(campaign: Campaign, executor: str) -> dict[str, Any]:
         "allocations": list(campaign.allocations), "shard_size": campaign.shard_size,
         "shards": len(shard_ranges(campaign)), "done": [], "executor": executor, "wall_time_s": 0.0,
         "vehicle_steps": 0, "complete": False,
+        # every file the flights read, by path and content: a resume refuses when one has changed
+        "inputs": [pin.to_json() for pin in campaign.inputs],
     }
 
 
@@ -409,15 +421,22 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
     """A new folder (never an existing non-empty one) or the folder to resume, checked against the campaign."""
     if resume is not None:
         manifest = read_manifest(resume)
-        if manifest.get("digest") != digest(campaign):
-            raise CampaignError(f"--resume {resume}: that folder holds another campaign (or other runs, or a "
-                                "changed file); resume it with the file and --runs it was started with")
+        problem = _resume_problem(manifest, campaign)
+        if problem:
+            raise CampaignError(f"--resume {resume}: {problem}")
+        legacy = "inputs" not in manifest
         (resume / SHARDS).mkdir(exist_ok=True)
         count = len(shard_ranges(campaign))
         problems = {i: "not one of the campaign's shards" if not 0 <= i < count else
-                    _shard_problem(resume / SHARDS / f"shard-{i:06d}.parquet", shard_identity(campaign, i))
+                    _shard_problem(resume / SHARDS / f"shard-{i:06d}.parquet",
+                                   shard_identity(campaign, i, manifest["digest"]))
                     for i in manifest["done"]}
         damaged = [i for i, problem in problems.items() if problem is not None]
+        if legacy and len(set(manifest["done"]) - set(damaged)) < count:
+            raise CampaignError(f"--resume {resume}: its manifest is from an earlier hexarotor, which did not record "
+                                "what the airframe files its flights read held, so a resume cannot tell whether the "
+                                "missing flights would fly the same vehicles; its finished shards stay as they are "
+                                "(readable); fly the campaign again into a new folder (--out)")
         if damaged:
             reasons = sorted({problems[i] for i in damaged})
             print(f"campaign: {len(damaged)} shard(s) listed as done are {' or '.join(reasons)} "
@@ -448,6 +467,26 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
     except OSError as error:
         raise CampaignError(f"--out {str(out)[:120]}: cannot create: {error.strerror or error}") from None
     return out, manifest
+
+
+def _resume_problem(manifest: dict[str, Any], campaign: Campaign) -> str | None:
+    """Why the campaign in a folder (its manifest) is not `campaign`, in words (None when it is): the runs, or the
+    first file its flights read that has changed since it started and what differs in it."""
+    recorded = manifest.get("inputs")
+    if recorded is None:  # an earlier version's manifest: checked by its own digest
+        if manifest["digest"] == legacy_digest(campaign):
+            return None
+        return ("that folder holds another campaign (or other runs, or a changed file); resume it with the file "
+                "and --runs it was started with")
+    if manifest["digest"] == digest(campaign):
+        return None
+    if manifest.get("runs") != campaign.runs:
+        return (f"its campaign has {manifest.get('runs')} runs, not {campaign.runs}: give --runs "
+                f"{manifest.get('runs')}, or leave FILE and --runs out")
+    if not isinstance(recorded, list) or not all(isinstance(r, dict) and isinstance(r.get("role"), str) and
+                                                 isinstance(r.get("content"), dict) for r in recorded):
+        return f"its {MANIFEST} is damaged (inputs: not a list of pinned files)"
+    return changes(recorded, campaign.inputs) or "that folder holds another campaign"
 
 
 # Executors ------------------------------------------------------------------------------------------------------
