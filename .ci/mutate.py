@@ -679,6 +679,15 @@ MUTANTS = (
            'return literal(tomllib.loads(f"v = {written}")["v"], alike=True)',
            'return literal(tomllib.loads(f"v = {written}")["v"], alike=False)',
            ("test_campaign.py",), "`mass = 2` for `mass = 2.0` refuses a resume"),
+    Mutant("unread_sweep_accepted", "hexarotor/campaign/runs.py",
+           "if any(name in registered[kind].fields for kind in flown[stage] if kind in registered):", "if True:",
+           ("test_campaign.py",), "allocation.leakage swept for nominal and adaptive: cells of identical flights"),
+    Mutant("resume_command_unquoted", "hexarotor/cli/campaign.py",
+           "--resume {shlex.quote(str(folder))}", "--resume {folder}",
+           ("test_campaign.py",), "the printed resume command breaks on a folder name with a space"),
+    Mutant("dask_log_reaches_the_terminal", "hexarotor/campaign/shards.py",
+           "            logger.setLevel(logging.CRITICAL + 1)\n", "            pass\n",
+           ("test_campaign_processes.py",), "distributed's reconnection traceback when the scheduler goes away"),
 )
 
 # The style check is left out: a mutant that only breaks the line length is not caught by a test of the law.

@@ -197,27 +197,33 @@ def test_an_interrupted_campaign_resumes_to_the_uninterrupted_statistics(tmp_pat
 
 
 def test_ctrl_c_keeps_finished_shards_and_resume_finishes(tmp_path: Path) -> None:
+    import shlex
+
     path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 12").replace("shard_size = 2", "shard_size = 1"))
     command = [sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "1"]
-    process = subprocess.Popen([*command, "--out", str(tmp_path / "cut")], stdout=subprocess.PIPE,
+    cut = tmp_path / "cut here"  # a folder name the printed command must quote
+    process = subprocess.Popen([*command, "--out", str(cut)], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    shards = tmp_path / "cut" / "shards"
+    shards = cut / "shards"
     deadline = time.time() + 120
     while time.time() < deadline and len(list(shards.glob("*.parquet"))) < 2:
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
-    assert "--resume" in err and "Traceback" not in err
-    done = read_manifest(tmp_path / "cut")["done"]
+    assert "Traceback" not in err
+    done = read_manifest(cut)["done"]
     assert 2 <= len(done) < 12
-    finished = subprocess.run([*command, "--resume", str(tmp_path / "cut")], capture_output=True, text=True,
-                              cwd=tmp_path, timeout=300)
+    # The command it prints, copied as it is, finishes the campaign.
+    printed = err.rstrip("\n").rsplit("\n", 1)[1].strip()
+    assert printed == f"hexarotor campaign --resume {shlex.quote(str(cut))}", err
+    finished = subprocess.run([sys.executable, "-m", *shlex.split(printed), "--workers", "1"], capture_output=True,
+                              text=True, cwd=tmp_path, timeout=300)
     assert finished.returncode == 0, finished.stderr
     whole = subprocess.run([*command, "--out", str(tmp_path / "whole")], capture_output=True, text=True,
                            cwd=tmp_path, timeout=300)
     assert whole.returncode == 0, whole.stderr
-    assert json.loads((tmp_path / "cut" / "statistics.json").read_text()) == json.loads(
+    assert json.loads((cut / "statistics.json").read_text()) == json.loads(
         (tmp_path / "whole" / "statistics.json").read_text())
     for name in ("report.md", "post_fault_rms_cdf.png", "error_vs_weakest_rotor.png",
                  "survival_and_error_vs_severity.png"):
@@ -372,6 +378,51 @@ def test_the_shipped_campaigns_load() -> None:
         campaign = load_campaign(name)
         assert campaign.total_runs >= 100 and run(campaign, campaign.total_runs - 1).fault is not None
     assert len(load_campaign("adaptive_gain_motor_lag").cells) == 16
+
+
+def test_airframe_mistakes_read_alike_in_a_scenario_a_sweep_and_vehicle(tmp_path: Path,
+                                                                       capsys: pytest.CaptureFixture) -> None:
+    """Issue 31, item 9: `airframe = 5` said one thing in a scenario and another in a sweep; a bad --vehicle table
+    was reported as the base scenario's, after the campaign file's own checks."""
+    bad = BASE.replace("[initial]", "[vehicle]\nairframe = 5\n[initial]")
+    (tmp_path / "bad.toml").write_text(bad)
+    with pytest.raises(ScenarioError) as in_scenario:
+        parse_scenario_text(bad)
+    path = write(tmp_path, CAMPAIGN + '[[sweep]]\nkey = "vehicle.airframe"\nvalues = ["thesis_hexarotor", 5]\n')
+    with pytest.raises(ScenarioError) as in_sweep:
+        load_campaign(str(path))
+    said = str(in_scenario.value).split("vehicle.airframe: ", 1)[1]
+    assert said == "must be a string, got 5"
+    assert str(in_sweep.value) == f"{path}: sweep[1].values[1]: {said}"
+    frame = airframe_file(tmp_path, mass="-1.0")
+    for text in (CAMPAIGN, CAMPAIGN + "colour = 1\n"):  # named at once: before the campaign file's own mistakes
+        path = write(tmp_path, text)
+        capsys.readouterr()
+        assert main(["campaign", str(path), "--workers", "1", "--vehicle", str(frame)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"hexarotor: {frame}: body.mass: -1.0 is out of range") and err.count("\n") == 1, err
+
+
+def parse_scenario_text(text: str):
+    from hexarotor.scenario.parse import parse_scenario
+
+    return parse_scenario(text, "bad.toml")
+
+
+def test_a_sweep_that_no_flown_plugin_reads_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Issue 31, item 9: allocation.leakage (robust's) swept for nominal and adaptive flew cells of identical
+    flights and reported them as a sweep."""
+    sweep = '[[sweep]]\nkey = "allocation.leakage"\nvalues = [0.0, 0.5]\n'
+    path = write(tmp_path, CAMPAIGN + sweep)
+    assert main(["campaign", str(path), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"hexarotor: {path}: sweep[1].key: 'allocation.leakage' is read by none of the allocations the "
+                   "campaign flies (nominal, adaptive), so every cell would fly the same flights; robust reads it\n")
+    assert len(load_campaign(str(write(tmp_path, CAMPAIGN.replace('"adaptive"]', '"robust"]') + sweep))).cells) == 2
+    path = write(tmp_path, CAMPAIGN + '[[sweep]]\nkey = "controller.kx"\nvalues = [1.0, 2.0]\n')
+    with pytest.raises(ScenarioError, match=r"sweep\[1\]\.key: 'controller\.kx' is read by none of the controllers "
+                                            r"the campaign flies \(backstepping\), so .*; geometric_cascade reads it$"):
+        load_campaign(str(path))
 
 
 def airframe_file(folder: Path, mass: str | None = None, comment: str = "") -> Path:

@@ -132,3 +132,56 @@ def test_a_worker_whose_campaign_is_already_gone_ends_at_once() -> None:
     worker = subprocess.run([sys.executable, "-c", "import time; from hexarotor.campaign.shards import "
                              f"_worker_start; _worker_start({gone.pid}); time.sleep(60)"], timeout=50)
     assert worker.returncode == 1 and time.monotonic() - start < 15
+
+
+CLUSTER = """
+import time
+if __name__ == "__main__":
+    from distributed import LocalCluster
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    print(cluster.scheduler_address, flush=True)
+    time.sleep(600)
+"""
+
+
+@pytest.mark.slow
+def test_a_dask_scheduler_that_goes_away_is_one_line_with_the_command_that_finishes(tmp_path: Path) -> None:
+    """Issue 31, item 9: distributed's own reconnection traceback reached the terminal, and the message was two
+    lines. Now one line, the resume command; and that command finishes the campaign (here on this machine)."""
+    import shlex
+
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 40").replace("shard_size = 2", "shard_size = 1"))
+    (tmp_path / "cluster.py").write_text(CLUSTER)
+    cluster = subprocess.Popen([sys.executable, str(tmp_path / "cluster.py")], stdout=subprocess.PIPE,
+                               stderr=subprocess.DEVNULL, text=True, cwd=tmp_path, start_new_session=True)
+    campaign = None
+    try:
+        address = cluster.stdout.readline().strip()
+        assert address.startswith("tcp://"), address
+        campaign = subprocess.Popen([sys.executable, "-m", "hexarotor", "campaign", str(path), "--scheduler", address,
+                                     "--out", str(tmp_path / "d")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, cwd=tmp_path)
+        deadline = time.time() + 180
+        while time.time() < deadline and not read_manifest_done(tmp_path / "d") and campaign.poll() is None:
+            time.sleep(0.05)
+        os.killpg(cluster.pid, signal.SIGKILL)  # the scheduler, its nanny and its worker
+        _, err = campaign.communicate(timeout=180)
+    finally:
+        if cluster.poll() is None:
+            os.killpg(cluster.pid, signal.SIGKILL)
+        cluster.wait()
+        if campaign is not None and campaign.poll() is None:
+            campaign.kill()
+            campaign.wait()
+    assert campaign.returncode == 1, err
+    assert "Traceback" not in err and "distributed." not in err, err
+    (line,) = [line for line in err.splitlines() if line.startswith("hexarotor:")]
+    assert line.startswith(f"hexarotor: campaign stopped: the Dask scheduler at {address} went away ("), err
+    assert line.endswith("; the finished shards are kept. Finish it with: hexarotor campaign --resume "
+                         f"{shlex.quote(str(tmp_path / 'd'))}"), err
+    done = read_manifest(tmp_path / "d")["done"]
+    assert 1 <= len(done) < 40
+    finished = subprocess.run([sys.executable, "-m", *shlex.split(line.split("Finish it with: ")[1]), "--workers",
+                               "1"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert finished.returncode == 0, finished.stderr
+    assert len(read_manifest(tmp_path / "d")["done"]) == 40

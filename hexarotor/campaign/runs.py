@@ -12,8 +12,9 @@ from hexarotor.campaign.file import Campaign, FaultDistribution
 from hexarotor.campaign.inputs import airframe_reference
 from hexarotor.engine.simulation import last_control_time
 from hexarotor.io.toml_text import dumps
+from hexarotor.plugins.registry import plugins
 from hexarotor.scenario.build import build_model_for, build_simulation
-from hexarotor.scenario.parse import Scenario, parse_scenario
+from hexarotor.scenario.parse import SHARED_OPTIONS, Scenario, parse_scenario
 from hexarotor.scenario.schema import MAX_INTEGER, ScenarioError, read_toml
 from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe
 
@@ -278,6 +279,7 @@ def check_runs(campaign: Campaign, where: str) -> None:
     cells = len(campaign.cells)
     faults = campaign.faults
     may_fail = faults.rotor_sets is not None or max(faults.count) > 0
+    flown_plugins: dict[str, dict[str, None]] = {stage: {} for stage in SHARED_OPTIONS}  # (ordered sets)
     for cell in range(cells):
         spec = run(campaign, cell)
         axes = ", ".join(f"{k} = {v!r}" for k, v in spec.sweep)
@@ -301,3 +303,24 @@ def check_runs(campaign: Campaign, where: str) -> None:
                 for prefix in (f"{campaign.source} run {spec.index}: ", f"{campaign.name}-{spec.index:06d}: "):
                     message = message.removeprefix(prefix)
                 raise ScenarioError(f"{where}: run {cell} ({axes or 'no sweep'}, {allocation}): {message}") from None
+            flown_plugins["controller"][flown.controller] = None
+            flown_plugins["allocation"][flown.allocation] = None
+    _check_sweeps_are_read(campaign, flown_plugins, where)
+
+
+def _check_sweeps_are_read(campaign: Campaign, flown: dict[str, dict[str, None]], where: str) -> None:
+    """A swept key of a table that holds every plug-in's keys (controller, allocation) must be one that some flown
+    plug-in reads: otherwise every cell flies the same flights (e.g. allocation.leakage, robust's, swept for the
+    nominal and adaptive allocations)."""
+    for n, axis in enumerate(campaign.sweep, start=1):
+        stage, _, name = axis.key.partition(".")
+        if stage not in flown or not name or name == "type":
+            continue
+        registered = plugins(stage)
+        if any(name in registered[kind].fields for kind in flown[stage] if kind in registered):
+            continue
+        readers = [kind for kind, plugin in registered.items() if name in plugin.fields]
+        raise ScenarioError(
+            f"{where}: sweep[{n}].key: {axis.key!r} is read by none of the {stage}s the campaign flies "
+            f"({', '.join(flown[stage])}), so every cell would fly the same flights"
+            + (f"; {', '.join(readers)} read{'s' if len(readers) == 1 else ''} it" if readers else ""))

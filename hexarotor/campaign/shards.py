@@ -550,10 +550,18 @@ class LocalProcesses(Executor):
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+class ClusterError(RuntimeError):
+    """The cluster a campaign flies on stopped flying it (its scheduler went away, say); one line for the user."""
+
+
 class DaskCluster(Executor):
-    """Shards as tasks on a Dask distributed cluster (workers need only the installed package)."""
+    """Shards as tasks on a Dask distributed cluster (workers need only the installed package). While it flies,
+    distributed's own log stays quiet: a scheduler that goes away is this executor's ClusterError, one line, not
+    the client's reconnection tracebacks."""
 
     def __init__(self, address: Any) -> None:
+        import logging
+
         from distributed import Client
 
         try:
@@ -562,23 +570,46 @@ class DaskCluster(Executor):
             raise CampaignError(f"--scheduler {address}: cannot reach a Dask scheduler there "
                                 f"({str(error).splitlines()[0] if str(error) else type(error).__name__}); give "
                                 "tcp://HOST:PORT of a running `dask scheduler`") from None
-        self.name = f"Dask cluster at {self.client.scheduler.address}"
+        self.address = self.client.scheduler.address
+        self.name = f"Dask cluster at {self.address}"
+        loggers = [logging.getLogger(name) for name in ("distributed", *logging.root.manager.loggerDict)
+                   if name == "distributed" or name.startswith("distributed.")]
+        self._levels = [(logger, logger.level) for logger in loggers]
+        for logger in loggers:
+            logger.setLevel(logging.CRITICAL + 1)
 
     def results(self, campaign, shards):
+        from concurrent.futures import CancelledError
+
         from distributed import as_completed
+        from distributed.comm.core import CommClosedError
 
         from hexarotor.engine.stopping import STOP
 
         futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False, key=f"shard-{index}-"
                                       f"{digest(campaign)[:12]}-{time.time_ns()}"): index
                    for index, runs in shards.items()}
-        for future in as_completed(futures):
-            if STOP.requested:
-                raise KeyboardInterrupt
-            yield futures[future], future.result()
+        try:
+            for future in as_completed(futures):
+                if STOP.requested:
+                    raise KeyboardInterrupt
+                rows = future.result()
+                yield futures[future], rows
+        except (CancelledError, CommClosedError) as error:  # (distributed's FutureCancelledError is a CancelledError)
+            reason = getattr(error, "reason", None) or (str(error).splitlines() or [type(error).__name__])[0]
+            lost = "scheduler-connection-lost" in reason or isinstance(error, CommClosedError)
+            raise ClusterError((f"the Dask scheduler at {self.address} went away" if lost else
+                                f"the Dask cluster at {self.address} stopped flying the campaign") + f" ({reason})"
+                               ) from None
 
     def stop(self) -> None:
-        self.client.close()
+        try:
+            self.client.close(timeout=5)
+        except Exception:  # a scheduler already gone: nothing left to close
+            pass
+        finally:
+            for logger, level in self._levels:
+                logger.setLevel(level)
 
 
 def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], executor: Executor,

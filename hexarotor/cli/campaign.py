@@ -3,6 +3,7 @@
 import argparse
 import json
 import os
+import shlex
 import shutil
 import sys
 from contextlib import ExitStack
@@ -14,6 +15,7 @@ from hexarotor.campaign.lock import lock_folder
 from hexarotor.campaign.runs import run, scenario, scenario_text
 from hexarotor.campaign.shards import (
     MANIFEST,
+    ClusterError,
     DaskCluster,
     InProcess,
     LocalProcesses,
@@ -109,21 +111,34 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             progress.close()
             print(f"hexarotor: campaign stopped ({STOP.reason}); the finished shards are kept. Finish it with:\n"
-                  f"  hexarotor campaign --resume {folder}", file=sys.stderr)
+                  f"  {resume_command(folder)}", file=sys.stderr)
             return STOP.exit_code
         except Exception as error:  # a crashed worker or cluster: what is done is kept
             progress.close()
-            print(f"hexarotor: campaign stopped: {type(error).__name__}: {error}; the finished shards are kept. "
-                  f"Finish it with: hexarotor campaign --resume {folder}",
-                  file=sys.stderr)
+            print(f"hexarotor: campaign stopped: {_one_line(error)}; the finished shards are kept. Finish it with: "
+                  f"{resume_command(folder)}", file=sys.stderr)
             return 1
         progress.close()
         try:
             return _finish(campaign, folder, manifest, args.record_worst, flown=done_runs < campaign.total_runs)
         except KeyboardInterrupt:
             print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
-                  f"with:\n  hexarotor campaign --resume {folder}", file=sys.stderr)
+                  f"with:\n  {resume_command(folder)}", file=sys.stderr)
             return STOP.exit_code
+
+
+def resume_command(folder: Path) -> str:
+    """The command that finishes the campaign in `folder`, as it can be copied and run (its file, --runs and
+    --vehicle come from the folder's manifest)."""
+    return f"hexarotor campaign --resume {shlex.quote(str(folder))}"
+
+
+def _one_line(error: Exception) -> str:
+    """A worker's or the cluster's error in one line: our own message as it is, another's type and first line."""
+    if isinstance(error, ClusterError):
+        return str(error)
+    first = next((line.strip() for line in str(error).splitlines() if line.strip()), "")
+    return f"{type(error).__name__}: {first}" if first else type(error).__name__
 
 
 def _from_folder(args: argparse.Namespace) -> None:
