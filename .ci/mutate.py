@@ -688,6 +688,12 @@ MUTANTS = (
     Mutant("dask_log_reaches_the_terminal", "hexarotor/campaign/shards.py",
            "            logger.setLevel(logging.CRITICAL + 1)\n", "            pass\n",
            ("test_campaign_processes.py",), "distributed's reconnection traceback when the scheduler goes away"),
+    Mutant("batched_shard_takes_runs_not_flights", "hexarotor/campaign/shards.py",
+           "done.append((index, rows[at:at + len(runs) * width]))", "done.append((index, rows[at:at + len(runs)]))",
+           ("test_campaign.py",), "shards flown in one batch get each other's rows"),
+    Mutant("batches_lose_the_last_shards", "hexarotor/campaign/shards.py",
+           "take = size + (1 if n < extra else 0)", "take = size",
+           ("test_campaign.py",), "a campaign in batches never flies the shards left over by an uneven split"),
 )
 
 # The style check is left out: a mutant that only breaks the line length is not caught by a test of the law.

@@ -154,6 +154,24 @@ def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> 
                       CAMPAIGN.replace("shard_size = 2", "shard_size = 5"))
     assert fly(resharded, tmp_path / "five") == reference
     assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference
+    # Shards flown together, in batches on MuJoCo's threads: one batch of all, batches of two shards (8 flights of
+    # 12: 3 batches), and worker processes of two threads each.
+    assert fly(path, tmp_path / "batch", InProcess(2, 256)) == reference
+    assert fly(path, tmp_path / "batches", InProcess(2, 8)) == reference
+    assert fly(path, tmp_path / "threads", LocalProcesses(2, threads=2)) == reference
+
+
+def test_shards_are_grouped_into_even_batches_in_order(tmp_path: Path) -> None:
+    from hexarotor.campaign.shards import batches, shard_ranges
+
+    campaign = load_campaign(str(write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 25"))))  # 13 shards of 2
+    shards = dict(enumerate(shard_ranges(campaign)))
+    assert [list(b) for b in batches(campaign, shards, 20)] == [list(range(0, 5)), list(range(5, 9)),
+                                                                list(range(9, 13))]  # 50 flights: 3 batches
+    assert [list(b) for b in batches(campaign, shards, 1000)] == [list(range(13))]
+    assert [list(b) for b in batches(campaign, shards, 1)] == [[i] for i in range(13)]  # a shard is never split
+    assert [list(b) for b in batches(campaign, {i: shards[i] for i in (2, 7, 12)}, 4)] == [[2], [7], [12]]
+    assert batches(campaign, {}, 256) == []
 
 
 def test_a_local_dask_cluster_gives_the_local_results(tmp_path: Path) -> None:
@@ -171,6 +189,7 @@ class StopsAfter(InProcess):
     """Flies `shards` shards, then is interrupted (as by Ctrl-C)."""
 
     def __init__(self, shards: int) -> None:
+        super().__init__()
         self.shards = shards
 
     def results(self, campaign, shards):
@@ -200,7 +219,7 @@ def test_ctrl_c_keeps_finished_shards_and_resume_finishes(tmp_path: Path) -> Non
     import shlex
 
     path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 12").replace("shard_size = 2", "shard_size = 1"))
-    command = [sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "1"]
+    command = [sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "1", "--batch-size", "2"]
     cut = tmp_path / "cut here"  # a folder name the printed command must quote
     process = subprocess.Popen([*command, "--out", str(cut)], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, cwd=tmp_path)
@@ -613,17 +632,18 @@ def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path: Pa
     path = write(tmp_path)
     real = campaign_module._flight_rows
 
-    def failing(campaign, specs):
+    def failing(campaign, specs, *arguments):
         if any(spec.index == 3 for spec in specs):
             raise RuntimeError("a broken plug-in")
-        return real(campaign, specs)
+        return real(campaign, specs, *arguments)
 
     monkeypatch.setattr(campaign_module, "_flight_rows", failing)
-    rows = fly(path, tmp_path / "out")
-    bad = [i for i, r in enumerate(rows["run"]) if r == 3]
-    assert [rows["status"][i] for i in bad] == ["error", "error"]
-    assert all(rows["error"][i] == "run 3: RuntimeError: a broken plug-in" for i in bad)
-    assert sum(s == "error" for s in rows["status"]) == 2 and len(rows["run"]) == 12  # run 2, its shard-mate, flew
+    for out, executor in (("out", InProcess()), ("batched", InProcess(2, 256))):  # a shard, or all in one batch
+        rows = fly(path, tmp_path / out, executor)
+        bad = [i for i, r in enumerate(rows["run"]) if r == 3]
+        assert [rows["status"][i] for i in bad] == ["error", "error"]
+        assert all(rows["error"][i] == "run 3: RuntimeError: a broken plug-in" for i in bad)
+        assert sum(s == "error" for s in rows["status"]) == 2 and len(rows["run"]) == 12  # run 2, its shard-mate, flew
 
 
 def test_statistics_on_rows_with_a_known_answer() -> None:

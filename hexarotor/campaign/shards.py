@@ -27,6 +27,8 @@ MANIFEST = "manifest.json"
 SHARDS = "shards"
 #: Reference samples searched for the peak feedforward wrench of a base scenario.
 PEAK_SAMPLES = 1000
+#: Flights of one batch of a campaign flown in its own process (`--batch-size`): `hexarotor bench`'s batch.
+BATCH_FLIGHTS = 256
 #: Metrics stored per flight (hexarotor.engine.metrics.Metrics fields).
 METRICS = ("position_rms_m", "position_max_m", "attitude_rms_deg", "attitude_max_deg",
            "post_fault_position_rms_m", "post_fault_position_max_m", "final_position_rms_m", "max_thrust_n",
@@ -95,7 +97,10 @@ def controller_errors(simulation) -> int:
     return sum(width for _, width in simulation.layout.error_fields)
 
 
-def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
+def _flight_rows(campaign: Campaign, specs: list[Run], threads: int = 1,
+                 flying: Callable[[float], None] | None = None) -> list[dict[str, Any]]:
+    """The rows of the runs `specs`, every flight of a model in one batch on `threads` threads (MuJoCo's);
+    `flying(runs)`: how many runs' worth of flights are flown so far, during the flights."""
     from hexarotor.engine import BatchFlight
     from hexarotor.scenario.build import build_simulation
 
@@ -109,10 +114,15 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
         groups.setdefault((physics_key(flown), simulation.layout.error_fields), []).append(i)
     results: list[Any] = [None] * len(flights)
     logs = _time_series(campaign, flights)
+    before = 0
     for members in groups.values():
-        batch = BatchFlight([flights[i][3] for i in members], threads=1)
+        batch = BatchFlight([flights[i][3] for i in members], threads=threads)
+        share = len(members) / len(campaign.allocations)
+        report = None if flying is None else (
+            lambda fraction, before=before, share=share: flying(before + fraction * share))
+        before += share
         try:
-            flown = batch.run([[logs[i]] if i in logs else [] for i in members])
+            flown = batch.run([[logs[i]] if i in logs else [] for i in members], report)
         except BaseException:
             for i in members:
                 if i in logs:
@@ -214,19 +224,19 @@ def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_
     return row
 
 
-def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
-    """The rows (one per run and allocation, in run then allocation order) of the given runs. A run whose flight
-    raises is a row with status `error` and the message, not a failed shard."""
+def fly_shard(campaign: Campaign, runs: Iterable[int], threads: int = 1) -> list[dict[str, Any]]:
+    """The rows (one per run and allocation, in run then allocation order) of the given runs, flown on `threads`
+    threads. A run whose flight raises is a row with status `error` and the message, not a failed shard."""
     specs = [run(campaign, i) for i in runs]
     try:
-        return _flight_rows(campaign, specs)
+        return _flight_rows(campaign, specs, threads)
     except KeyboardInterrupt:
         raise
     except Exception:  # fly each run alone to find the one that fails
         rows = []
         for spec in specs:
             try:
-                rows.extend(_flight_rows(campaign, [spec]))
+                rows.extend(_flight_rows(campaign, [spec], threads))
             except KeyboardInterrupt:
                 raise
             except Exception as error:
@@ -238,6 +248,42 @@ def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
                     row["error"] = f"run {spec.index}: {type(error).__name__}: {error}"[:500]
                     rows.append(row)
         return rows
+
+
+def fly_shards(campaign: Campaign, shards: dict[int, range], threads: int = 1,
+               flying: Callable[[float], None] | None = None) -> list[tuple[int, list]]:
+    """The rows of several shards (index → runs) flown together: all their flights of a model in one batch on
+    `threads` threads, each shard's rows as fly_shard gives them, in the shards' order (`flying`: as for
+    _flight_rows). If a flight raises, the shards are flown one by one (fly_shard finds the run)."""
+    specs = [run(campaign, i) for runs in shards.values() for i in runs]
+    try:
+        rows = _flight_rows(campaign, specs, threads, flying)
+    except KeyboardInterrupt:
+        raise
+    except Exception:
+        return [(index, fly_shard(campaign, runs, threads)) for index, runs in shards.items()]
+    done, at, width = [], 0, len(campaign.allocations)
+    for index, runs in shards.items():
+        done.append((index, rows[at:at + len(runs) * width]))
+        at += len(runs) * width
+    return done
+
+
+def batches(campaign: Campaign, shards: dict[int, range], flights: int) -> list[dict[int, range]]:
+    """The shards (index → runs, in order) grouped into as few batches of at most about `flights` flights as
+    there can be (never fewer shards than one a batch), their shard counts differing by at most one."""
+    items = list(shards.items())
+    if not items:
+        return []
+    total = sum(len(runs) for _, runs in items) * len(campaign.allocations)
+    count = min(len(items), max(1, math.ceil(total / max(1, flights))))
+    size, extra = divmod(len(items), count)
+    groups, at = [], 0
+    for n in range(count):
+        take = size + (1 if n < extra else 0)
+        groups.append(dict(items[at:at + take]))
+        at += take
+    return groups
 
 
 #: Seconds between a local worker's looks at whether the campaign process is still there.
@@ -289,17 +335,27 @@ class Progress:
         self.initial = self.done
 
     def add(self, runs: int) -> None:
-        """`runs` more are done."""
+        """`runs` more are done (written)."""
         self.done += runs
+        self.show(self.done)
+
+    def flying(self, runs: float) -> None:
+        """The batch in flight has flown the equivalent of `runs` runs (shown, not yet done)."""
+        self.show(min(self.done + runs, self.total))
+
+    def show(self, runs: float) -> None:
+        """The bar at `runs`, or a line if 10 s have passed since the last (or all are done)."""
+        shown = int(runs)
         if self.bar is not None:
-            self.bar.update(runs)
+            if shown != self.bar.n:
+                self.bar.update(shown - self.bar.n)
             return
         now = time.perf_counter()
         if now - self.last_line >= 10.0 or self.done == self.total:
             self.last_line = now
-            rate = (self.done - self.initial) / max(now - self.start, 1e-9)
-            eta = (self.total - self.done) / rate if rate > 0 else math.inf
-            print(f"campaign: {self.done}/{self.total} runs ({100 * self.done / self.total:.0f} %), "
+            rate = (runs - self.initial) / max(now - self.start, 1e-9)
+            eta = (self.total - runs) / rate if rate > 0 else math.inf
+            print(f"campaign: {shown}/{self.total} runs ({100 * shown / self.total:.0f} %), "
                   f"{rate:.2f} runs/s, ETA {_duration(eta)}", file=self.stream, flush=True)
 
     def close(self) -> None:
@@ -493,9 +549,11 @@ def _resume_problem(manifest: dict[str, Any], campaign: Campaign) -> str | None:
 
 
 class Executor:
-    """Runs shards somewhere: submit(ranges) yields (shard index, rows) as they finish; stop() ends it now."""
+    """Runs shards somewhere: submit(ranges) yields (shard index, rows) as they finish; stop() ends it now. An
+    executor that flies in this process calls `flying(runs)` during its batches (Progress.flying)."""
 
     name = "executor"
+    flying: Callable[[float], None] | None = None
 
     def results(self, campaign: Campaign, shards: dict[int, range]) -> Iterable[tuple[int, list]]:
         raise NotImplementedError
@@ -505,23 +563,31 @@ class Executor:
 
 
 class InProcess(Executor):
-    """Shards flown one after another in this process (`--workers 1`, and the tests)."""
+    """Shards flown in this process: `flights` > 0 groups them into batches of about that many flights (batches),
+    each flown as one batch per model on `threads` of MuJoCo's threads; 0 flies one shard at a time."""
 
-    name = "in-process"
+    def __init__(self, threads: int = 1, flights: int = 0) -> None:
+        self.threads, self.flights = max(1, threads), flights
+        self.name = f"this process ({self.threads} thread{'s' if self.threads > 1 else ''})"
 
     def results(self, campaign, shards):
-        for index, runs in shards.items():
-            yield index, fly_shard(campaign, runs)
+        if not self.flights:
+            for index, runs in shards.items():
+                yield index, fly_shard(campaign, runs, self.threads)
+            return
+        for group in batches(campaign, shards, self.flights):
+            yield from fly_shards(campaign, group, self.threads, self.flying)
 
 
 class LocalProcesses(Executor):
     """Worker processes on this machine (spawned: each compiles nothing new, the kernels are cached)."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, threads: int = 1, flights: int = 0) -> None:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self.name = f"{workers} local worker processes"
+        self.threads, self.flights = max(1, threads), flights
+        self.name = f"{workers} local worker processes" + (f" ({self.threads} threads each)" if threads > 1 else "")
         self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                         initializer=_worker_start, initargs=(os.getpid(),))
 
@@ -533,7 +599,8 @@ class LocalProcesses(Executor):
 
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # spawned workers start with SIGINT ignored
         try:
-            pending = {self.pool.submit(fly_shard, campaign, runs): index for index, runs in shards.items()}
+            groups = batches(campaign, shards, self.flights) if self.flights else [{i: r} for i, r in shards.items()]
+            pending = {self.pool.submit(fly_shards, campaign, group, self.threads): n for n, group in enumerate(groups)}
         finally:
             signal.signal(signal.SIGINT, previous)
         while pending:
@@ -541,8 +608,8 @@ class LocalProcesses(Executor):
             if STOP.requested:
                 raise KeyboardInterrupt
             for future in done:
-                index = pending.pop(future)
-                yield index, future.result()
+                pending.pop(future)
+                yield from future.result()
 
     def stop(self) -> None:
         for process in list(getattr(self.pool, "_processes", {}).values()):

@@ -14,6 +14,7 @@ from hexarotor.campaign.load import load_campaign
 from hexarotor.campaign.lock import lock_folder
 from hexarotor.campaign.runs import run, scenario, scenario_text
 from hexarotor.campaign.shards import (
+    BATCH_FLIGHTS,
     MANIFEST,
     ClusterError,
     DaskCluster,
@@ -31,6 +32,8 @@ from hexarotor.errors import UsageError
 from hexarotor.io.json_text import json_text
 
 MAX_WORKERS = 1024
+#: Most flights of one batch.
+MAX_BATCH = 100_000
 
 
 def add_parser(commands) -> None:
@@ -48,9 +51,17 @@ def add_parser(commands) -> None:
                           help="finish the campaign in DIR (default: none; its file, --runs and --vehicle come from "
                                "the folder, and any given must be the same)")
     where = campaign.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local worker processes (default: the machine's cores)")
+    where.add_argument("--workers", type=int,
+                       help="local worker processes, each flying one shard at a time (default: 1, this process, "
+                            "which flies the shards in batches of --batch-size flights)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="a Dask scheduler (tcp://HOST:8786) to fly on (default: none, local processes)")
+    campaign.add_argument("--threads", type=int,
+                          help="MuJoCo threads of each process's batches (default: the machine's cores, shared out "
+                               "among the --workers)")
+    campaign.add_argument("--batch-size", type=int, default=BATCH_FLIGHTS, metavar="FLIGHTS",
+                          help="flights of one batch in this process, whole shards (default: "
+                               f"{BATCH_FLIGHTS}, as `hexarotor bench`'s; a stop loses the batch in flight)")
     campaign.add_argument("--record-worst", type=int, default=0, metavar="K",
                           help="fly the K worst flights of each allocation again into one Rerun recording "
                                "(default: 0, none)")
@@ -76,9 +87,14 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         return 0
     if args.allocation is not None:
         raise UsageError("--allocation: only with --scenario (the campaign flies all its allocations)")
-    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    workers = args.workers if args.workers is not None else 1
     if not 1 <= workers <= MAX_WORKERS:
         raise UsageError(f"--workers: must be 1 to {MAX_WORKERS}, got {workers}")
+    threads = args.threads if args.threads is not None else max(1, (os.cpu_count() or 1) // workers)
+    if not 1 <= threads <= MAX_WORKERS:
+        raise UsageError(f"--threads: must be 1 to {MAX_WORKERS}, got {threads}")
+    if not 1 <= args.batch_size <= MAX_BATCH:
+        raise UsageError(f"--batch-size: must be 1 to {MAX_BATCH} flights, got {args.batch_size}")
     if not 0 <= args.record_worst <= 100:
         raise UsageError(f"--record-worst: must be 0 to 100, got {args.record_worst}")
     if args.out is not None and args.resume is not None:
@@ -89,7 +105,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.scheduler:
         executor = DaskCluster(args.scheduler)
     else:
-        executor = InProcess() if workers == 1 else LocalProcesses(workers)
+        executor = InProcess(threads, args.batch_size) if workers == 1 else LocalProcesses(workers, threads)
     # One process at a time in a folder: the lock is taken before the manifest is read, held to the end.
     with ExitStack() as held:
         if args.resume is not None and Path(args.resume).is_dir():
@@ -106,6 +122,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
               f"({', '.join(campaign.allocations)}) = {flights} flights"
               + (f", {done_runs} runs already done" if done_runs else "") + f"\nresults: {folder}", flush=True)
         progress = Progress(campaign.total_runs, done_runs)
+        executor.flying = progress.flying
         try:
             manifest = fly_campaign(campaign, folder, manifest, executor, progress.add)
         except KeyboardInterrupt:
