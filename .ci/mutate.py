@@ -694,6 +694,9 @@ MUTANTS = (
     Mutant("batches_lose_the_last_shards", "hexarotor/campaign/shards.py",
            "take = size + (1 if n < extra else 0)", "take = size",
            ("test_campaign.py",), "a campaign in batches never flies the shards left over by an uneven split"),
+    Mutant("progress_falls_back_after_a_batch", "hexarotor/campaign/shards.py",
+           'self.level = runs = max(runs, getattr(self, "level", 0.0))', "self.level = runs",
+           ("test_campaign.py",), "the bar jumps back when a batch's shards are written one by one"),
 )
 
 # The style check is left out: a mutant that only breaks the line length is not caught by a test of the law.

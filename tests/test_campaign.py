@@ -155,10 +155,29 @@ def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> 
     assert fly(resharded, tmp_path / "five") == reference
     assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference
     # Shards flown together, in batches on MuJoCo's threads: one batch of all, batches of two shards (8 flights of
-    # 12: 3 batches), and worker processes of two threads each.
+    # 12: 3 batches), worker processes of two threads each, and a batch for each of two workers.
     assert fly(path, tmp_path / "batch", InProcess(2, 256)) == reference
     assert fly(path, tmp_path / "batches", InProcess(2, 8)) == reference
     assert fly(path, tmp_path / "threads", LocalProcesses(2, threads=2)) == reference
+    assert fly(path, tmp_path / "worker-batches", LocalProcesses(2, flights=256)) == reference  # a batch a worker
+
+
+def test_progress_moves_during_a_batch_and_never_back(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+    import itertools
+
+    import hexarotor.campaign.shards as shards
+
+    clock = itertools.count(0.0, 11.0)  # every look at the clock 11 s later: every call prints its line
+    monkeypatch.setattr(shards.time, "perf_counter", lambda: next(clock))
+    stream = io.StringIO()
+    progress = shards.Progress(10, stream=stream)
+    progress.flying(2.5)
+    progress.flying(6.0)  # the batch in flight, 6 runs' worth flown
+    progress.add(4)  # then its shards are written one by one: the line stays at 6
+    progress.add(6)
+    assert [line.split(" runs")[0] for line in stream.getvalue().splitlines()] == [
+        "campaign: 2/10", "campaign: 6/10", "campaign: 6/10", "campaign: 10/10"]
 
 
 def test_shards_are_grouped_into_even_batches_in_order(tmp_path: Path) -> None:

@@ -344,7 +344,9 @@ class Progress:
         self.show(min(self.done + runs, self.total))
 
     def show(self, runs: float) -> None:
-        """The bar at `runs`, or a line if 10 s have passed since the last (or all are done)."""
+        """The bar at `runs` (never back: the shards of a batch flown to its end are done one by one), or a line
+        if 10 s have passed since the last (or all are done)."""
+        self.level = runs = max(runs, getattr(self, "level", 0.0))
         shown = int(runs)
         if self.bar is not None:
             if shown != self.bar.n:
@@ -580,13 +582,15 @@ class InProcess(Executor):
 
 
 class LocalProcesses(Executor):
-    """Worker processes on this machine (spawned: each compiles nothing new, the kernels are cached)."""
+    """Worker processes on this machine (spawned: each compiles nothing new, the kernels are cached), each flying
+    one task at a time on `threads` threads: a shard, or with `flights` > 0 a batch of shards of about that many
+    flights (fewer, so that every worker has one)."""
 
     def __init__(self, workers: int, threads: int = 1, flights: int = 0) -> None:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self.threads, self.flights = max(1, threads), flights
+        self.workers, self.threads, self.flights = workers, max(1, threads), flights
         self.name = f"{workers} local worker processes" + (f" ({self.threads} threads each)" if threads > 1 else "")
         self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                         initializer=_worker_start, initargs=(os.getpid(),))
@@ -599,7 +603,10 @@ class LocalProcesses(Executor):
 
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # spawned workers start with SIGINT ignored
         try:
-            groups = batches(campaign, shards, self.flights) if self.flights else [{i: r} for i, r in shards.items()]
+            groups = [{i: r} for i, r in shards.items()]
+            if self.flights:  # batches, but as many as there are workers at least
+                total = sum(len(runs) for runs in shards.values()) * len(campaign.allocations)
+                groups = batches(campaign, shards, min(self.flights, math.ceil(total / self.workers)))
             pending = {self.pool.submit(fly_shards, campaign, group, self.threads): n for n, group in enumerate(groups)}
         finally:
             signal.signal(signal.SIGINT, previous)

@@ -105,7 +105,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.scheduler:
         executor = DaskCluster(args.scheduler)
     else:
-        executor = InProcess(threads, args.batch_size) if workers == 1 else LocalProcesses(workers, threads)
+        executor = (InProcess(threads, args.batch_size) if workers == 1 else
+                    LocalProcesses(workers, threads, args.batch_size))
     # One process at a time in a folder: the lock is taken before the manifest is read, held to the end.
     with ExitStack() as held:
         if args.resume is not None and Path(args.resume).is_dir():
