@@ -695,7 +695,7 @@ MUTANTS = (
            "take = size + (1 if n < extra else 0)", "take = size",
            ("test_campaign.py",), "a campaign in batches never flies the shards left over by an uneven split"),
     Mutant("progress_falls_back_after_a_batch", "hexarotor/campaign/shards.py",
-           'self.level = runs = max(runs, getattr(self, "level", 0.0))', "self.level = runs",
+           "self.level = runs = max(runs, self.level)", "self.level = runs",
            ("test_campaign.py",), "the bar jumps back when a batch's shards are written one by one"),
 )
 

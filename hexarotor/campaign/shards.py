@@ -333,6 +333,7 @@ class Progress:
 
             self.bar = tqdm(total=self.total, initial=self.done, unit="run", file=self.stream, dynamic_ncols=True)
         self.initial = self.done
+        self.level = float(self.done)  # what the bar shows: done, or more while a batch flies
 
     def add(self, runs: int) -> None:
         """`runs` more are done (written)."""
@@ -346,7 +347,7 @@ class Progress:
     def show(self, runs: float) -> None:
         """The bar at `runs` (never back: the shards of a batch flown to its end are done one by one), or a line
         if 10 s have passed since the last (or all are done)."""
-        self.level = runs = max(runs, getattr(self, "level", 0.0))
+        self.level = runs = max(runs, self.level)
         shown = int(runs)
         if self.bar is not None:
             if shown != self.bar.n:
@@ -660,8 +661,9 @@ class DaskCluster(Executor):
 
         from hexarotor.engine.stopping import STOP
 
-        futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False, key=f"shard-{index}-"
-                                      f"{digest(campaign)[:12]}-{time.time_ns()}"): index
+        tag = digest(campaign)[:12]
+        futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False,
+                                      key=f"shard-{index}-{tag}-{time.time_ns()}"): index
                    for index, runs in shards.items()}
         try:
             for future in as_completed(futures):
@@ -696,9 +698,10 @@ def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], exe
     start = time.perf_counter()
     wall_before = manifest["wall_time_s"]
     substeps = _substeps(campaign)
+    campaign_digest = digest(campaign)
     try:
         for index, rows in executor.results(campaign, todo):
-            write_shard(folder, index, rows, shard_identity(campaign, index))
+            write_shard(folder, index, rows, shard_identity(campaign, index, campaign_digest))
             manifest["done"] = sorted(set(manifest["done"]) | {index})
             manifest["vehicle_steps"] += sum(int(r["steps"]) for r in rows) * substeps
             manifest["wall_time_s"] = wall_before + time.perf_counter() - start
