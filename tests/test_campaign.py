@@ -153,7 +153,8 @@ def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> 
     resharded = write(tmp_path / "x" if (tmp_path / "x").mkdir() is None else tmp_path,
                       CAMPAIGN.replace("shard_size = 2", "shard_size = 5"))
     assert fly(resharded, tmp_path / "five") == reference
-    assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference
+    assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference  # forked (on Linux)
+    assert fly(path, tmp_path / "spawned", LocalProcesses(2, start="spawn")) == reference
     # Shards flown together, in batches on MuJoCo's threads: one batch of all, batches of two shards (8 flights of
     # 12: 3 batches), worker processes of two threads each, and a batch for each of two workers.
     assert fly(path, tmp_path / "batch", InProcess(2, 256)) == reference

@@ -301,7 +301,9 @@ def _worker_start(parent: int | None = None) -> None:
     from hexarotor.engine.stopping import STOP
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    STOP.disabled = True
+    for signum in (signal.SIGTERM, signal.SIGHUP):  # a forked worker has its parent's stop handlers: not its own
+        signal.signal(signum, signal.SIG_DFL)
+    STOP.disabled, STOP.signum = True, None
     parent = os.getppid() if parent is None else parent
 
     def watch() -> None:
@@ -582,18 +584,31 @@ class InProcess(Executor):
             yield from fly_shards(campaign, group, self.threads, self.flying)
 
 
-class LocalProcesses(Executor):
-    """Worker processes on this machine (spawned: each compiles nothing new, the kernels are cached), each flying
-    one task at a time on `threads` threads: a shard, or with `flights` > 0 a batch of shards of about that many
-    flights (fewer, so that every worker has one)."""
+def worker_start_method() -> str:
+    """How local workers start: forked where the system can (they begin with this process's imports, the kernels
+    it has loaded and the campaign, at once), else spawned (a fresh interpreter that imports everything: a second
+    or two a worker)."""
+    import multiprocessing
 
-    def __init__(self, workers: int, threads: int = 1, flights: int = 0) -> None:
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+class LocalProcesses(Executor):
+    """Worker processes on this machine (forked, or spawned: `start`, default worker_start_method; a spawned one
+    compiles nothing new, the kernels are cached), each flying one task at a time on `threads` threads: a shard, or
+    with `flights` > 0 a batch of shards of about that many flights (fewer, so that every worker has one).
+    Processes are started at the first task, from the thread that flies the campaign (no other thread of ours is
+    running then)."""
+
+    def __init__(self, workers: int, threads: int = 1, flights: int = 0, start: str | None = None) -> None:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         self.workers, self.threads, self.flights = workers, max(1, threads), flights
-        self.name = f"{workers} local worker processes" + (f" ({self.threads} threads each)" if threads > 1 else "")
-        self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+        self.start = start or worker_start_method()
+        self.name = (f"{workers} local worker processes ({self.start}ed)"
+                     + (f", {self.threads} threads each" if threads > 1 else ""))
+        self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(self.start),
                                         initializer=_worker_start, initargs=(os.getpid(),))
 
     def results(self, campaign, shards):

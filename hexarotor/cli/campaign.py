@@ -52,16 +52,16 @@ def add_parser(commands) -> None:
                                "the folder, and any given must be the same)")
     where = campaign.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int,
-                       help="local worker processes, each flying one shard at a time (default: 1, this process, "
-                            "which flies the shards in batches of --batch-size flights)")
+                       help="local worker processes, each flying batches of --batch-size flights (default: the "
+                            "machine's cores; 1: this process)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="a Dask scheduler (tcp://HOST:8786) to fly on (default: none, local processes)")
     campaign.add_argument("--threads", type=int,
-                          help="MuJoCo threads of each process's batches (default: the machine's cores, shared out "
-                               "among the --workers)")
+                          help="MuJoCo threads of each process's batches (default: the machine's cores shared out "
+                               "among the --workers: 1 each, or all with --workers 1)")
     campaign.add_argument("--batch-size", type=int, default=BATCH_FLIGHTS, metavar="FLIGHTS",
-                          help="flights of one batch in this process, whole shards (default: "
-                               f"{BATCH_FLIGHTS}, as `hexarotor bench`'s; a stop loses the batch in flight)")
+                          help=f"flights of one batch, whole shards (default: {BATCH_FLIGHTS}, as `hexarotor "
+                               "bench`'s, fewer so that every worker has one; a stop loses the batches in flight)")
     campaign.add_argument("--record-worst", type=int, default=0, metavar="K",
                           help="fly the K worst flights of each allocation again into one Rerun recording "
                                "(default: 0, none)")
@@ -87,7 +87,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         return 0
     if args.allocation is not None:
         raise UsageError("--allocation: only with --scenario (the campaign flies all its allocations)")
-    workers = args.workers if args.workers is not None else 1
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if not 1 <= workers <= MAX_WORKERS:
         raise UsageError(f"--workers: must be 1 to {MAX_WORKERS}, got {workers}")
     threads = args.threads if args.threads is not None else max(1, (os.cpu_count() or 1) // workers)
