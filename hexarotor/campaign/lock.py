@@ -15,7 +15,8 @@ LOCK = ".lock"
 def lock_folder(folder: Path, option: str) -> IO[str]:
     """Take `folder`'s lock, or CampaignError (one line naming `option` and the holder) when another process has
     it. Keep the returned file open for as long as the campaign works in the folder; closing it releases the lock.
-    (Worker processes are spawned, not forked: they do not hold it.)"""
+    (A forked worker inherits the open file and so shares the lock; it never unlocks it, which would release it for
+    the campaign process too, and it ends within PARENT_POLL_S of the campaign process's end.)"""
     path = folder / LOCK
     try:
         handle = open(path, "a+", encoding="utf-8")  # held open for the campaign's life
