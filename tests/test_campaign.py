@@ -153,7 +153,45 @@ def test_results_do_not_depend_on_executor_workers_or_shards(tmp_path: Path) -> 
     resharded = write(tmp_path / "x" if (tmp_path / "x").mkdir() is None else tmp_path,
                       CAMPAIGN.replace("shard_size = 2", "shard_size = 5"))
     assert fly(resharded, tmp_path / "five") == reference
-    assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference
+    assert fly(path, tmp_path / "pool", LocalProcesses(2)) == reference  # forked (on Linux)
+    assert fly(path, tmp_path / "spawned", LocalProcesses(2, start="spawn")) == reference
+    # Shards flown together, in batches on MuJoCo's threads: one batch of all, batches of two shards (8 flights of
+    # 12: 3 batches), worker processes of two threads each, and a batch for each of two workers.
+    assert fly(path, tmp_path / "batch", InProcess(2, 256)) == reference
+    assert fly(path, tmp_path / "batches", InProcess(2, 8)) == reference
+    assert fly(path, tmp_path / "threads", LocalProcesses(2, threads=2)) == reference
+    assert fly(path, tmp_path / "worker-batches", LocalProcesses(2, flights=256)) == reference  # a batch a worker
+
+
+def test_progress_moves_during_a_batch_and_never_back(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+    import itertools
+
+    import hexarotor.campaign.shards as shards
+
+    clock = itertools.count(0.0, 11.0)  # every look at the clock 11 s later: every call prints its line
+    monkeypatch.setattr(shards.time, "perf_counter", lambda: next(clock))
+    stream = io.StringIO()
+    progress = shards.Progress(10, stream=stream)
+    progress.flying(2.5)
+    progress.flying(6.0)  # the batch in flight, 6 runs' worth flown
+    progress.add(4)  # then its shards are written one by one: the line stays at 6
+    progress.add(6)
+    assert [line.split(" runs")[0] for line in stream.getvalue().splitlines()] == [
+        "campaign: 2/10", "campaign: 6/10", "campaign: 6/10", "campaign: 10/10"]
+
+
+def test_shards_are_grouped_into_even_batches_in_order(tmp_path: Path) -> None:
+    from hexarotor.campaign.shards import batches, shard_ranges
+
+    campaign = load_campaign(str(write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 25"))))  # 13 shards of 2
+    shards = dict(enumerate(shard_ranges(campaign)))
+    assert [list(b) for b in batches(campaign, shards, 20)] == [list(range(0, 5)), list(range(5, 9)),
+                                                                list(range(9, 13))]  # 50 flights: 3 batches
+    assert [list(b) for b in batches(campaign, shards, 1000)] == [list(range(13))]
+    assert [list(b) for b in batches(campaign, shards, 1)] == [[i] for i in range(13)]  # a shard is never split
+    assert [list(b) for b in batches(campaign, {i: shards[i] for i in (2, 7, 12)}, 4)] == [[2], [7], [12]]
+    assert batches(campaign, {}, 256) == []
 
 
 def test_a_local_dask_cluster_gives_the_local_results(tmp_path: Path) -> None:
@@ -171,6 +209,7 @@ class StopsAfter(InProcess):
     """Flies `shards` shards, then is interrupted (as by Ctrl-C)."""
 
     def __init__(self, shards: int) -> None:
+        super().__init__()
         self.shards = shards
 
     def results(self, campaign, shards):
@@ -197,27 +236,33 @@ def test_an_interrupted_campaign_resumes_to_the_uninterrupted_statistics(tmp_pat
 
 
 def test_ctrl_c_keeps_finished_shards_and_resume_finishes(tmp_path: Path) -> None:
+    import shlex
+
     path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 12").replace("shard_size = 2", "shard_size = 1"))
-    command = [sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "1"]
-    process = subprocess.Popen([*command, "--out", str(tmp_path / "cut")], stdout=subprocess.PIPE,
+    command = [sys.executable, "-m", "hexarotor", "campaign", str(path), "--workers", "1", "--batch-size", "2"]
+    cut = tmp_path / "cut here"  # a folder name the printed command must quote
+    process = subprocess.Popen([*command, "--out", str(cut)], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    shards = tmp_path / "cut" / "shards"
+    shards = cut / "shards"
     deadline = time.time() + 120
     while time.time() < deadline and len(list(shards.glob("*.parquet"))) < 2:
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
-    assert "--resume" in err and "Traceback" not in err
-    done = read_manifest(tmp_path / "cut")["done"]
+    assert "Traceback" not in err
+    done = read_manifest(cut)["done"]
     assert 2 <= len(done) < 12
-    finished = subprocess.run([*command, "--resume", str(tmp_path / "cut")], capture_output=True, text=True,
-                              cwd=tmp_path, timeout=300)
+    # The command it prints, copied as it is, finishes the campaign.
+    printed = err.rstrip("\n").rsplit("\n", 1)[1].strip()
+    assert printed == f"hexarotor campaign --resume {shlex.quote(str(cut))}", err
+    finished = subprocess.run([sys.executable, "-m", *shlex.split(printed), "--workers", "1"], capture_output=True,
+                              text=True, cwd=tmp_path, timeout=300)
     assert finished.returncode == 0, finished.stderr
     whole = subprocess.run([*command, "--out", str(tmp_path / "whole")], capture_output=True, text=True,
                            cwd=tmp_path, timeout=300)
     assert whole.returncode == 0, whole.stderr
-    assert json.loads((tmp_path / "cut" / "statistics.json").read_text()) == json.loads(
+    assert json.loads((cut / "statistics.json").read_text()) == json.loads(
         (tmp_path / "whole" / "statistics.json").read_text())
     for name in ("report.md", "post_fault_rms_cdf.png", "error_vs_weakest_rotor.png",
                  "survival_and_error_vs_severity.png"):
@@ -374,6 +419,204 @@ def test_the_shipped_campaigns_load() -> None:
     assert len(load_campaign("adaptive_gain_motor_lag").cells) == 16
 
 
+def test_airframe_mistakes_read_alike_in_a_scenario_a_sweep_and_vehicle(tmp_path: Path,
+                                                                       capsys: pytest.CaptureFixture) -> None:
+    """Issue 31, item 9: `airframe = 5` said one thing in a scenario and another in a sweep; a bad --vehicle table
+    was reported as the base scenario's, after the campaign file's own checks."""
+    bad = BASE.replace("[initial]", "[vehicle]\nairframe = 5\n[initial]")
+    (tmp_path / "bad.toml").write_text(bad)
+    with pytest.raises(ScenarioError) as in_scenario:
+        parse_scenario_text(bad)
+    path = write(tmp_path, CAMPAIGN + '[[sweep]]\nkey = "vehicle.airframe"\nvalues = ["thesis_hexarotor", 5]\n')
+    with pytest.raises(ScenarioError) as in_sweep:
+        load_campaign(str(path))
+    said = str(in_scenario.value).split("vehicle.airframe: ", 1)[1]
+    assert said == "must be a string, got 5"
+    assert str(in_sweep.value) == f"{path}: sweep[1].values[1]: {said}"
+    frame = airframe_file(tmp_path, mass="-1.0")
+    for text in (CAMPAIGN, CAMPAIGN + "colour = 1\n"):  # named at once: before the campaign file's own mistakes
+        path = write(tmp_path, text)
+        capsys.readouterr()
+        assert main(["campaign", str(path), "--workers", "1", "--vehicle", str(frame)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"hexarotor: {frame}: body.mass: -1.0 is out of range") and err.count("\n") == 1, err
+
+
+def parse_scenario_text(text: str):
+    from hexarotor.scenario.parse import parse_scenario
+
+    return parse_scenario(text, "bad.toml")
+
+
+def test_a_sweep_that_no_flown_plugin_reads_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Issue 31, item 9: allocation.leakage (robust's) swept for nominal and adaptive flew cells of identical
+    flights and reported them as a sweep."""
+    sweep = '[[sweep]]\nkey = "allocation.leakage"\nvalues = [0.0, 0.5]\n'
+    path = write(tmp_path, CAMPAIGN + sweep)
+    assert main(["campaign", str(path), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"hexarotor: {path}: sweep[1].key: 'allocation.leakage' is read by none of the allocations the "
+                   "campaign flies (nominal, adaptive), so every cell would fly the same flights; robust reads it\n")
+    assert len(load_campaign(str(write(tmp_path, CAMPAIGN.replace('"adaptive"]', '"robust"]') + sweep))).cells) == 2
+    path = write(tmp_path, CAMPAIGN + '[[sweep]]\nkey = "controller.kx"\nvalues = [1.0, 2.0]\n')
+    with pytest.raises(ScenarioError, match=r"sweep\[1\]\.key: 'controller\.kx' is read by none of the controllers "
+                                            r"the campaign flies \(backstepping\), so .*; geometric_cascade reads it$"):
+        load_campaign(str(path))
+
+
+def airframe_file(folder: Path, mass: str | None = None, comment: str = "") -> Path:
+    """A copy of the shipped thesis airframe as frame.toml in `folder`, its body mass replaced by `mass` (as
+    written) and `comment` after it."""
+    import re
+
+    from hexarotor.vehicle.airframe import AIRFRAMES_DIR
+
+    text = (AIRFRAMES_DIR / "thesis_hexarotor.toml").read_text()
+    assert len(re.findall(r"(?m)^mass = \S+", text)) == 1
+    if mass is not None or comment:
+        text = re.sub(r"(?m)^mass = (\S+).*$", lambda m: f"mass = {mass or m.group(1)}{comment}", text)
+    path = folder / "frame.toml"
+    path.write_text(text)
+    return path
+
+
+#: Three ways a campaign names an airframe file: its base scenario, a sweep of vehicle.airframe, --vehicle.
+NAMED_BY = {
+    "base": (BASE.replace("[initial]", '[vehicle]\nairframe = "frame.toml"\n[initial]'), "", [],
+             "the base scenario's vehicle.airframe"),
+    "sweep": (BASE, '[[sweep]]\nkey = "vehicle.airframe"\nvalues = ["thesis_hexarotor", "frame.toml"]\n', [],
+              "sweep[1].values[1]"),
+    "vehicle": (BASE, "", ["--vehicle", "frame.toml"], "--vehicle"),
+}
+
+
+@pytest.mark.parametrize("named_by", list(NAMED_BY))
+def test_a_resume_refuses_an_airframe_that_changed_and_names_what_differs(
+        tmp_path: Path, named_by: str, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 31, item 5: an airframe edited between an interrupt and --resume once gave a campaign of two vehicles
+    (exit 0). The manifest pins every file a flight reads by content: a resume refuses, naming the file and what
+    differs; a comment (or 2 for 2.0) changes nothing a flight reads and does not block it."""
+    base, sweep, vehicle, role = NAMED_BY[named_by]
+    monkeypatch.chdir(tmp_path)  # --vehicle names a file relative to the working folder
+    airframe_file(tmp_path)
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2" if sweep else "runs = 4") + sweep, base)
+    out = tmp_path / "out"
+    command = ["campaign", str(path), "--workers", "1", *vehicle]
+    assert main([*command, "--out", str(tmp_path / "whole")]) == 0
+    whole = rows_of(tmp_path / "whole")
+    campaign = load_campaign(str(path), vehicle=vehicle[1] if vehicle else None)
+    folder, manifest = prepare_folder(campaign, out, None)
+    with pytest.raises(KeyboardInterrupt):
+        fly_campaign(campaign, folder, manifest, StopsAfter(1))
+    pins = {pin["role"]: pin for pin in read_manifest(out)["inputs"]}
+    assert pins[role]["path"] == str((tmp_path / "frame.toml").resolve())
+    assert pins[role]["content"]["body.mass"] == "2.0" and pins[role]["content"]["rotor[6].spin"] == '"cw"'
+    capsys.readouterr()
+    airframe_file(tmp_path, mass="3.2")
+    for resume in ([*command, "--resume", str(out)], ["campaign", "--resume", str(out)]):
+        assert main(resume) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert (f"the airframe {(tmp_path / 'frame.toml').resolve()} ({role}) has changed since the campaign "
+                "started: body.mass 2.0 → 3.2; put it back as it was" in err), err
+    assert read_manifest(out)["done"] == [0]  # nothing flown, nothing written
+    airframe_file(tmp_path, mass="2", comment="  # the same vehicle, written otherwise")
+    assert main([*command, "--resume", str(out)]) == 0
+    assert rows_of(out) == whole
+
+
+def test_the_flights_fly_the_airframe_the_campaign_pinned(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """An airframe read once when the campaign is loaded: a file edited while it flies changes no flight of it, and
+    a shipped airframe (read from the package, which a new release may change) is pinned as well."""
+    from hexarotor.campaign.runs import scenario
+
+    airframe_file(tmp_path)
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2"),
+                 BASE.replace("[initial]", '[vehicle]\nairframe = "frame.toml"\n[initial]'))
+    campaign = load_campaign(str(path))
+    airframe_file(tmp_path, mass="3.2")
+    assert scenario(campaign, run(campaign, 1), "nominal").airframe.mass == 2.0
+    assert load_campaign(str(path)).airframe(str((tmp_path / "frame.toml").resolve())).mass == 3.2
+    # The default airframe of a base that names none: pinned from the package, shipped.
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 2"))
+    assert main(["campaign", str(path), "--workers", "1", "--out", str(tmp_path / "out"), "--runs", "1"]) == 0
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    (shipped,) = [pin for pin in manifest["inputs"] if pin["role"] == "the base scenario's vehicle.airframe"]
+    assert shipped["shipped"] and shipped["path"].endswith("thesis_hexarotor.toml") and shipped["content"]
+    # Another release, whose thesis_hexarotor is heavier: a resume of the unfinished campaign is refused.
+    import hexarotor.vehicle.airframe as airframes
+
+    release = tmp_path / "release"
+    release.mkdir()
+    for name, shipped_path in airframes.shipped_airframes().items():
+        (release / f"{name}.toml").write_text(shipped_path.read_text())
+    airframe_file(release, mass="2.5").rename(release / "thesis_hexarotor.toml")
+    monkeypatch.setattr(airframes, "AIRFRAMES_DIR", release)
+    manifest["done"], manifest["complete"] = [], False
+    (tmp_path / "out" / "manifest.json").write_text(json.dumps(manifest))
+    capsys.readouterr()
+    assert main(["campaign", "--resume", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert ("the shipped airframe thesis_hexarotor (the base scenario's vehicle.airframe; another hexarotor "
+            "version?) has changed since the campaign started: body.mass 2.0 → 2.5" in err), err
+    assert err.count("\n") == 1, err
+
+
+def test_a_resume_says_what_else_differs_and_reads_an_older_manifest(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture) -> None:
+    from hexarotor.campaign.shards import legacy_digest
+
+    path = write(tmp_path, CAMPAIGN.replace("runs = 6", "runs = 4"))
+    campaign = load_campaign(str(path))
+    folder, manifest = prepare_folder(campaign, tmp_path / "out", None)
+    with pytest.raises(KeyboardInterrupt):
+        fly_campaign(campaign, folder, manifest, StopsAfter(1))
+    capsys.readouterr()
+    cases = (
+        (["--runs", "5"], "its campaign has 4 runs, not 5: give --runs 4, or leave FILE and --runs out"),
+        (["--vehicle", "tilted_octorotor"], "its campaign was started without --vehicle: leave --vehicle out"),
+    )
+    for options, expected in cases:
+        assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder), *options]) == 2
+        err = capsys.readouterr().err
+        assert expected in err and err.count("\n") == 1, err
+    path.write_text(CAMPAIGN.replace("runs = 6", "runs = 4").replace("seed = 11", "seed = 12"))
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder)]) == 2
+    assert f"the campaign file {path} has changed since the campaign started: seed 11 → 12;" in capsys.readouterr().err
+    path.write_text("# a comment, and the keys in another order\n" + CAMPAIGN.replace("runs = 6", "runs = 4").replace(
+        'name = "small"\n', "").replace("seed = 11\n", 'seed = 11\nname  =  "small"  # the same\n'))
+    assert load_campaign(str(path)).inputs[0].content == campaign.inputs[0].content
+    # A manifest of an earlier version (no pins, the digest of the raw texts): a resume that would fly is refused,
+    # the rows it holds stay readable, and the resume of a finished one still writes its results.
+    from hexarotor.campaign.shards import SHARD_IDENTITY, write_shard
+
+    def as_earlier_version(done: list[int]) -> None:
+        """The folder as the version before pins wrote it: no inputs, the digest of the raw texts, in its shards
+        too."""
+        old = read_manifest(folder)
+        old.pop("inputs", None)
+        old["digest"], old["done"] = legacy_digest(campaign), done
+        for index in done:
+            shard = folder / "shards" / f"shard-{index:06d}.parquet"
+            identity = json.loads(pq.read_schema(shard).metadata[SHARD_IDENTITY])
+            write_shard(folder, index, pq.read_table(shard).to_pylist(), {**identity, "digest": old["digest"]})
+        (folder / "manifest.json").write_text(json.dumps(old))
+
+    path.write_text(CAMPAIGN.replace("runs = 6", "runs = 4"))
+    as_earlier_version([0])
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert "its manifest is from an earlier hexarotor" in err and err.count("\n") == 1, err
+    assert len(read_rows(folder)) == 4
+    fly_campaign(campaign, *prepare_folder(campaign, tmp_path / "ref", None), InProcess())  # its other shard
+    shard = Path("shards") / "shard-000001.parquet"
+    (folder / shard).write_bytes((tmp_path / "ref" / shard).read_bytes())
+    as_earlier_version([0, 1])
+    assert main(["campaign", str(path), "--workers", "1", "--resume", str(folder)]) == 0
+    assert "flown again" not in capsys.readouterr().err and (folder / "report.md").exists()
+
+
 if os.environ.get("HEXAROTOR_SKIP_SLOW"):  # pragma: no cover
     pytest.skip("slow", allow_module_level=True)
 
@@ -409,17 +652,18 @@ def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path: Pa
     path = write(tmp_path)
     real = campaign_module._flight_rows
 
-    def failing(campaign, specs):
+    def failing(campaign, specs, *arguments):
         if any(spec.index == 3 for spec in specs):
             raise RuntimeError("a broken plug-in")
-        return real(campaign, specs)
+        return real(campaign, specs, *arguments)
 
     monkeypatch.setattr(campaign_module, "_flight_rows", failing)
-    rows = fly(path, tmp_path / "out")
-    bad = [i for i, r in enumerate(rows["run"]) if r == 3]
-    assert [rows["status"][i] for i in bad] == ["error", "error"]
-    assert all(rows["error"][i] == "run 3: RuntimeError: a broken plug-in" for i in bad)
-    assert sum(s == "error" for s in rows["status"]) == 2 and len(rows["run"]) == 12  # run 2, its shard-mate, flew
+    for out, executor in (("out", InProcess()), ("batched", InProcess(2, 256))):  # a shard, or all in one batch
+        rows = fly(path, tmp_path / out, executor)
+        bad = [i for i, r in enumerate(rows["run"]) if r == 3]
+        assert [rows["status"][i] for i in bad] == ["error", "error"]
+        assert all(rows["error"][i] == "run 3: RuntimeError: a broken plug-in" for i in bad)
+        assert sum(s == "error" for s in rows["status"]) == 2 and len(rows["run"]) == 12  # run 2, its shard-mate, flew
 
 
 def test_statistics_on_rows_with_a_known_answer() -> None:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from hexarotor.campaign.file import Campaign
+from hexarotor.campaign.inputs import changes, compared
 from hexarotor.campaign.runs import Run, physics_key, rotor_columns, run, scenario, shared_model
 from hexarotor.faults.feasibility import thrust_margin
 from hexarotor.scenario.schema import ScenarioError
@@ -26,6 +27,8 @@ MANIFEST = "manifest.json"
 SHARDS = "shards"
 #: Reference samples searched for the peak feedforward wrench of a base scenario.
 PEAK_SAMPLES = 1000
+#: Flights of one batch of a campaign flown in its own process (`--batch-size`): `hexarotor bench`'s batch.
+BATCH_FLIGHTS = 256
 #: Metrics stored per flight (hexarotor.engine.metrics.Metrics fields).
 METRICS = ("position_rms_m", "position_max_m", "attitude_rms_deg", "attitude_max_deg",
            "post_fault_position_rms_m", "post_fault_position_max_m", "final_position_rms_m", "max_thrust_n",
@@ -37,7 +40,16 @@ class CampaignError(ScenarioError):
 
 
 def digest(campaign: Campaign) -> str:
-    """What a resume must match: the campaign file, the base scenario, the number of runs and --vehicle."""
+    """What a resume must match: the number of runs and every file the flights read (the campaign file, the base
+    scenario, each airframe flown, and which names it), by content (hexarotor.campaign.inputs: a comment changes
+    nothing)."""
+    pins = [[pin.role, sorted(compared(dict(pin.content)).items())] for pin in campaign.inputs]
+    return hashlib.sha256(json.dumps({"runs": campaign.runs, "inputs": pins}).encode()).hexdigest()
+
+
+def legacy_digest(campaign: Campaign) -> str:
+    """The digest of a manifest without `inputs` (hexarotor before airframes were pinned): the campaign file's and
+    the base scenario's texts, the number of runs and the --vehicle string."""
     h = hashlib.sha256()
     for part in (campaign.text, campaign.base_text, str(campaign.runs), campaign.vehicle or ""):
         h.update(part.encode() + b"\0")
@@ -85,7 +97,10 @@ def controller_errors(simulation) -> int:
     return sum(width for _, width in simulation.layout.error_fields)
 
 
-def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
+def _flight_rows(campaign: Campaign, specs: list[Run], threads: int = 1,
+                 flying: Callable[[float], None] | None = None) -> list[dict[str, Any]]:
+    """The rows of the runs `specs`, every flight of a model in one batch on `threads` threads (MuJoCo's);
+    `flying(runs)`: how many runs' worth of flights are flown so far, during the flights."""
     from hexarotor.engine import BatchFlight
     from hexarotor.scenario.build import build_simulation
 
@@ -99,10 +114,15 @@ def _flight_rows(campaign: Campaign, specs: list[Run]) -> list[dict[str, Any]]:
         groups.setdefault((physics_key(flown), simulation.layout.error_fields), []).append(i)
     results: list[Any] = [None] * len(flights)
     logs = _time_series(campaign, flights)
+    before = 0
     for members in groups.values():
-        batch = BatchFlight([flights[i][3] for i in members], threads=1)
+        batch = BatchFlight([flights[i][3] for i in members], threads=threads)
+        share = len(members) / len(campaign.allocations)
+        report = None if flying is None else (
+            lambda fraction, before=before, share=share: flying(before + fraction * share))
+        before += share
         try:
-            flown = batch.run([[logs[i]] if i in logs else [] for i in members])
+            flown = batch.run([[logs[i]] if i in logs else [] for i in members], report)
         except BaseException:
             for i in members:
                 if i in logs:
@@ -204,19 +224,19 @@ def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_
     return row
 
 
-def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
-    """The rows (one per run and allocation, in run then allocation order) of the given runs. A run whose flight
-    raises is a row with status `error` and the message, not a failed shard."""
+def fly_shard(campaign: Campaign, runs: Iterable[int], threads: int = 1) -> list[dict[str, Any]]:
+    """The rows (one per run and allocation, in run then allocation order) of the given runs, flown on `threads`
+    threads. A run whose flight raises is a row with status `error` and the message, not a failed shard."""
     specs = [run(campaign, i) for i in runs]
     try:
-        return _flight_rows(campaign, specs)
+        return _flight_rows(campaign, specs, threads)
     except KeyboardInterrupt:
         raise
     except Exception:  # fly each run alone to find the one that fails
         rows = []
         for spec in specs:
             try:
-                rows.extend(_flight_rows(campaign, [spec]))
+                rows.extend(_flight_rows(campaign, [spec], threads))
             except KeyboardInterrupt:
                 raise
             except Exception as error:
@@ -228,6 +248,42 @@ def fly_shard(campaign: Campaign, runs: Iterable[int]) -> list[dict[str, Any]]:
                     row["error"] = f"run {spec.index}: {type(error).__name__}: {error}"[:500]
                     rows.append(row)
         return rows
+
+
+def fly_shards(campaign: Campaign, shards: dict[int, range], threads: int = 1,
+               flying: Callable[[float], None] | None = None) -> list[tuple[int, list]]:
+    """The rows of several shards (index → runs) flown together: all their flights of a model in one batch on
+    `threads` threads, each shard's rows as fly_shard gives them, in the shards' order (`flying`: as for
+    _flight_rows). If a flight raises, the shards are flown one by one (fly_shard finds the run)."""
+    specs = [run(campaign, i) for runs in shards.values() for i in runs]
+    try:
+        rows = _flight_rows(campaign, specs, threads, flying)
+    except KeyboardInterrupt:
+        raise
+    except Exception:
+        return [(index, fly_shard(campaign, runs, threads)) for index, runs in shards.items()]
+    done, at, width = [], 0, len(campaign.allocations)
+    for index, runs in shards.items():
+        done.append((index, rows[at:at + len(runs) * width]))
+        at += len(runs) * width
+    return done
+
+
+def batches(campaign: Campaign, shards: dict[int, range], flights: int) -> list[dict[int, range]]:
+    """The shards (index → runs, in order) grouped into as few batches of at most about `flights` flights as
+    there can be (never fewer shards than one a batch), their shard counts differing by at most one."""
+    items = list(shards.items())
+    if not items:
+        return []
+    total = sum(len(runs) for _, runs in items) * len(campaign.allocations)
+    count = min(len(items), max(1, math.ceil(total / max(1, flights))))
+    size, extra = divmod(len(items), count)
+    groups, at = [], 0
+    for n in range(count):
+        take = size + (1 if n < extra else 0)
+        groups.append(dict(items[at:at + take]))
+        at += take
+    return groups
 
 
 #: Seconds between a local worker's looks at whether the campaign process is still there.
@@ -245,7 +301,9 @@ def _worker_start(parent: int | None = None) -> None:
     from hexarotor.engine.stopping import STOP
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    STOP.disabled = True
+    for signum in (signal.SIGTERM, signal.SIGHUP):  # a forked worker has its parent's stop handlers: not its own
+        signal.signal(signum, signal.SIG_DFL)
+    STOP.disabled, STOP.signum = True, None
     parent = os.getppid() if parent is None else parent
 
     def watch() -> None:
@@ -277,19 +335,32 @@ class Progress:
 
             self.bar = tqdm(total=self.total, initial=self.done, unit="run", file=self.stream, dynamic_ncols=True)
         self.initial = self.done
+        self.level = float(self.done)  # what the bar shows: done, or more while a batch flies
 
     def add(self, runs: int) -> None:
-        """`runs` more are done."""
+        """`runs` more are done (written)."""
         self.done += runs
+        self.show(self.done)
+
+    def flying(self, runs: float) -> None:
+        """The batch in flight has flown the equivalent of `runs` runs (shown, not yet done)."""
+        self.show(min(self.done + runs, self.total))
+
+    def show(self, runs: float) -> None:
+        """The bar at `runs` (never back: the shards of a batch flown to its end are done one by one), or a line
+        if 10 s have passed since the last (or all are done)."""
+        self.level = runs = max(runs, self.level)
+        shown = int(runs)
         if self.bar is not None:
-            self.bar.update(runs)
+            if shown != self.bar.n:
+                self.bar.update(shown - self.bar.n)
             return
         now = time.perf_counter()
         if now - self.last_line >= 10.0 or self.done == self.total:
             self.last_line = now
-            rate = (self.done - self.initial) / max(now - self.start, 1e-9)
-            eta = (self.total - self.done) / rate if rate > 0 else math.inf
-            print(f"campaign: {self.done}/{self.total} runs ({100 * self.done / self.total:.0f} %), "
+            rate = (runs - self.initial) / max(now - self.start, 1e-9)
+            eta = (self.total - runs) / rate if rate > 0 else math.inf
+            print(f"campaign: {shown}/{self.total} runs ({100 * shown / self.total:.0f} %), "
                   f"{rate:.2f} runs/s, ETA {_duration(eta)}", file=self.stream, flush=True)
 
     def close(self) -> None:
@@ -316,11 +387,11 @@ def _write_atomic(path: Path, data: bytes) -> None:
 SHARD_IDENTITY = b"hexarotor.shard"
 
 
-def shard_identity(campaign: Campaign, index: int) -> dict[str, Any]:
-    """What shard `index` of `campaign` is: the campaign's digest (file, base, runs, --vehicle), its index and its
-    runs [start, stop)."""
+def shard_identity(campaign: Campaign, index: int, campaign_digest: str | None = None) -> dict[str, Any]:
+    """What shard `index` of `campaign` is: the campaign's digest (`campaign_digest`, default digest(campaign)), its
+    index and its runs [start, stop)."""
     runs = shard_ranges(campaign)[index]
-    return {"digest": digest(campaign), "shard": index, "runs": [runs.start, runs.stop]}
+    return {"digest": campaign_digest or digest(campaign), "shard": index, "runs": [runs.start, runs.stop]}
 
 
 def write_shard(folder: Path, index: int, rows: list[dict[str, Any]], identity: dict[str, Any] | None = None) -> None:
@@ -384,6 +455,8 @@ def new_manifest(campaign: Campaign, executor: str) -> dict[str, Any]:
         "allocations": list(campaign.allocations), "shard_size": campaign.shard_size,
         "shards": len(shard_ranges(campaign)), "done": [], "executor": executor, "wall_time_s": 0.0,
         "vehicle_steps": 0, "complete": False,
+        # every file the flights read, by path and content: a resume refuses when one has changed
+        "inputs": [pin.to_json() for pin in campaign.inputs],
     }
 
 
@@ -409,15 +482,22 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
     """A new folder (never an existing non-empty one) or the folder to resume, checked against the campaign."""
     if resume is not None:
         manifest = read_manifest(resume)
-        if manifest.get("digest") != digest(campaign):
-            raise CampaignError(f"--resume {resume}: that folder holds another campaign (or other runs, or a "
-                                "changed file); resume it with the file and --runs it was started with")
+        problem = _resume_problem(manifest, campaign)
+        if problem:
+            raise CampaignError(f"--resume {resume}: {problem}")
+        legacy = "inputs" not in manifest
         (resume / SHARDS).mkdir(exist_ok=True)
         count = len(shard_ranges(campaign))
         problems = {i: "not one of the campaign's shards" if not 0 <= i < count else
-                    _shard_problem(resume / SHARDS / f"shard-{i:06d}.parquet", shard_identity(campaign, i))
+                    _shard_problem(resume / SHARDS / f"shard-{i:06d}.parquet",
+                                   shard_identity(campaign, i, manifest["digest"]))
                     for i in manifest["done"]}
         damaged = [i for i, problem in problems.items() if problem is not None]
+        if legacy and len(set(manifest["done"]) - set(damaged)) < count:
+            raise CampaignError(f"--resume {resume}: its manifest is from an earlier hexarotor, which did not record "
+                                "what the airframe files its flights read held, so a resume cannot tell whether the "
+                                "missing flights would fly the same vehicles; its finished shards stay as they are "
+                                "(readable); fly the campaign again into a new folder (--out)")
         if damaged:
             reasons = sorted({problems[i] for i in damaged})
             print(f"campaign: {len(damaged)} shard(s) listed as done are {' or '.join(reasons)} "
@@ -450,13 +530,35 @@ def prepare_folder(campaign: Campaign, out: Path | None, resume: Path | None) ->
     return out, manifest
 
 
+def _resume_problem(manifest: dict[str, Any], campaign: Campaign) -> str | None:
+    """Why the campaign in a folder (its manifest) is not `campaign`, in words (None when it is): the runs, or the
+    first file its flights read that has changed since it started and what differs in it."""
+    recorded = manifest.get("inputs")
+    if recorded is None:  # an earlier version's manifest: checked by its own digest
+        if manifest["digest"] == legacy_digest(campaign):
+            return None
+        return ("that folder holds another campaign (or other runs, or a changed file); resume it with the file "
+                "and --runs it was started with")
+    if manifest["digest"] == digest(campaign):
+        return None
+    if manifest.get("runs") != campaign.runs:
+        return (f"its campaign has {manifest.get('runs')} runs, not {campaign.runs}: give --runs "
+                f"{manifest.get('runs')}, or leave FILE and --runs out")
+    if not isinstance(recorded, list) or not all(isinstance(r, dict) and isinstance(r.get("role"), str) and
+                                                 isinstance(r.get("content"), dict) for r in recorded):
+        return f"its {MANIFEST} is damaged (inputs: not a list of pinned files)"
+    return changes(recorded, campaign.inputs) or "that folder holds another campaign"
+
+
 # Executors ------------------------------------------------------------------------------------------------------
 
 
 class Executor:
-    """Runs shards somewhere: submit(ranges) yields (shard index, rows) as they finish; stop() ends it now."""
+    """Runs shards somewhere: submit(ranges) yields (shard index, rows) as they finish; stop() ends it now. An
+    executor that flies in this process calls `flying(runs)` during its batches (Progress.flying)."""
 
     name = "executor"
+    flying: Callable[[float], None] | None = None
 
     def results(self, campaign: Campaign, shards: dict[int, range]) -> Iterable[tuple[int, list]]:
         raise NotImplementedError
@@ -466,24 +568,47 @@ class Executor:
 
 
 class InProcess(Executor):
-    """Shards flown one after another in this process (`--workers 1`, and the tests)."""
+    """Shards flown in this process: `flights` > 0 groups them into batches of about that many flights (batches),
+    each flown as one batch per model on `threads` of MuJoCo's threads; 0 flies one shard at a time."""
 
-    name = "in-process"
+    def __init__(self, threads: int = 1, flights: int = 0) -> None:
+        self.threads, self.flights = max(1, threads), flights
+        self.name = f"this process ({self.threads} thread{'s' if self.threads > 1 else ''})"
 
     def results(self, campaign, shards):
-        for index, runs in shards.items():
-            yield index, fly_shard(campaign, runs)
+        if not self.flights:
+            for index, runs in shards.items():
+                yield index, fly_shard(campaign, runs, self.threads)
+            return
+        for group in batches(campaign, shards, self.flights):
+            yield from fly_shards(campaign, group, self.threads, self.flying)
+
+
+def worker_start_method() -> str:
+    """How local workers start: forked where the system can (they begin with this process's imports, the kernels
+    it has loaded and the campaign, at once), else spawned (a fresh interpreter that imports everything: a second
+    or two a worker)."""
+    import multiprocessing
+
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
 
 
 class LocalProcesses(Executor):
-    """Worker processes on this machine (spawned: each compiles nothing new, the kernels are cached)."""
+    """Worker processes on this machine (forked, or spawned: `start`, default worker_start_method; a spawned one
+    compiles nothing new, the kernels are cached), each flying one task at a time on `threads` threads: a shard, or
+    with `flights` > 0 a batch of shards of about that many flights (fewer, so that every worker has one).
+    Processes are started at the first task, from the thread that flies the campaign (no other thread of ours is
+    running then)."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, threads: int = 1, flights: int = 0, start: str | None = None) -> None:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self.name = f"{workers} local worker processes"
-        self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+        self.workers, self.threads, self.flights = workers, max(1, threads), flights
+        self.start = start or worker_start_method()
+        self.name = (f"{workers} local worker processes ({self.start}ed)"
+                     + (f", {self.threads} threads each" if threads > 1 else ""))
+        self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(self.start),
                                         initializer=_worker_start, initargs=(os.getpid(),))
 
     def results(self, campaign, shards):
@@ -494,7 +619,11 @@ class LocalProcesses(Executor):
 
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # spawned workers start with SIGINT ignored
         try:
-            pending = {self.pool.submit(fly_shard, campaign, runs): index for index, runs in shards.items()}
+            groups = [{i: r} for i, r in shards.items()]
+            if self.flights:  # batches, but as many as there are workers at least
+                total = sum(len(runs) for runs in shards.values()) * len(campaign.allocations)
+                groups = batches(campaign, shards, min(self.flights, math.ceil(total / self.workers)))
+            pending = {self.pool.submit(fly_shards, campaign, group, self.threads): n for n, group in enumerate(groups)}
         finally:
             signal.signal(signal.SIGINT, previous)
         while pending:
@@ -502,8 +631,8 @@ class LocalProcesses(Executor):
             if STOP.requested:
                 raise KeyboardInterrupt
             for future in done:
-                index = pending.pop(future)
-                yield index, future.result()
+                pending.pop(future)
+                yield from future.result()
 
     def stop(self) -> None:
         for process in list(getattr(self.pool, "_processes", {}).values()):
@@ -511,10 +640,18 @@ class LocalProcesses(Executor):
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+class ClusterError(RuntimeError):
+    """The cluster a campaign flies on stopped flying it (its scheduler went away, say); one line for the user."""
+
+
 class DaskCluster(Executor):
-    """Shards as tasks on a Dask distributed cluster (workers need only the installed package)."""
+    """Shards as tasks on a Dask distributed cluster (workers need only the installed package). While it flies,
+    distributed's own log stays quiet: a scheduler that goes away is this executor's ClusterError, one line, not
+    the client's reconnection tracebacks."""
 
     def __init__(self, address: Any) -> None:
+        import logging
+
         from distributed import Client
 
         try:
@@ -523,23 +660,47 @@ class DaskCluster(Executor):
             raise CampaignError(f"--scheduler {address}: cannot reach a Dask scheduler there "
                                 f"({str(error).splitlines()[0] if str(error) else type(error).__name__}); give "
                                 "tcp://HOST:PORT of a running `dask scheduler`") from None
-        self.name = f"Dask cluster at {self.client.scheduler.address}"
+        self.address = self.client.scheduler.address
+        self.name = f"Dask cluster at {self.address}"
+        loggers = [logging.getLogger(name) for name in ("distributed", *logging.root.manager.loggerDict)
+                   if name == "distributed" or name.startswith("distributed.")]
+        self._levels = [(logger, logger.level) for logger in loggers]
+        for logger in loggers:
+            logger.setLevel(logging.CRITICAL + 1)
 
     def results(self, campaign, shards):
+        from concurrent.futures import CancelledError
+
         from distributed import as_completed
+        from distributed.comm.core import CommClosedError
 
         from hexarotor.engine.stopping import STOP
 
-        futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False, key=f"shard-{index}-"
-                                      f"{digest(campaign)[:12]}-{time.time_ns()}"): index
+        tag = digest(campaign)[:12]
+        futures = {self.client.submit(fly_shard, campaign, list(runs), pure=False,
+                                      key=f"shard-{index}-{tag}-{time.time_ns()}"): index
                    for index, runs in shards.items()}
-        for future in as_completed(futures):
-            if STOP.requested:
-                raise KeyboardInterrupt
-            yield futures[future], future.result()
+        try:
+            for future in as_completed(futures):
+                if STOP.requested:
+                    raise KeyboardInterrupt
+                rows = future.result()
+                yield futures[future], rows
+        except (CancelledError, CommClosedError) as error:  # (distributed's FutureCancelledError is a CancelledError)
+            reason = getattr(error, "reason", None) or (str(error).splitlines() or [type(error).__name__])[0]
+            lost = "scheduler-connection-lost" in reason or isinstance(error, CommClosedError)
+            raise ClusterError((f"the Dask scheduler at {self.address} went away" if lost else
+                                f"the Dask cluster at {self.address} stopped flying the campaign") + f" ({reason})"
+                               ) from None
 
     def stop(self) -> None:
-        self.client.close()
+        try:
+            self.client.close(timeout=5)
+        except Exception:  # a scheduler already gone: nothing left to close
+            pass
+        finally:
+            for logger, level in self._levels:
+                logger.setLevel(level)
 
 
 def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], executor: Executor,
@@ -552,9 +713,10 @@ def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], exe
     start = time.perf_counter()
     wall_before = manifest["wall_time_s"]
     substeps = _substeps(campaign)
+    campaign_digest = digest(campaign)
     try:
         for index, rows in executor.results(campaign, todo):
-            write_shard(folder, index, rows, shard_identity(campaign, index))
+            write_shard(folder, index, rows, shard_identity(campaign, index, campaign_digest))
             manifest["done"] = sorted(set(manifest["done"]) | {index})
             manifest["vehicle_steps"] += sum(int(r["steps"]) for r in rows) * substeps
             manifest["wall_time_s"] = wall_before + time.perf_counter() - start

@@ -3,6 +3,7 @@
 import argparse
 import json
 import os
+import shlex
 import shutil
 import sys
 from contextlib import ExitStack
@@ -13,7 +14,9 @@ from hexarotor.campaign.load import load_campaign
 from hexarotor.campaign.lock import lock_folder
 from hexarotor.campaign.runs import run, scenario, scenario_text
 from hexarotor.campaign.shards import (
+    BATCH_FLIGHTS,
     MANIFEST,
+    ClusterError,
     DaskCluster,
     InProcess,
     LocalProcesses,
@@ -29,6 +32,8 @@ from hexarotor.errors import UsageError
 from hexarotor.io.json_text import json_text
 
 MAX_WORKERS = 1024
+#: Most flights of one batch.
+MAX_BATCH = 100_000
 
 
 def add_parser(commands) -> None:
@@ -46,9 +51,17 @@ def add_parser(commands) -> None:
                           help="finish the campaign in DIR (default: none; its file, --runs and --vehicle come from "
                                "the folder, and any given must be the same)")
     where = campaign.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local worker processes (default: the machine's cores)")
+    where.add_argument("--workers", type=int,
+                       help="local worker processes, each flying batches of --batch-size flights (default: the "
+                            "machine's cores; 1: this process)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="a Dask scheduler (tcp://HOST:8786) to fly on (default: none, local processes)")
+    campaign.add_argument("--threads", type=int,
+                          help="MuJoCo threads of each process's batches (default: the machine's cores shared out "
+                               "among the --workers: 1 each, or all with --workers 1)")
+    campaign.add_argument("--batch-size", type=int, default=BATCH_FLIGHTS, metavar="FLIGHTS",
+                          help=f"flights of one batch, whole shards (default: {BATCH_FLIGHTS}, as `hexarotor "
+                               "bench`'s, fewer so that every worker has one; a stop loses the batches in flight)")
     campaign.add_argument("--record-worst", type=int, default=0, metavar="K",
                           help="fly the K worst flights of each allocation again into one Rerun recording "
                                "(default: 0, none)")
@@ -77,6 +90,11 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if not 1 <= workers <= MAX_WORKERS:
         raise UsageError(f"--workers: must be 1 to {MAX_WORKERS}, got {workers}")
+    threads = args.threads if args.threads is not None else max(1, (os.cpu_count() or 1) // workers)
+    if not 1 <= threads <= MAX_WORKERS:
+        raise UsageError(f"--threads: must be 1 to {MAX_WORKERS}, got {threads}")
+    if not 1 <= args.batch_size <= MAX_BATCH:
+        raise UsageError(f"--batch-size: must be 1 to {MAX_BATCH} flights, got {args.batch_size}")
     if not 0 <= args.record_worst <= 100:
         raise UsageError(f"--record-worst: must be 0 to 100, got {args.record_worst}")
     if args.out is not None and args.resume is not None:
@@ -87,7 +105,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.scheduler:
         executor = DaskCluster(args.scheduler)
     else:
-        executor = InProcess() if workers == 1 else LocalProcesses(workers)
+        executor = (InProcess(threads, args.batch_size) if workers == 1 else
+                    LocalProcesses(workers, threads, args.batch_size))
     # One process at a time in a folder: the lock is taken before the manifest is read, held to the end.
     with ExitStack() as held:
         if args.resume is not None and Path(args.resume).is_dir():
@@ -104,26 +123,40 @@ def cmd_campaign(args: argparse.Namespace) -> int:
               f"({', '.join(campaign.allocations)}) = {flights} flights"
               + (f", {done_runs} runs already done" if done_runs else "") + f"\nresults: {folder}", flush=True)
         progress = Progress(campaign.total_runs, done_runs)
+        executor.flying = progress.flying
         try:
             manifest = fly_campaign(campaign, folder, manifest, executor, progress.add)
         except KeyboardInterrupt:
             progress.close()
             print(f"hexarotor: campaign stopped ({STOP.reason}); the finished shards are kept. Finish it with:\n"
-                  f"  hexarotor campaign --resume {folder}", file=sys.stderr)
+                  f"  {resume_command(folder)}", file=sys.stderr)
             return STOP.exit_code
         except Exception as error:  # a crashed worker or cluster: what is done is kept
             progress.close()
-            print(f"hexarotor: campaign stopped: {type(error).__name__}: {error}; the finished shards are kept. "
-                  f"Finish it with: hexarotor campaign --resume {folder}",
-                  file=sys.stderr)
+            print(f"hexarotor: campaign stopped: {_one_line(error)}; the finished shards are kept. Finish it with: "
+                  f"{resume_command(folder)}", file=sys.stderr)
             return 1
         progress.close()
         try:
             return _finish(campaign, folder, manifest, args.record_worst, flown=done_runs < campaign.total_runs)
         except KeyboardInterrupt:
             print(f"hexarotor: stopped while writing the results ({STOP.reason}); every flight is kept. Write them "
-                  f"with:\n  hexarotor campaign --resume {folder}", file=sys.stderr)
+                  f"with:\n  {resume_command(folder)}", file=sys.stderr)
             return STOP.exit_code
+
+
+def resume_command(folder: Path) -> str:
+    """The command that finishes the campaign in `folder`, as it can be copied and run (its file, --runs and
+    --vehicle come from the folder's manifest)."""
+    return f"hexarotor campaign --resume {shlex.quote(str(folder))}"
+
+
+def _one_line(error: Exception) -> str:
+    """A worker's or the cluster's error in one line: our own message as it is, another's type and first line."""
+    if isinstance(error, ClusterError):
+        return str(error)
+    first = next((line.strip() for line in str(error).splitlines() if line.strip()), "")
+    return f"{type(error).__name__}: {first}" if first else type(error).__name__
 
 
 def _from_folder(args: argparse.Namespace) -> None:
