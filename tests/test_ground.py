@@ -378,6 +378,23 @@ def test_a_campaign_counts_crashes_as_their_own_outcome(tmp_path) -> None:
     assert group["crashed"]["value"] == 1.0 and group["diverged"]["value"] == 0.0
     assert group["lost"]["value"] == 1.0 and group["crashed"]["n"] == 3
     assert "| crashed |" in (out / "report.md").read_text()
+    # each row says how its flight crashed, as the flight's own result does (NaN / "" for a flight that did not)
+    import pyarrow.parquet as pq
+
+    from hexarotor.campaign.load import load_campaign
+    from hexarotor.campaign.runs import run, scenario
+
+    rows = pq.read_table(next((out / "shards").glob("*.parquet"))).to_pylist()
+    campaign = load_campaign(str(tmp_path / "falls.toml"))
+    for row in rows:
+        result = build_simulation(scenario(campaign, run(campaign, row["run"]), "nominal")).run()
+        if result.crash is None:
+            assert row["crash_reason"] == "" and math.isnan(row["crash_time_s"])
+            continue
+        assert row["status"] == "crashed" and row["crash_reason"] == result.crash["reason"]
+        assert row["crash_time_s"] == result.crash["time_s"] > 0.5
+        assert row["crash_impact_speed_m_s"] == result.crash["impact_speed_m_s"] > 0.0
+        assert row["crash_tilt_deg"] == result.crash["tilt_deg"]
 
 
 def test_campaign_statistics_of_crashes_with_a_known_answer() -> None:

@@ -35,6 +35,10 @@ METRICS = ("position_rms_m", "position_max_m", "attitude_rms_deg", "attitude_max
            "saturated_fraction", "recovery_time_s")
 
 
+#: A crashed flight's time (s), impact speed (m/s) and tilt at the impact (deg), beside crash_reason.
+CRASH_COLUMNS = ("crash_time_s", "crash_impact_speed_m_s", "crash_tilt_deg")
+
+
 class CampaignError(ScenarioError):
     """A campaign cannot go on (bad output folder, a resume that does not match); one line for the user."""
 
@@ -218,6 +222,11 @@ def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_
         "wall_time_s": result.wall_time_s / batch_size if result is not None else 0.0,
         "error": "",
     })
+    # A crash's record (hexarotor.physics.ground.crash_record): empty / NaN for a flight that did not crash.
+    crash = result.crash if result is not None and result.crash is not None else {}
+    row["crash_reason"] = crash.get("reason", "")
+    for name in CRASH_COLUMNS:
+        row[name] = float(crash[name.removeprefix("crash_")]) if crash else math.nan
     metrics = result.metrics.to_json() if result is not None else {}
     for name in METRICS:
         row[name] = metrics.get(name)
