@@ -378,7 +378,7 @@ def test_a_campaign_counts_crashes_as_their_own_outcome(tmp_path) -> None:
     assert group["crashed"]["value"] == 1.0 and group["diverged"]["value"] == 0.0
     assert group["lost"]["value"] == 1.0 and group["crashed"]["n"] == 3
     assert "| crashed |" in (out / "report.md").read_text()
-    # each row says how its flight crashed, as the flight's own result does (NaN / "" for a flight that did not)
+    # each row says how its flight crashed, as the flight's own result does (null / "" for a flight that did not)
     import pyarrow.parquet as pq
 
     from hexarotor.campaign.load import load_campaign
@@ -389,7 +389,7 @@ def test_a_campaign_counts_crashes_as_their_own_outcome(tmp_path) -> None:
     for row in rows:
         result = build_simulation(scenario(campaign, run(campaign, row["run"]), "nominal")).run()
         if result.crash is None:
-            assert row["crash_reason"] == "" and math.isnan(row["crash_time_s"])
+            assert row["crash_reason"] == "" and row["crash_time_s"] is None
             continue
         assert row["status"] == "crashed" and row["crash_reason"] == result.crash["reason"]
         assert row["crash_time_s"] == result.crash["time_s"] > 0.5

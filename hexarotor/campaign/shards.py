@@ -222,11 +222,11 @@ def _row(spec: Run, allocation: str, result, feasibility: dict[str, Any], batch_
         "wall_time_s": result.wall_time_s / batch_size if result is not None else 0.0,
         "error": "",
     })
-    # A crash's record (hexarotor.physics.ground.crash_record): empty / NaN for a flight that did not crash.
+    # A crash's record (hexarotor.physics.ground.crash_record): empty / None (null) for a flight that did not crash.
     crash = result.crash if result is not None and result.crash is not None else {}
     row["crash_reason"] = crash.get("reason", "")
     for name in CRASH_COLUMNS:
-        row[name] = float(crash[name.removeprefix("crash_")]) if crash else math.nan
+        row[name] = float(crash[name.removeprefix("crash_")]) if crash else None
     metrics = result.metrics.to_json() if result is not None else {}
     for name in METRICS:
         row[name] = metrics.get(name)
