@@ -225,6 +225,29 @@ def test_takeoff_and_landing_scenarios() -> None:
     after = log.time >= events["disarmed"].time_s + 0.5
     assert np.all(log.thrust_delivered[after] < 1e-3 * log.thrust_delivered.max())  # the motors coasted down
     assert log.position[-1, 2] == pytest.approx(simulation.vehicle.landing_gear.standing_height(), abs=2e-3)
+    # the descent ends where the vehicle stands (no height given): nothing presses it into the floor, so nothing
+    # saturates and the adaptive allocation has no error to integrate on the ground (it ran to -1.32 when the
+    # descent ended at z = 0, 0.129 m below the x500's centre of mass on its gear)
+    assert landing.position_reference.height == simulation.vehicle.landing_gear.standing_height()
+    assert result.metrics.saturated_fraction == 0.0
+    assert result.metrics.effectiveness_estimate == pytest.approx([1.0] * 4, abs=0.01)
+    assert result.metrics.final_position_rms_m < 0.005
+
+
+def test_a_landing_that_names_no_height_ends_standing_on_the_gear(tmp_path) -> None:
+    """`land`'s height defaults to the flown vehicle's standing height (its overrides included), 0 without a floor;
+    a height given is kept, and a start that is not above where the descent ends is refused naming the key."""
+    def descent(extra: str = "", reference: str = "") -> object:
+        text = (f'duration = 2.0\n{extra}\n[reference]\ntype = "land"\nposition = [0.0, 0.0, 1.0]\n{reference}')
+        return parse_scenario(text, "descent.toml", folder=tmp_path).position_reference
+
+    gear = read_vehicle(build_model()).landing_gear
+    assert descent().height == gear.standing_height() > 0.1
+    assert descent("[simulation]\nfloor = false\n").height == 0.0
+    assert descent(reference="height = -0.2\n").height == -0.2
+    assert descent("[vehicle]\nairframe = \"x500\"\n").height == pytest.approx(0.129, abs=1e-3)
+    with pytest.raises(ScenarioError, match=r"descent.toml: reference.position: .*not above where the descent ends"):
+        parse_scenario('duration = 2.0\n[reference]\ntype = "land"\nposition = [0.0, 0.0, 0.1]\n', "descent.toml")
 
 
 def test_away_from_the_floor_the_contact_model_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:

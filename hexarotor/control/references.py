@@ -6,7 +6,7 @@ Position references are in the world frame (m); attitude references are ZYX Eule
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -153,18 +153,26 @@ class Steps:
 
 @dataclass(frozen=True)
 class Descent:
-    """A landing: hold `position` (m, world) until `start` (s), then descend at `speed` (m/s) to `height` (m; 0:
-    the floor, which the vehicle's gear meets above it) and hold. Rate −speed while descending; no acceleration
-    (the rate steps at the start and the end)."""
+    """A landing: hold `position` (m, world) until `start` (s), then descend at `speed` (m/s) to `height` (m, the
+    centre of mass's z where the descent ends; None: where it stands on its gear on the floor, set by
+    `for_standing_height`) and hold. Rate −speed while descending; no acceleration (the rate steps at the start and
+    the end)."""
 
     position: tuple[float, float, float]
     start: float
     speed: float
-    height: float = 0.0
+    height: float | None = None
+
+    def for_standing_height(self, standing_height: float) -> "Descent":
+        """This descent, ending at `standing_height` (m: the centre of mass's z on the gear) unless it names its
+        own height. A descent that ends below it would press the vehicle into the floor for the rest of the
+        flight: a position error the controller and an adaptive allocation integrate."""
+        return self if self.height is not None else replace(self, height=standing_height)
 
     def kernel(self) -> KernelSpec:
         """The batched engine's kernel and parameters."""
-        return KernelSpec(descent_kernel, np.array([*self.position, self.start, self.speed, self.height],
+        height = 0.0 if self.height is None else self.height
+        return KernelSpec(descent_kernel, np.array([*self.position, self.start, self.speed, height],
                                                    dtype=np.float64))
 
     def evaluate(self, t: float, out: np.ndarray) -> None:

@@ -453,23 +453,25 @@ register(Plugin(
 
 
 def _descent(v: Mapping[str, Any], context: BuildContext) -> Descent:
-    if not v["height"] < v["position"][2]:
+    if v["height"] is not None and not v["height"] < v["position"][2]:
         raise OptionError("height", f"{v['height']!r} m must be below the start position's z "
                                     f"({v['position'][2]!r} m): a landing descends")
     return Descent(v["position"], v["start"], v["descent_speed"], v["height"])
 
 
 register(Plugin(
-    "reference", "land", "hold `position` until `start`, then descend at `descent_speed` to `height` (the floor)",
+    "reference", "land",
+    "hold `position` until `start`, then descend at `descent_speed` to `height` (default: standing on the floor)",
     _descent,
     {
         "position": Field("vector", default=(0.0, 0.0, 1.0), unit="m"),
         "start": Field("number", default=0.0, low=0.0, unit="s", doc="when the descent begins"),
         "descent_speed": Field("number", default=0.5, low=0.0, low_open=True, high=100.0, unit="m/s",
                                doc="PX4's MPC_LAND_SPEED is 0.7 m/s"),
-        "height": Field("number", default=0.0, unit="m",
-                        doc="where the descent ends: 0 is the floor (the gear meets it first; the vehicle then "
-                            "stands on it)"),
+        "height": Field("number", default=None, unit="m",
+                        doc="the centre of mass's z where the descent ends; default: where the vehicle stands on "
+                            "its gear on the floor (`hexarotor model` prints that height), 0 without a floor or "
+                            "gear. Lower presses the gear into the floor for the rest of the flight"),
     },
 ))
 register(Plugin(

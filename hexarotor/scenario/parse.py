@@ -327,6 +327,8 @@ def parse_scenario(
     if "reference" not in document:
         check.fail("reference", "missing; a [reference] table with a type is required")
     position_reference = _built(check, "reference", *_plugin_table(check, document, "reference"))
+    if hasattr(position_reference, "for_standing_height"):  # a landing ends standing on the gear (the land type)
+        position_reference = _landing(check, position_reference, airframe, vehicle, sim["floor"])
     attitude_reference = _built(check, "attitude", *_plugin_table(check, document, "attitude"))
     disturbance = _built(check, "disturbance", *_plugin_table(check, document, "disturbance"))
     if hasattr(disturbance, "for_airframe"):  # one body drag: the airframe's where it has one (the wind's)
@@ -366,6 +368,22 @@ def parse_scenario(
         disarm_after_landing=sim["disarm_after_landing"],
         floor=sim["floor"],
     )
+
+
+def _landing(check: Validator, reference: Reference, airframe: Airframe, vehicle: VehicleOverrides,
+             floor: bool) -> Reference:
+    """A descent whose height the scenario leaves out, ending where the flown vehicle stands on its gear (0 m
+    without a floor or a gear)."""
+    try:
+        gear = apply_overrides(airframe, vehicle).gear() if floor else None
+    except VehicleError:
+        return reference  # the vehicle's own error is reported where it is built
+    landing = reference.for_standing_height(gear.standing_height() if gear is not None else 0.0)
+    if not landing.height < landing.position[2]:
+        check.fail("reference.position", f"z = {landing.position[2]!r} m is not above where the descent ends "
+                                         f"({landing.height:.4g} m, the vehicle standing on its gear): a landing "
+                                         "descends")
+    return landing
 
 
 def _check_on_ground(check: Validator, init: dict, airframe: Airframe) -> None:
