@@ -520,6 +520,12 @@ def test_a_resume_refuses_an_airframe_that_changed_and_names_what_differs(
         assert (f"the airframe {(tmp_path / 'frame.toml').resolve()} ({role}) has changed since the campaign "
                 "started: body.mass 2.0 → 3.2; put it back as it was" in err), err
     assert read_manifest(out)["done"] == [0]  # nothing flown, nothing written
+    # a --vehicle given to the resume must be the one the campaign started with, even one of the same contents
+    assert main(["campaign", "--resume", str(out), "--vehicle", "thesis_hexarotor"]) == 2
+    err = capsys.readouterr().err
+    started = "with --vehicle " if vehicle else "without --vehicle"
+    assert err.count("\n") == 1 and ("sweeps vehicle.airframe" in err if sweep else (
+        f"it was started {started}" in err and "not --vehicle thesis_hexarotor: leave --vehicle out" in err)), err
     airframe_file(tmp_path, mass="2", comment="  # the same vehicle, written otherwise")
     assert main([*command, "--resume", str(out)]) == 0
     assert rows_of(out) == whole

@@ -224,12 +224,17 @@ def test_model_reports_the_exact_hover_after_a_loss_and_the_acai_on_chosen_axes(
     assert thrust_only["acai_rows"] == ["Fz"] and thrust_only["acai"] == pytest.approx(top, abs=1e-9)
     for axes, expected in (("Fz,Fq", "--axes: unknown Fq (allowed: a comma-separated list of Fx, Fy, Fz, Mx, My, "
                                      "Mz)"), ("Fz,Fz", "--axes: Fz listed twice"), (",", "--axes: empty"),
-                           ("fz", "--axes: unknown fz")):
+                           ("fz", "--axes: unknown fz"), ("Fz,,Mx", "--axes: an empty entry in 'Fz,,Mx'")):
         assert main(["model", "--axes", axes]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and expected in err[0], err
     assert main(["model", "--axes", "Fz", "--mjcf", str(tmp_path / "v.xml")]) == 2
     assert "--axes: only with the report" in capsys.readouterr().err
+    # an axis no rotor acts on is said to be one (its ACAI is 0 at best), an actuated one is not
+    assert main(["model", "--vehicle", "quadrotor_x", "--axes", "Fx,Fz"]) == 0
+    assert "(Fx is not actuated: no rotor acts on it" in capsys.readouterr().out
+    assert main(["model", "--vehicle", "quadrotor_x", "--axes", "Fz,Mx"]) == 0
+    assert "not actuated" not in capsys.readouterr().out
 
 
 def test_list_shows_every_shipped_scenario(capsys: pytest.CaptureFixture) -> None:

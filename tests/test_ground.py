@@ -24,7 +24,7 @@ from hexarotor.vehicle import landing_gear as gear_table
 from hexarotor.vehicle import read_vehicle
 from hexarotor.vehicle.airframe import load_airframe, parse_airframe, shipped_airframes
 from hexarotor.vehicle.builder import FLOOR, foot_geom
-from hexarotor.vehicle.model import VehicleOverrides, apply_overrides, build_model
+from hexarotor.vehicle.model import VehicleError, VehicleOverrides, apply_overrides, build_model
 
 G = 9.81
 #: A flight of the thesis vehicle with ideal rotors (no lag) and every command zero: it falls freely.
@@ -90,7 +90,7 @@ def test_the_default_gear_of_every_airframe_carries_it_below_its_propellers(name
     lowest = gear_table.lowest_point(positions, axes, radii, airframe.visual.hub_height)
     assert np.min(gear.feet[:, 2]) - gear.foot_radius < lowest
     assert gear_table.support_distance(gear.feet) > 0.0
-    assert gear_table.problem(gear, positions, radii) is None
+    assert gear_table.problem(gear, positions, axes, radii) is None
     tip = gear_table.tip_over_angle(gear.feet, gear.foot_radius)
     strike = gear_table.strike_angle(gear.feet, gear.foot_radius, positions, axes, radii)
     assert gear.impact_tilt_max == pytest.approx(min(tip, strike, math.radians(45.0)), abs=1e-12)
@@ -325,14 +325,37 @@ first_angle_deg = 45.0
     ("impact_speed_max = 0.0", "landing_gear.impact_speed_max", "in (0, 1000]"),
     ("impact_speed_max = -1.0", "landing_gear.impact_speed_max", "in (0, 1000]"),
     ("impact_tilt_max_deg = 0.0", "landing_gear.impact_tilt_max_deg", "in (0, 90]"),
-    ("foot_radius = 0.0", "landing_gear.foot_radius", "in (0, 10]"),
+    ("foot_radius = 0.0", "landing_gear.foot_radius", "in [0.001, 10]"),
+    ("foot_radius = 1e-9", "landing_gear.foot_radius", "in [0.001, 10]"),
+    # the default feet sized by the vehicle, made unfit by the radius the table gives: that key is named
+    ("foot_radius = 5.0", "landing_gear.foot_radius", "makes the default gear's feet unfit: feet[0]: "),
     ("wheels = 3", "landing_gear.wheels", "unknown key"),
+    # hubs 5 cm below the centre of mass, feet whose soles are 4.25 cm below it: it would stand on its propellers
+    ("feet = [[0.1, 0.1, -0.03], [-0.1, 0.1, -0.03], [0.0, -0.1, -0.03]]\n[ring.extra]", "landing_gear.feet",
+     "propeller disc reaches 0.05 m below the centre of mass, the feet only 0.0425 m"),
 ])
 def test_a_bad_landing_gear_is_one_line_naming_the_key(gear: str, key: str, words: str) -> None:
+    text = GEAR.format(gear=gear.removesuffix("\n[ring.extra]"))
+    if gear.endswith("[ring.extra]"):
+        text = text.replace("first_angle_deg = 45.0", "first_angle_deg = 45.0\nheight = -0.05")
     with pytest.raises(ScenarioError) as error:
-        parse_airframe(GEAR.format(gear=gear), "gear.toml")
+        parse_airframe(text, "gear.toml")
     message = str(error.value)
     assert message.startswith(f"gear.toml: {key}: ") and words in message and "\n" not in message
+
+
+def test_a_gear_is_checked_again_against_rotors_an_override_moves() -> None:
+    """Feet 0.3 m out fit arms of 0.25 m; after `arm_length = 0.1` they are outside the vehicle: refused naming
+    the override. The default gear follows the override instead (and so stays fit)."""
+    wide = parse_airframe(GEAR.format(gear="feet = [[0.2, 0.2, -0.1], [-0.2, 0.2, -0.1], [0.0, -0.25, -0.1]]"),
+                          "wide.toml")
+    with pytest.raises(VehicleError) as error:
+        apply_overrides(wide, VehicleOverrides(arm_length=0.1))
+    assert error.value.key == "arm_length" and "landing_gear.feet[0]: [0.2, 0.2, -0.1] m is outside" in str(
+        error.value)
+    assert apply_overrides(wide, VehicleOverrides(arm_length=0.3)).rotors[0].position != wide.rotors[0].position
+    default = parse_airframe(GEAR.format(gear=""), "default.toml")
+    apply_overrides(default, VehicleOverrides(arm_length=0.1)).gear()
 
 
 def test_a_vehicle_without_gear_flies_through_the_floor() -> None:
@@ -360,7 +383,7 @@ def test_on_ground_with_a_height_or_a_motion_is_refused(initial: str, key: str, 
 
 def test_on_ground_needs_a_gear(tmp_path) -> None:
     (tmp_path / "none.toml").write_text(GEAR.format(gear="feet = []"))
-    with pytest.raises(ScenarioError, match=r"initial\.on_ground: .* has no landing gear"):
+    with pytest.raises(ScenarioError, match=r"initial\.on_ground: the airframe .*none\.toml has no landing gear"):
         parse_scenario('duration = 1.0\n[vehicle]\nairframe = "none.toml"\n[initial]\non_ground = true\n'
                        '[reference]\ntype = "hover"\n', "s.toml", folder=tmp_path)
 

@@ -33,7 +33,8 @@ def test_inspect_reports_what_the_recording_holds(flown: Path, capsys: pytest.Ca
     for run in document["runs"]:
         summary = summaries[run["run"]]
         assert run["status"] == "completed" and run["steps"] == summary["steps"] == 2000
-        assert run["plot_rows"] == 2000 and run["duration_s"] == pytest.approx(1.999)
+        # the simulated time is the summary's (2 s), not the last plot row's (1.999 s: a row opens its step)
+        assert run["plot_rows"] == 2000 and run["duration_s"] == summary["simulated_s"] == pytest.approx(2.0)
         assert run["metrics"] == summary["metrics"]
         assert run["events"][0]["event"].startswith("run_start:")
         assert len(run["events"]) == len(summary["events"])

@@ -548,6 +548,12 @@ def _resume_problem(manifest: dict[str, Any], campaign: Campaign) -> str | None:
             return None
         return ("that folder holds another campaign (or other runs, or a changed file); resume it with the file "
                 "and --runs it was started with")
+    if "vehicle" in manifest and manifest["vehicle"] != campaign.vehicle:  # the airframe --vehicle named
+        started, given = manifest["vehicle"], campaign.vehicle
+        return ((f"it was started with --vehicle {started}" if started is not None else
+                 "it was started without --vehicle") + ", not " +
+                (f"--vehicle {given}" if given is not None else "without it") +
+                ": leave --vehicle out (the folder remembers it), or give the same")
     if manifest["digest"] == digest(campaign):
         return None
     if manifest.get("runs") != campaign.runs:

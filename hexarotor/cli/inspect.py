@@ -46,7 +46,10 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         events = reader.events(run)
         summary = reader.summary(run)
         runs.append({"run": run, "plot_rows": reader.rows(f"/runs/{run}/plots/position"),
-                     "duration_s": float(time[-1]) if time.size else 0.0,
+                     # the flight's simulated time (its summary's); for a run cut off before its summary, the
+                     # last plot row's (a plot row is logged at the start of its control step)
+                     "duration_s": (float(summary["simulated_s"]) if summary and "simulated_s" in summary
+                                    else float(time[-1]) if time.size else 0.0),
                      "steps": summary.get("steps") if summary else None,
                      "status": summary.get("status") if summary else "no summary (the run did not finish)",
                      "events": [{"time_s": t, "event": e} for t, e in events],
@@ -66,7 +69,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         metrics = run["metrics"] or {}
         rms = metrics.get("position_rms_m")
         print(f"\nrun {run['run']}: {run['status']}, {run['steps'] if run['steps'] is not None else '?'} control "
-              f"steps, {run['duration_s']:.3f} s simulated, {run['plot_rows']} plot rows"
+              f"steps, {'' if run['steps'] is not None else 'at least '}{run['duration_s']:.3f} s simulated, "
+              f"{run['plot_rows']} plot rows"
               + (f", position RMS {rms * 1e3:.3f} mm" if rms is not None else ""))
         shown = run["events"][:SHOWN_EVENTS]
         for event in shown:

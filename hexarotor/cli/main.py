@@ -325,6 +325,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _listed(option: str, text: str, allowed: tuple[str, ...]) -> list[str]:
     """A comma-separated list of plug-in names, each allowed and given once."""
     names = [n.strip() for n in text.split(",") if n.strip()]
+    if names and len(names) < len(text.split(",")):
+        raise UsageError(f"{option}: an empty entry in {text!r} (a comma too many?)")
     unknown = [n for n in names if n not in allowed]
     repeated = sorted({n for n in names if names.count(n) > 1})
     choices = f"a comma-separated list of {', '.join(allowed)}"
@@ -551,6 +553,11 @@ def _print_acai(report: dict) -> None:
     rows = " ".join(report["acai_rows"])
     print(f"ACAI (Du et al. 2015; distance from hover to the edge of the attainable wrenches on {rows}, N and N·m; "
           f"> 0: controllable at hover with yaw held): {report['acai']:.4f}")
+    idle = [a for a in report["acai_rows"] if a not in report.get("actuated_axes", report["acai_rows"])]
+    if idle:
+        print(f"  ({' '.join(idle)} {'is' if len(idle) == 1 else 'are'} not actuated: no rotor acts on "
+              f"{'it' if len(idle) == 1 else 'them'}, so hover is on the edge of the attainable set and the ACAI "
+              "is at most 0)")
     losses = report["acai_rotor_loss"]
     print("  after the total loss of rotor  " + "  ".join(f"{i:>7}" for i in range(1, len(losses) + 1)))
     print("                                 " + "  ".join(_fixed(v, ">7.4f") for v in losses))

@@ -389,8 +389,9 @@ def _landing(check: Validator, reference: Reference, airframe: Airframe, vehicle
 def _check_on_ground(check: Validator, init: dict, airframe: Airframe) -> None:
     """What `[initial] on_ground = true` cannot go with: a height, a motion, a tilt, a vehicle without gear."""
     if airframe.landing_gear.feet is not None and len(airframe.landing_gear.feet) == 0:
-        check.fail("initial.on_ground", f"airframe {airframe.name!r} has no landing gear (landing_gear.feet = []): "
-                                        "it has nothing to stand on")
+        table = f"the airframe {airframe.source}" if airframe.source else f"airframe {airframe.name!r}"
+        check.fail("initial.on_ground", f"{table} has no landing gear (its landing_gear.feet = []): it has nothing "
+                                        "to stand on")
     z = init["position"][2]
     if z != 0.0:
         where = "above" if z > 0.0 else "below"

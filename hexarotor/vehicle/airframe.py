@@ -131,8 +131,8 @@ LANDING_GEAR_FIELDS = {
                   doc="centres of the feet (spheres), body frame, from the centre of mass; default: four feet of the "
                       "vehicle's size (at 0.6 L from the z axis between the arms, below the propellers; L the arm "
                       "length); [] for none (the vehicle then flies through the floor)"),
-    "foot_radius": Field("number", default=None, low=0.0, low_open=True, high=10.0, unit="m",
-                         doc="radius of each foot; default 0.05 L"),
+    "foot_radius": Field("number", default=None, low=1e-3, high=10.0, unit="m",
+                         doc="radius of each foot, at least 1 mm; default 0.05 L"),
     "impact_speed_max": Field("number", default=gear_table.DEFAULT_IMPACT_SPEED, low=0.0, low_open=True, high=1e3,
                               unit="m/s", doc="the fastest touchdown it survives: the lowest foot's speed into the "
                                               "floor (a drop from 0.2 m is 2 m/s); faster is a crash"),
@@ -462,15 +462,24 @@ def _landing_gear(check: Validator, table: object, rotors: tuple[Rotor, ...], vi
     if values["feet"] is not None and len(values["feet"]) > MAX_FEET:
         check.fail("landing_gear.feet", f"{len(values['feet'])} feet; at most {MAX_FEET} are allowed")
     landing = LandingGear(**values)
-    positions = np.array([r.position for r in rotors], dtype=float)
-    radii = np.array([r.propeller_radius for r in rotors], dtype=float)
-    resolved = gear_table.resolve(landing, positions, np.array([r.axis for r in rotors], dtype=float), radii,
-                                  visual.hub_height)
-    if resolved is not None:
-        problem = gear_table.problem(resolved, positions, radii)
-        if problem is not None:
-            check.fail(f"landing_gear.{problem[0]}", problem[1])
+    problem = gear_problem(landing, rotors, visual)
+    if problem is not None:
+        check.fail(f"landing_gear.{problem[0]}", problem[1])
     return landing
+
+
+def gear_problem(landing: LandingGear, rotors: tuple[Rotor, ...], visual: Visual) -> tuple[str, str] | None:
+    """(key of [landing_gear], reason) when the gear cannot carry a vehicle with these rotors (see
+    landing_gear.problem); a default gear's feet are the table's foot_radius's doing, so that key is named."""
+    positions = np.array([r.position for r in rotors], dtype=float)
+    axes = np.array([r.axis for r in rotors], dtype=float)
+    radii = np.array([r.propeller_radius for r in rotors], dtype=float)
+    resolved = gear_table.resolve(landing, positions, axes, radii, visual.hub_height)
+    problem = gear_table.problem(resolved, positions, axes, radii) if resolved is not None else None
+    if problem is not None and landing.feet is None and landing.foot_radius is not None:  # default feet
+        return "foot_radius", (f"{landing.foot_radius:g} m makes the default gear's feet unfit: "
+                               f"{problem[0]}: {problem[1]}")
+    return problem
 
 
 def shipped_airframes() -> dict[str, Path]:

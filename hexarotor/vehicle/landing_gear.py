@@ -198,24 +198,38 @@ def _resolve(gear: LandingGear, positions: np.ndarray, axes: np.ndarray, radii: 
                 impact_tilt_max=float(tilt))
 
 
-def problem(gear: Gear, positions: np.ndarray, radii: np.ndarray) -> tuple[str, str] | None:
-    """(key, reason) when the gear cannot carry the vehicle (hubs N×3 m, propeller radii N m): a foot not below
-    the centre of mass or outside the vehicle (farther from the centre of mass than its rotors reach), fewer than
-    three feet off one line, or the centre of mass not above the feet's support polygon. None when it can."""
+def problem(gear: Gear, positions: np.ndarray, axes: np.ndarray, radii: np.ndarray) -> tuple[str, str] | None:
+    """(key, reason) when the gear cannot carry the vehicle (hubs N×3 m, thrust axes N×3, propeller radii N m): a
+    foot not below the centre of mass or outside the vehicle (farther from the centre of mass than its rotors
+    reach), fewer than three feet off one line, the centre of mass not above the feet's support polygon, or a
+    propeller disc as low as the feet when the vehicle stands level (it would stand on its propellers). None when
+    it can."""
     extent = float(np.max(np.linalg.norm(positions, axis=1) + radii))
     for i, foot in enumerate(gear.feet):
         if not foot[2] < 0.0:
-            return f"feet[{i}]", f"{foot.tolist()} m is not below the centre of mass (z must be < 0)"
+            return f"feet[{i}]", f"{_metres(foot)} m is not below the centre of mass (z must be < 0)"
         distance = float(np.linalg.norm(foot)) + gear.foot_radius
         if distance > extent:
-            return (f"feet[{i}]", f"{foot.tolist()} m is outside the vehicle: {distance:.4g} m from the centre "
-                                      f"of mass, farther than its rotors reach ({extent:.4g} m)")
+            return (f"feet[{i}]", f"{_metres(foot)} m is outside the vehicle: {distance:.4g} m from the centre "
+                                  f"of mass, farther than its rotors reach ({extent:.4g} m)")
     if gear.count < 3:
         return "feet", f"{gear.count} foot/feet: a vehicle needs at least three to stand on (or feet = [] for none)"
     if not support_distance(gear.feet) > 1e-9:
         return "feet", ("the centre of mass is not above the polygon the feet stand on (seen from above): the "
                         "vehicle would tip over")
+    soles = float(np.min(gear.feet[:, 2])) - gear.foot_radius
+    discs = positions[:, 2] - radii * np.sqrt(np.clip(1.0 - axes[:, 2] ** 2, 0.0, 1.0))
+    lowest = int(np.argmin(discs))
+    if not discs[lowest] > soles:
+        return "feet", (f"rotor {lowest + 1}'s propeller disc reaches {-discs[lowest]:.4g} m below the centre of "
+                        f"mass, the feet only {-soles:.4g} m: standing level, the vehicle would stand on its "
+                        "propellers; give deeper feet")
     return None
+
+
+def _metres(point: np.ndarray) -> str:
+    """A point (m) for a message, to 4 significant figures."""
+    return "[" + ", ".join(f"{float(x):.4g}" for x in point) + "]"
 
 
 def _convex_hull(points: np.ndarray) -> list[np.ndarray]:

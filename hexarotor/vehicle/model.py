@@ -16,6 +16,7 @@ from hexarotor.vehicle.airframe import (
     MIN_MASS,
     Airframe,
     at_distance,
+    gear_problem,
     hub_distance,
     load_airframe,
     with_tilted_axis,
@@ -141,6 +142,13 @@ def apply_overrides(airframe: Airframe, overrides: VehicleOverrides) -> Airframe
         result = replace(result, thrust_limits=overrides.thrust_limits)
     if overrides.max_thrust is not None and any(r.thrust_min >= overrides.max_thrust for r in result.rotors):
         raise VehicleError("max_thrust", f"{overrides.max_thrust!r} N must exceed every rotor's thrust_min")
+    moved = [key for key in ("arm_length", "tilt_deg") if getattr(overrides, key) is not None]
+    if moved:  # the table's gear was checked against its own rotors, not against the moved ones
+        problem = gear_problem(result.landing_gear, result.rotors, result.visual)
+        if problem is not None:
+            value = getattr(overrides, moved[0])
+            raise VehicleError(moved[0], f"airframe {airframe.name!r} with {moved[0]} = {value!r}: its "
+                                         f"landing_gear.{problem[0]}: {problem[1]}")
     return result
 
 
