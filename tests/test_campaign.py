@@ -523,9 +523,10 @@ def test_a_resume_refuses_an_airframe_that_changed_and_names_what_differs(
     # a --vehicle given to the resume must be the one the campaign started with, even one of the same contents
     assert main(["campaign", "--resume", str(out), "--vehicle", "thesis_hexarotor"]) == 2
     err = capsys.readouterr().err
-    started = "with --vehicle " if vehicle else "without --vehicle"
-    assert err.count("\n") == 1 and ("sweeps vehicle.airframe" in err if sweep else (
-        f"it was started {started}" in err and "not --vehicle thesis_hexarotor: leave --vehicle out" in err)), err
+    expected = ("sweeps vehicle.airframe" if sweep else "not --vehicle thesis_hexarotor: give the same --vehicle"
+                if vehicle else "its campaign was started without --vehicle: leave --vehicle out")
+    assert err.count("\n") == 1 and expected in err and (
+        not vehicle or "its campaign was started with --vehicle " in err), err
     airframe_file(tmp_path, mass="2", comment="  # the same vehicle, written otherwise")
     assert main([*command, "--resume", str(out)]) == 0
     assert rows_of(out) == whole

@@ -550,10 +550,11 @@ def _resume_problem(manifest: dict[str, Any], campaign: Campaign) -> str | None:
                 "and --runs it was started with")
     if "vehicle" in manifest and manifest["vehicle"] != campaign.vehicle:  # the airframe --vehicle named
         started, given = manifest["vehicle"], campaign.vehicle
-        return ((f"it was started with --vehicle {started}" if started is not None else
-                 "it was started without --vehicle") + ", not " +
-                (f"--vehicle {given}" if given is not None else "without it") +
-                ": leave --vehicle out (the folder remembers it), or give the same")
+        if started is None:
+            return "its campaign was started without --vehicle: leave --vehicle out"
+        return (f"its campaign was started with --vehicle {started}, not "
+                f"{'--vehicle ' + given if given is not None else 'without it'}: give the same --vehicle, or leave "
+                "it out (the folder remembers it)")
     if manifest["digest"] == digest(campaign):
         return None
     if manifest.get("runs") != campaign.runs:
