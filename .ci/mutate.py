@@ -778,6 +778,12 @@ MUTANTS = (
            'float(summary["simulated_s"]) if summary and "simulated_s" in summary',
            'float(time[-1]) if summary and "simulated_s" in summary',
            ("test_inspection.py",), "inspect says 1.999 s simulated for a 2 s flight"),
+    Mutant("shard_keeps_null_columns", "hexarotor/campaign/shards.py",
+           "        if pa.types.is_null(column.type):", "        if False:",
+           ("test_campaign.py",), "a shard without a crash has null-typed crash columns: the shards folder will not read"),
+    Mutant("resume_command_sessions_unsaid", "hexarotor/cli/campaign.py",
+           "if isinstance(sessions, int) and sessions > 1 else", "if False else",
+           ("test_campaign.py",), "a resumed campaign's printed time and rate silently cover both runs"),
     # Issue 32 (first part): the IMU's measurement and errors
     Mutant("imu_without_angular_acceleration_term", "hexarotor/physics/imu.py",
            "+ np.cross(angular_acceleration, position)", "+ 0.0 * np.cross(angular_acceleration, position)",

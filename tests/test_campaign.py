@@ -26,8 +26,10 @@ from hexarotor.campaign.shards import (
     prepare_folder,
     read_manifest,
     read_rows,
+    write_shard,
 )
 from hexarotor.campaign.statistics import statistics
+from hexarotor.cli.campaign import program
 from hexarotor.cli.main import main
 from hexarotor.scenario.schema import ScenarioError
 
@@ -255,13 +257,20 @@ def test_ctrl_c_keeps_finished_shards_and_resume_finishes(tmp_path: Path) -> Non
     assert 2 <= len(done) < 12
     # The command it prints, copied as it is, finishes the campaign.
     printed = err.rstrip("\n").rsplit("\n", 1)[1].strip()
-    assert printed == f"hexarotor campaign --resume {shlex.quote(str(cut))}", err
-    finished = subprocess.run([sys.executable, "-m", *shlex.split(printed), "--workers", "1"], capture_output=True,
-                              text=True, cwd=tmp_path, timeout=300)
+    assert printed == f"{program()} campaign --resume {shlex.quote(str(cut))}", err
+    finished = subprocess.run([*shlex.split(printed), "--workers", "1"], capture_output=True, text=True, cwd=tmp_path,
+                              timeout=300)
     assert finished.returncode == 0, finished.stderr
+    # its wall time and rate are of both runs of the command, and it says so (the uninterrupted one does not)
+    assert "(of flying, in all 2 runs of the command on this folder)" in finished.stdout, finished.stdout
     whole = subprocess.run([*command, "--out", str(tmp_path / "whole")], capture_output=True, text=True,
                            cwd=tmp_path, timeout=300)
     assert whole.returncode == 0, whole.stderr
+    assert "in all" not in whole.stdout and "runs of the command" not in whole.stdout
+    # and every shard has one schema (a column null in one shard is a float column), so the folder is one table
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(cut / "shards").num_rows == pq.read_table(tmp_path / "whole" / "shards").num_rows > 0
     assert json.loads((cut / "statistics.json").read_text()) == json.loads(
         (tmp_path / "whole" / "statistics.json").read_text())
     for name in ("report.md", "post_fault_rms_cdf.png", "error_vs_weakest_rotor.png",
@@ -767,3 +776,16 @@ def test_plots_of_a_campaign_whose_flights_all_diverged_warn_of_nothing(tmp_path
         warnings.simplefilter("error")  # numpy's "All-NaN slice encountered" was printed to the user
         figures = plots(rows, ["nominal", "adaptive"], tmp_path / "figures")
     assert len(figures) == 3 and all(f.stat().st_size > 0 for f in figures)
+
+
+def test_a_shard_types_a_column_that_is_null_in_all_its_rows(tmp_path: Path) -> None:
+    """A shard without a crash has crash_time_s null in every row, another one a float: both are float64, so the
+    shards read as one table (pyarrow refused to merge null with double)."""
+    import pyarrow.parquet as pq
+
+    (tmp_path / "shards").mkdir()
+    write_shard(tmp_path, 0, [{"run": 0, "crash_time_s": None, "crash_reason": ""}])
+    write_shard(tmp_path, 1, [{"run": 1, "crash_time_s": 1.25, "crash_reason": "impact_speed"}])
+    table = pq.read_table(tmp_path / "shards")
+    assert str(table.schema.field("crash_time_s").type) == "double"
+    assert sorted(table.column("crash_time_s").to_pylist(), key=str) == [1.25, None]

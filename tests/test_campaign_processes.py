@@ -13,6 +13,7 @@ from test_campaign import CAMPAIGN, write
 
 from hexarotor.campaign.lock import lock_folder
 from hexarotor.campaign.shards import read_manifest
+from hexarotor.cli.campaign import program
 from hexarotor.cli.main import main
 
 HOLD = "import sys, time; from pathlib import Path; from hexarotor.campaign.lock import lock_folder\n" \
@@ -177,11 +178,11 @@ def test_a_dask_scheduler_that_goes_away_is_one_line_with_the_command_that_finis
     assert "Traceback" not in err and "distributed." not in err, err
     (line,) = [line for line in err.splitlines() if line.startswith("hexarotor:")]
     assert line.startswith(f"hexarotor: campaign stopped: the Dask scheduler at {address} went away ("), err
-    assert line.endswith("; the finished shards are kept. Finish it with: hexarotor campaign --resume "
+    assert line.endswith(f"; the finished shards are kept. Finish it with: {program()} campaign --resume "
                          f"{shlex.quote(str(tmp_path / 'd'))}"), err
     done = read_manifest(tmp_path / "d")["done"]
     assert 1 <= len(done) < 40
-    finished = subprocess.run([sys.executable, "-m", *shlex.split(line.split("Finish it with: ")[1]), "--workers",
-                               "1"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    finished = subprocess.run([*shlex.split(line.split("Finish it with: ")[1]), "--workers", "1"],
+                              capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert finished.returncode == 0, finished.stderr
     assert len(read_manifest(tmp_path / "d")["done"]) == 40

@@ -207,6 +207,7 @@ def test_takeoff_and_landing_scenarios() -> None:
     assert simulation.run([keep]).status == "completed"
     kinds = [e.kind for e in keep.events]
     assert "liftoff" in kinds and "touchdown" not in kinds
+    assert not any("-0.000" in e.message for e in keep.events)  # a command of -1e-17 N reads 0.000
     log = keep.log
     assert log.position[-1, 2] == pytest.approx(1.5, abs=0.05)
     assert log.position[0, 2] == pytest.approx(simulation.vehicle.landing_gear.standing_height(), abs=1e-3)

@@ -209,8 +209,9 @@ def write_report(folder: Path, campaign, stats: dict[str, Any], manifest: dict[s
         campaign.description, "",
         f"Base scenario `{campaign.base}`; {campaign.runs} fault samples × {len(campaign.cells)} sweep cell(s) = "
         f"{campaign.total_runs} runs, each flown by {', '.join(campaign.allocations)} (paired); seed "
-        f"{campaign.seed}. {stats['flights']} flights in {manifest['wall_time_s']:.1f} s on {manifest['executor']}"
-        + (f" ({rate:,.0f} vehicle-steps/s)." if rate else "."), "",
+        f"{campaign.seed}. {stats['flights']} flights in {manifest['wall_time_s']:.1f} s"
+        + (f" (in all {manifest['sessions']} runs of the command)" if manifest.get("sessions", 1) > 1 else "")
+        + f" on {manifest['executor']}" + (f" ({rate:,.0f} vehicle-steps/s)." if rate else "."), "",
         "Rates with 95 % Wilson intervals; quantiles over completed flights with 95 % bootstrap intervals. "
         f"Recovered: position error below {stats['recovery_threshold_m']} m from some time on to the end. "
         "Feasible: the hover wrench and the base reference's peak wrench are attainable with the faulty rotors "

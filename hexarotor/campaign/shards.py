@@ -410,6 +410,11 @@ def write_shard(folder: Path, index: int, rows: list[dict[str, Any]], identity: 
     import pyarrow.parquet as pq
 
     table = pa.Table.from_pylist(rows)
+    # A column that is null in every row of this shard (no flight crashed, none recovered) is a float column
+    # elsewhere: typed so, every shard has one schema and the shards folder reads as one table.
+    for i, column in enumerate(table.schema):
+        if pa.types.is_null(column.type):
+            table = table.set_column(i, pa.field(column.name, pa.float64()), table.column(i).cast(pa.float64()))
     if identity is not None:
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                SHARD_IDENTITY: json.dumps(identity).encode()})
@@ -726,6 +731,8 @@ def fly_campaign(campaign: Campaign, folder: Path, manifest: dict[str, Any], exe
     done = set(manifest["done"])
     todo = {i: r for i, r in enumerate(ranges) if i not in done}
     manifest["executor"] = executor.name
+    if todo:  # how many processes have flown it (the printed wall time and rate are of them all)
+        manifest["sessions"] = int(manifest.get("sessions", 0)) + 1
     start = time.perf_counter()
     wall_before = manifest["wall_time_s"]
     substeps = _substeps(campaign)

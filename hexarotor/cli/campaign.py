@@ -147,8 +147,18 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 def resume_command(folder: Path) -> str:
     """The command that finishes the campaign in `folder`, as it can be copied and run (its file, --runs and
-    --vehicle come from the folder's manifest)."""
-    return f"hexarotor campaign --resume {shlex.quote(str(folder))}"
+    --vehicle come from the folder's manifest): `hexarotor` when that is the one on PATH, else the installed
+    script's full path (a virtual environment that is not activated, as the README's quick start makes)."""
+    return f"{program()} campaign --resume {shlex.quote(str(folder))}"
+
+
+def program() -> str:
+    """How to call this installation's `hexarotor` from a shell: its name when PATH finds this one, else its path."""
+    script = Path(sys.executable).parent / "hexarotor"
+    if not script.exists():
+        return "hexarotor"
+    found = shutil.which("hexarotor")
+    return "hexarotor" if found is not None and Path(found).resolve() == script.resolve() else shlex.quote(str(script))
 
 
 def _one_line(error: Exception) -> str:
@@ -232,7 +242,10 @@ def _finish(campaign, folder: Path, manifest: dict, record_worst: int, flown: bo
         first = next(e for e in columns["error"] if e)
         print(f"{errors} flights raised an error (status `error`), e.g. {first}", file=sys.stderr)
     rate = manifest.get("vehicle_steps_per_s")
+    sessions = manifest.get("sessions", 1)
     print(f"{len(columns['status'])} flights in {manifest['wall_time_s']:.1f} s"
+          + (f" (of flying, in all {sessions} runs of the command on this folder)"
+             if isinstance(sessions, int) and sessions > 1 else "")
           + (f": {rate:,.0f} vehicle-steps/s" if rate else "") + f" on {manifest['executor']}")
     print(f"statistics: {folder / 'statistics.json'}\nreport: {report}\nflights: {folder / 'shards'} "
           f"(Parquet, one row per flight; manifest: {folder / MANIFEST})")

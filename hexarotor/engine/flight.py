@@ -662,7 +662,7 @@ class BatchFlight:
                                                     "which flies without it")
                 else:
                     kind = "saturation_start" if code == EV_SATURATION else "saturation_end"
-                    emit(v, when, kind, f"rotor {rotor + 1}: command {row[4]:.3f} N")
+                    emit(v, when, kind, f"rotor {rotor + 1}: command {row[4] + 0.0:.3f} N".replace("-0.000", "0.000"))
         if not faults_due:
             return next_fault
         return min((p[0][0] for p in pending_faults if p), default=math.inf)
