@@ -780,7 +780,7 @@ MUTANTS = (
            ("test_inspection.py",), "inspect says 1.999 s simulated for a 2 s flight"),
     Mutant("shard_keeps_null_columns", "hexarotor/campaign/shards.py",
            "        if pa.types.is_null(column.type):", "        if False:",
-           ("test_campaign.py",), "a shard without a crash has null-typed crash columns: the shards folder will not read"),
+           ("test_campaign.py",), "a shard without a crash has null-typed crash columns: the folder reads as no table"),
     Mutant("resume_command_sessions_unsaid", "hexarotor/cli/campaign.py",
            "if isinstance(sessions, int) and sessions > 1 else", "if False else",
            ("test_campaign.py",), "a resumed campaign's printed time and rate silently cover both runs"),
