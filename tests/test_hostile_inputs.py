@@ -191,7 +191,7 @@ def test_numbers_are_shown_without_a_negative_zero_or_a_window_longer_than_the_f
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     import re
 
-    from hexarotor.cli.main import _fixed
+    from hexarotor.io.number_text import fixed as _fixed
 
     assert [_fixed(v, spec) for v, spec in ((-0.001, ".2f"), (-0.0, "+.2f"), (-0.006, ".2f"), (-1e-9, ">8.3f"))] == [
         "0.00", "+0.00", "-0.01", "   0.000"]

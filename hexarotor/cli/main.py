@@ -28,6 +28,7 @@ from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
 from hexarotor.errors import OutputWriteError, RecordingError, UsageError
 from hexarotor.io.json_text import json_text
+from hexarotor.io.number_text import fixed
 from hexarotor.io.outputs import (
     Outputs,
     check_output_file,
@@ -522,7 +523,7 @@ def cmd_model(args: argparse.Namespace) -> int:
         print("  lost  feasible  margin of the others [N]")
         for r in report["level_hover_after_loss"]:
             feasible = ("at 0 N" if abs(r["margin_n"]) <= 1e-6 else "yes") if r["feasible"] else "no"
-            print(f"  {r['rotor']:>4}  {feasible:>8}  {_fixed(r['margin_n'], '>24.3f')}")
+            print(f"  {r['rotor']:>4}  {feasible:>8}  {fixed(r['margin_n'], '>24.3f')}")
         print("  (\"at 0 N\": only on the boundary, with another rotor idle: no margin to steer)")
         return EXIT_OK
     print("static hover after the total loss of one rotor (zero moment; yaw attitude free):")
@@ -531,18 +532,11 @@ def cmd_model(args: argparse.Namespace) -> int:
     for r in report["single_rotor_loss"]:
         idle = ",".join(str(i) for i in r["idle_rotors"]) or "-"
         feasible = "at 0 N" if r["feasible"] and r["idle_rotors"] else ("yes" if r["feasible"] else "no")
-        print(f"  {r['rotor']:>4}  {feasible:>8}  {idle:>4}  {_fixed(r['roll_deg'], '>10.1f')}  "
-              f"{_fixed(r['pitch_deg'], '>11.1f')}  {_fixed(r['working_margin_n'], '>24.2f')}   "
-              f"{_fixed(r['level_margin_n'], '>30.2f')}, {_fixed(r['level_yaw_moment_nm'], '+.2f')}")
+        print(f"  {r['rotor']:>4}  {feasible:>8}  {idle:>4}  {fixed(r['roll_deg'], '>10.1f')}  "
+              f"{fixed(r['pitch_deg'], '>11.1f')}  {fixed(r['working_margin_n'], '>24.2f')}   "
+              f"{fixed(r['level_margin_n'], '>30.2f')}, {fixed(r['level_yaw_moment_nm'], '+.2f')}")
     print("  (\"at 0 N\": possible only with the idle rotor off, on the boundary of its range: no margin to steer)")
     return EXIT_OK
-
-
-def _fixed(value: float, spec: str) -> str:
-    """`value` formatted with `spec`, a value that rounds to zero shown without a sign of its own ("0.00" or
-    "+0.00", never "-0.00")."""
-    text = format(value, spec)
-    return format(0.0, spec) if text.strip().lstrip("+-").strip("0.") == "" else text
 
 
 def _print_acai(report: dict) -> None:
@@ -560,7 +554,7 @@ def _print_acai(report: dict) -> None:
               "is at most 0)")
     losses = report["acai_rotor_loss"]
     print("  after the total loss of rotor  " + "  ".join(f"{i:>7}" for i in range(1, len(losses) + 1)))
-    print("                                 " + "  ".join(_fixed(v, ">7.4f") for v in losses))
+    print("                                 " + "  ".join(fixed(v, ">7.4f") for v in losses))
     if "acai_rotor_pair_loss" in report:
         survivable = [p for p in report["acai_rotor_pair_loss"] if p["acai"] > 0]
         print(f"  after the loss of two rotors: {len(survivable)} of {len(report['acai_rotor_pair_loss'])} pairs keep "
@@ -571,7 +565,7 @@ def _print_acai(report: dict) -> None:
         print(f"ACAI on {' '.join(flat['acai_rows'])} (flown as a flat vehicle with yaw held: what is left when a "
               f"loss leaves fewer than six rotors; --axes for other axes): {flat['acai']:.4f}")
         print("  after the total loss of rotor  " + "  ".join(f"{i:>7}" for i in range(1, len(losses) + 1)))
-        print("                                 " + "  ".join(_fixed(v, ">7.4f") for v in flat["acai_rotor_loss"]))
+        print("                                 " + "  ".join(fixed(v, ">7.4f") for v in flat["acai_rotor_loss"]))
 
 
 def _airframe(vehicle: str | None) -> Airframe:

@@ -81,6 +81,7 @@ from hexarotor.engine.metrics import (
 from hexarotor.engine.mjbatch import MjBatch
 from hexarotor.engine.result import RunResult
 from hexarotor.engine.stopping import STOP
+from hexarotor.io.number_text import fixed
 from hexarotor.physics import ground as ground_stage
 from hexarotor.physics.disturbances import NoDisturbance
 from hexarotor.physics.ground import contact_model, crash_message, crash_record, ground_row
@@ -662,7 +663,7 @@ class BatchFlight:
                                                     "which flies without it")
                 else:
                     kind = "saturation_start" if code == EV_SATURATION else "saturation_end"
-                    emit(v, when, kind, f"rotor {rotor + 1}: command {row[4] + 0.0:.3f} N".replace("-0.000", "0.000"))
+                    emit(v, when, kind, f"rotor {rotor + 1}: command {fixed(row[4], '.3f')} N")
         if not faults_due:
             return next_fault
         return min((p[0][0] for p in pending_faults if p), default=math.inf)

@@ -22,9 +22,8 @@ import numpy as np
 from numba import njit
 
 from hexarotor.controllers.kinematics import rotation_from_euler
+from hexarotor.vehicle.properties import GRAVITY
 
-#: Standard gravity (m/s²), world −z.
-GRAVITY = 9.81
 #: Standard-normal draws per IMU sample: white noise (3 gyro, 3 accel) and bias steps (3 gyro, 3 accel).
 IMU_DRAWS = 12
 
