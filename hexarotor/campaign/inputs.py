@@ -169,16 +169,13 @@ def changes(recorded: list[dict[str, Any]], current: tuple[Input, ...]) -> str |
     before = {r["role"]: r for r in recorded}
     now = {i.role: i.to_json() for i in current}
     roles = [*before, *(r for r in now if r not in before)]
-    # The campaign file and the base scenario first (they name the rest), then whether --vehicle was given.
+    # The campaign file and the base scenario first (they name the rest), then --vehicle's airframe. (Whether
+    # --vehicle was given, and which, is the manifest's `vehicle`, compared before the pins: shards._resume_problem.)
     roles.sort(key=lambda role: {"campaign": 0, "base": 1, "--vehicle": 2}.get(role, 3))
     for role in roles:
         old, new = before.get(role), now.get(role)
         if old is not None and new is not None and not differences(old["content"], new["content"]):
             continue
-        if role == "--vehicle" and new is None:
-            return f"its campaign was started with --vehicle {old['path']}: give the same --vehicle"
-        if role == "--vehicle" and old is None:
-            return "its campaign was started without --vehicle: leave --vehicle out"
         if new is None:
             return (f"{_file(old)} was read when the campaign started and is not now (the campaign file or the base "
                     f"scenario names other files){REMEDY}")
