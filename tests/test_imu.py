@@ -1,4 +1,4 @@
-"""The IMU's measurement and errors (hexarotor.physics.imu) against independent computations: MuJoCo's own gyro
+"""The IMU's measurement and errors (hexarotor.sensing.imu) against independent computations: MuJoCo's own gyro
 and accelerometer sensors at a site through a tumbling flight, the Allan deviation of the drawn errors, and the
 deterministic error terms by hand."""
 
@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexarotor.physics.imu import IMU_DRAWS, ImuErrors, imu_rotation, imu_sample, specific_force
+from hexarotor.sensing.imu import IMU_DRAWS, ImuErrors, imu_rotation, imu_sample, specific_force
 from hexarotor.vehicle.builder import VEHICLE_BODY
 from hexarotor.vehicle.model import build_spec
 

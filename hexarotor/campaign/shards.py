@@ -163,7 +163,8 @@ def _time_series(campaign: Campaign, flights: list[tuple]) -> dict[int, Any]:
             path = campaign.log_folder / f"{campaign.name}-{spec.index:06d}-{allocation}.parquet"
             metadata = {"campaign": campaign.name, "run": str(spec.index), "scenario": flown.name,
                         "allocation": allocation, "seed": str(flown.seed)}
-            sinks[i] = TimeSeriesLog(path, simulation.vehicle.rotor_count, metadata)
+            sinks[i] = TimeSeriesLog(path, simulation.vehicle.rotor_count, metadata,
+                                     simulation.layout.sensor_columns)
     return sinks
 
 

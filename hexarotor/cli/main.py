@@ -129,7 +129,8 @@ def _fly(scenarios: list[Scenario], recording: "Recording | None",
     if log is not None:
         from hexarotor.io.timeseries import TimeSeriesLog
 
-        series = TimeSeriesLog(log, simulations[0].vehicle.rotor_count, _log_metadata(scenarios[0]))
+        series = TimeSeriesLog(log, simulations[0].vehicle.rotor_count, _log_metadata(scenarios[0]),
+                               simulations[0].layout.sensor_columns)
         for partial in series.removed_partials:
             print(f"hexarotor: removed {partial}, the partial log of an earlier run that was killed", file=sys.stderr)
         sinks[0].append(series)

@@ -6,7 +6,9 @@ numba freezes them as constants); the rotor count N is a constant of the module 
 """
 
 import hashlib
+import importlib
 import importlib.util
+import inspect
 import os
 import sys
 import tempfile
@@ -46,7 +48,8 @@ from hexarotor.engine.layout import (
     L_NORM,
     L_POSITION, L_REFERENCE, L_REFERENCES, L_ROTOR_SPEED, L_SATURATED, L_SCRATCH, L_STATE, L_THRUST, L_TIME, L_V,
     L_V0, L_WIDTH, L_WRENCH, L_WRENCH_DESIRED, MASK, OFFSETS, PENDING, POSITION_BLOCK, POSITION_KIND, ROTOR_BLOCK,
-    S_ENERGY, S_MEASURED, S_OFFSETS, S_ROTATION, S_V0, S_XI, SENSOR_BLOCK, SENSOR_KIND, SINGULAR, STATE_BLOCK,
+    S_ENERGY, S_MEASURED, S_OFFSETS, S_ROTATION, S_V0, S_XI, SENSOR_BLOCK, SENSOR_KIND, SENSOR_LOG, SINGULAR,
+    STATE_BLOCK,
     STEPS_DONE, STEPS_TOTAL, DISTURBANCE_SIZE,
 )
 from hexarotor.physics.ground import G_DISARMED, G_IMPACT_SPEED, G_NEAR, GE_CRASHED, GE_NONE
@@ -125,6 +128,9 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk
                 chunk[v, previous, i] = r[i]
             for i in range(s_end - s_start):
                 chunk[v, previous, width + i] = astate[i]
+            readings_at = width + s_end - s_start
+            for i in range(iv[SENSOR_LOG + 1] - iv[SENSOR_LOG]):  # the sensors' readings, after the allocator's state
+                chunk[v, previous, readings_at + i] = r[iv[SENSOR_LOG] + i]
             error = 0.0
             for i in range(3):
                 error += (r[reference_at + i] - r[position_at + i]) ** 2
@@ -402,6 +408,20 @@ def _dispatch(kinds: list[str], call: str, indent: str = "        ") -> str:
     return "\n".join(lines)
 
 
+def _sensor_dispatch(kernels: list[tuple[tuple[str, str], ...]]) -> str:
+    """The sensor stage's if-chain: a kernel of five arguments also gets the rotor stage's row (the onboard
+    suite's ESC telemetry reads the rotor speeds from it), one of four (the original signature) does not."""
+    lines = []
+    for i, names in enumerate(kernels):
+        module, name = names[0]
+        function = getattr(importlib.import_module(module), name)
+        arguments = len(inspect.signature(getattr(function, "py_func", function)).parameters)
+        extra = ", rotor_row" if arguments == 5 else ""
+        lines.append(f"        {'if' if i == 0 else 'elif'} kind == {i}:")
+        lines.append(f"            sensors_{i}(true_state, noise[v, slot], p, measured{extra})")
+    return "\n".join(lines)
+
+
 def kernel_cache_folder() -> Path:
     """Where the generated kernels live: $XDG_CACHE_HOME/hexarotor/kernels (default ~/.cache), or a folder in the
     temporary directory when that cannot be written."""
@@ -504,8 +524,7 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
             allocation, "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate)"),
         energy_dispatch=_dispatch([f"{a}_energy" for a in allocation],
                                   "energy = {f}(p, astate, effectiveness)"),
-        sensor_dispatch=_dispatch([f"sensors_{i}" for i in range(len(stages["sensors"]))],
-                                  "{f}(true_state, noise[v, slot], p, measured)"),
+        sensor_dispatch=_sensor_dispatch(stages["sensors"]),
         fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
                                  "{f}(t, p, effectiveness, offset, motor)"),
         disturbance_dispatch=_dispatch([f"disturbance_{i}" for i in range(len(stages["disturbance"]))],

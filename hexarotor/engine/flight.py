@@ -60,6 +60,7 @@ from hexarotor.engine.layout import (
     ROTOR_BLOCK,
     SENSOR_BLOCK,
     SENSOR_KIND,
+    SENSOR_LOG,
     SINGULAR,
     STATE_BLOCK,
     STEPS_DONE,
@@ -246,13 +247,18 @@ class BatchFlight:
             iv[OFFSETS] = int(s.faults.has_offsets)
             iv[DISTURBANCE_DRAWS] = s.sensors.draws
             iv[IDS:IDS + rotors] = vehicle.actuator_ids
+            sensor_columns = getattr(s.sensors, "log_columns", ())
+            if sensor_columns:
+                start = m0 + s.sensors.log_offset
+                iv[SENSOR_LOG:SENSOR_LOG + 2] = (start, start + len(sensor_columns))
         self._initial_work = self.work.copy()
         self.state_sizes = [a.state.size for a in allocators]
-        self.layouts = [LogLayout(size, base.error_fields, rotors) for size in self.state_sizes]
+        self.layouts = [LogLayout(size, base.error_fields, rotors, tuple(getattr(s.sensors, "log_columns", ())))
+                        for size, s in zip(self.state_sizes, self.simulations, strict=True)]
         # Memory stays bounded whatever the batch: CHUNK_BUDGET rows in all (a vehicle's log is the same whatever
         # its chunk size: chunks only decide when rows are handed on, and the noise is drawn in the same sequence).
         self.rows = max(1, min(first.settings.chunk_rows, CHUNK_BUDGET // n))
-        self.chunk = np.zeros((n, self.rows, width + max(self.state_sizes)))
+        self.chunk = np.zeros((n, self.rows, max(layout.width for layout in self.layouts)))
         self.layout = np.array([  # column offsets of the row, shared by every vehicle
             width, columns["time"].start, columns["position"].start, columns["reference_position"].start,
             columns["wrench_delivered"].start, columns["thrust_delivered"].start,

@@ -25,7 +25,8 @@ DROPPED = 33  # events the kernel could not store (its event rows were full): re
 ROTOR_BLOCK = 34  # (start, end) of the rotor stage's row (hexarotor.physics.rotors)
 GROUND_BLOCK = 36  # (start, end) of the ground stage's row (hexarotor.physics.ground)
 CONTACT = 38  # 1: the vehicle is near the floor, its physics steps with contact detection on
-IDS = 39  # actuator ids of rotors 1…N
+SENSOR_LOG = 39  # (start, end) in work[v] of the sensor model's log columns (its readings), (0, 0) for none
+IDS = 41  # actuator ids of rotors 1…N
 
 
 def int_width(rotors: int) -> int:

@@ -63,11 +63,15 @@ REFERENCE_FIELDS = tuple(name for name, _ in FIELDS if name.startswith("referenc
 @dataclass(frozen=True)
 class LogLayout:
     """Column slices of a log row; `allocator_state_size` extra columns hold the allocator's parameters,
-    `error_fields` are the controller's own tracking-error columns and the per-rotor fields are `rotor_count` wide."""
+    `error_fields` are the controller's own tracking-error columns, the per-rotor fields are `rotor_count` wide, and
+    `sensor_columns` (one value each) end the row."""
 
     allocator_state_size: int = 0
     error_fields: tuple[tuple[str, int], ...] = DEFAULT_ERROR_FIELDS
     rotor_count: int = 6
+    #: The sensor model's own columns (one value each: the onboard suite's readings and estimate), after the
+    #: allocator's state.
+    sensor_columns: tuple[str, ...] = ()
     columns: dict[str, slice] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -75,7 +79,8 @@ class LogLayout:
         before = [f for f in FIELDS if f[0] not in default][: FIELDS.index(DEFAULT_ERROR_FIELDS[0])]
         after = [f for f in FIELDS if f[0] not in default][len(before):]
         columns, start = {}, 0
-        for name, width in (*before, *self.error_fields, *after, ("allocator_state", self.allocator_state_size)):
+        for name, width in (*before, *self.error_fields, *after, ("allocator_state", self.allocator_state_size),
+                            *((column, 1) for column in self.sensor_columns)):
             width = self.rotor_count if width == ROTORS else width
             if name in columns:
                 raise ValueError(f"log column {name!r} is declared twice (a controller's error field?)")
@@ -86,7 +91,7 @@ class LogLayout:
     @property
     def width(self) -> int:
         """Floats per row."""
-        return self.columns["allocator_state"].stop
+        return self.columns["allocator_state"].stop + len(self.sensor_columns)
 
     def span(self, names: Iterable[str]) -> slice:
         """The one slice covering consecutive fields `names`."""

@@ -113,7 +113,8 @@ class Simulation:
             )
         # The log's columns: the controller names its own error fields; the allocator's state follows the row.
         error_fields = getattr(self.controller, "error_fields", DEFAULT_ERROR_FIELDS)
-        self.layout = LogLayout(self.allocator.internal_state().size, error_fields, self.vehicle.rotor_count)
+        self.layout = LogLayout(self.allocator.internal_state().size, error_fields, self.vehicle.rotor_count,
+                                tuple(getattr(self.sensors, "log_columns", ())))
         if self.faults.rotor_count != self.vehicle.rotor_count:
             raise ValueError(f"the fault schedule is for {self.faults.rotor_count} rotors, the vehicle has "
                              f"{self.vehicle.rotor_count}")

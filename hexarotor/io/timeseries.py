@@ -36,8 +36,27 @@ ROTOR_COLUMNS = (("rotor_speed", "rotor_speed", "rad/s"), ("thrust_command", "th
                  ("effectiveness_estimate", "effectiveness_estimate", "1"), ("saturated", "saturated", "1"))
 
 
-def column_plan(rotors: int) -> list[tuple[str, str, int, str]]:
-    """(column, log field, index within the field, unit) of every column, in file order."""
+def sensor_unit(column: str) -> str:
+    """The unit of one of the onboard sensors' columns (hexarotor.sensing.onboard), from its name."""
+    angular = ("roll", "pitch", "yaw")
+    if column.startswith(("imu_gyro_", "estimate_gyroscope_bias_", "estimate_std_gyroscope_bias_")):
+        return "rad/s"
+    if column.startswith(("imu_accel_", "estimate_accelerometer_bias_", "estimate_std_accelerometer_bias_")):
+        return "m/s^2"
+    if column.startswith("rotor_speed_measured_"):
+        return "rad/s"
+    if column.startswith("magnetometer_"):
+        return "gauss"
+    if column.endswith(angular):
+        return "rad"
+    if column.endswith(("_vx", "_vy", "_vz")):
+        return "m/s"
+    return "m"
+
+
+def column_plan(rotors: int, sensor_columns: tuple[str, ...] = ()) -> list[tuple[str, str, int, str]]:
+    """(column, log field, index within the field, unit) of every column, in file order; the sensor model's own
+    columns (`sensor_columns`, the onboard suite's readings and estimate) end it."""
     plan = [("time", "time", 0, "s")]
     plan += [(axis, "position", i, "m") for i, axis in enumerate(AXES)]
     plan += [(f"v{axis}", "velocity", i, "m/s") for i, axis in enumerate(AXES)]
@@ -51,6 +70,7 @@ def column_plan(rotors: int) -> list[tuple[str, str, int, str]]:
     plan += [(f"wrench_desired_{c}", "wrench_desired", i, "N" if i < 3 else "N m") for i, c in enumerate(WRENCH)]
     plan += [(f"wrench_delivered_{c}", "wrench_delivered", i, "N" if i < 3 else "N m") for i, c in enumerate(WRENCH)]
     plan.append(("lyapunov", "lyapunov", 0, "1"))
+    plan += [(column, column, 0, sensor_unit(column)) for column in sensor_columns]
     return plan
 
 
@@ -86,10 +106,11 @@ class TimeSeriesLog:
     the hidden `.NAME.PID.partial` beside it while the flight goes, renamed to `path` at its end (partials that
     killed writers left are removed first: `removed_partials`)."""
 
-    def __init__(self, path: Path, rotors: int, metadata: dict[str, str] | None = None) -> None:
+    def __init__(self, path: Path, rotors: int, metadata: dict[str, str] | None = None,
+                 sensor_columns: tuple[str, ...] = ()) -> None:
         self.path = Path(path)
         self.removed_partials = remove_stale_partials(self.path)
-        self.plan = column_plan(rotors)
+        self.plan = column_plan(rotors, sensor_columns)
         units = {name: unit for name, _, _, unit in self.plan}
         meta = {"hexarotor": json.dumps({**(metadata or {}), "units": units})}
         self.schema = pa.schema([(name, pa.float64()) for name, _, _, _ in self.plan], metadata=meta)

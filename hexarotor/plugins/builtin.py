@@ -805,3 +805,4 @@ register(Plugin(
         "end": END,
     },
 ))
+from hexarotor.plugins import onboard as _onboard  # noqa: E402, F401  (the onboard sensor suite)

@@ -16,6 +16,7 @@ from hexarotor.physics.disturbances import Disturbance, NoDisturbance
 from hexarotor.physics.sensors import SensorModel
 from hexarotor.plugins.registry import STAGES, OptionError, options_fields, plugins
 from hexarotor.scenario.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
+from hexarotor.scenario.sensing import onboard
 from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe, vehicle_option
 from hexarotor.vehicle.effectiveness import effectiveness_matrix
 from hexarotor.vehicle.model import (
@@ -84,7 +85,7 @@ INITIAL = {
                        doc="start standing on the landing gear, at rest, motors at idle (position: x, y only)"),
 }
 SECTIONS = ("simulation", "vehicle", "model_error", "initial", "reference", "attitude", "controller", "allocation",
-            "sensors", "disturbance")
+            "sensors", "estimator", "disturbance")
 #: The default plug-in of each stage whose table may be left out (a [reference] table is required).
 DEFAULT_TYPES = {"controller": "backstepping", "allocation": "adaptive", "attitude": "constant",
                  "disturbance": "none", "sensors": "gaussian", "fault": "loss_of_effectiveness"}
@@ -336,7 +337,11 @@ def parse_scenario(
             disturbance = disturbance.for_airframe(airframe)
         except OptionError as error:
             check.fail(f"disturbance.{error.key}", error.reason)
-    sensors = _built(check, "sensors", *_plugin_table(check, document, "sensors"))
+    sensor_kind, sensor_values = _plugin_table(check, document, "sensors")
+    sensors = onboard(check, sensor_kind, sensor_values, document.get("estimator"), sim["control_rate"],
+                      v["duration"], airframe)
+    if sensors is None:
+        sensors = _built(check, "sensors", sensor_kind, sensor_values)
     return Scenario(
         name=v["name"] or default_name,
         description=v["description"],

@@ -36,7 +36,8 @@ class ScenarioError(ValueError):
 class Field:
     """One key. kind: number, integer, string, bool, vector (`length` numbers; `scalar_ok` broadcasts one),
     numbers (a list of numbers), vectors (a list of `length`-vectors), strings (a list of strings), rotors (rotor
-    numbers 1…N of the vehicle, the Validator's `rotor_count`, or "all"), number_or_numbers (one number or a list)."""
+    numbers 1…N of the vehicle, the Validator's `rotor_count`, or "all"), number_or_numbers (one number or a list),
+    table (a sub-table with its own `fields`)."""
 
     kind: str
     default: Any = REQUIRED
@@ -51,6 +52,8 @@ class Field:
     doc: str = ""
     #: True where +inf is a meaningful value (e.g. a fault's `end`: never); NaN and −inf are always refused.
     allow_inf: bool = False
+    #: kind "table": the sub-table's keys, as (name, Field) pairs (its default None: the sub-table is absent).
+    fields: tuple[tuple[str, "Field"], ...] = ()
 
     def describe(self) -> str:
         """What is allowed, in words."""
@@ -68,6 +71,7 @@ class Field:
             "strings": "a list of strings",
             "rotors": '"all" or a list of rotor numbers 1 to N (N: the airframe\'s rotors)',
             "number_or_numbers": "a number or a list of numbers",
+            "table": "a table",
         }[self.kind]
         return base + self._range_text()
 
@@ -210,6 +214,10 @@ class Validator:
                     self.fail(f"{key}[{i}]", f"rotor {rotor} is listed twice")
                 rotors.append(rotor)
             return tuple(rotors)
+        if kind == "table":
+            if not isinstance(value, dict):
+                self.fail(key, f"must be a table ([{key}]), got {_shown(value)}")
+            return self.section(value, f"{key}.", dict(spec.fields))
         raise AssertionError(kind)
 
 

@@ -61,11 +61,17 @@ def stage_markdown(stage: str) -> str:
                      "each with its own settings).")
     lines += ["", "| type | what it is | key | type, unit | default | meaning |", "|---|---|---|---|---|---|"]
     for name, registered_plugin in registered.items():
-        fields = list(registered_plugin.fields.items()) or [("—", None)]
+        fields = []
+        for key, spec in registered_plugin.fields.items():  # a sub-table's keys follow it, as `table.key`
+            fields.append((key, spec))
+            fields += [(f"{key}.{sub}", sub_spec) for sub, sub_spec in spec.fields]
+        fields = fields or [("—", None)]
         for i, (key, spec) in enumerate(fields):
             first = (f'`"{name}"`', registered_plugin.summary) if i == 0 else ("", "")
             if spec is None:
                 lines.append(f"| {first[0]} | {first[1]} | — | | | |")
+            elif spec.kind == "table":
+                lines.append(f"| {first[0]} | {first[1]} | `{key}` | a table | absent | {spec.doc} |")
             else:
                 lines.append(f"| {first[0]} | {first[1]} | `{key}` | {_kind(spec)} | {_value(spec.default)} | "
                              f"{spec.doc} |")

@@ -1,0 +1,1 @@
+"""State estimation in the engine's kernel: the error-state Kalman filter the onboard sensors feed."""

@@ -1,0 +1,686 @@
+"""The onboard sensor suite (`[sensors] type = "onboard"`): an IMU, GNSS, motion capture, a barometer, a
+magnetometer and ESC telemetry, each at its own rate with its own latency, and the estimator that turns their
+readings into the state the controllers fly on (`[estimator]`: "truth" hands them the true state, "ekf" the
+error-state Kalman filter's estimate, hexarotor.estimation.ekf).
+
+Each sensor samples at the control steps where its schedule falls: a sample at step k when ⌊k f Δt⌋ moved on (f its
+update rate, Δt the control period; a rate that does not divide the control rate keeps its mean, its samples on the
+control grid), and its reading is released `latency` later (rounded to whole control steps). Its draws are the
+vehicle's standard normals of that step (same scenario and seed, same readings, whatever the batch).
+
+- IMU (hexarotor.sensing.imu): the gyroscope reads the body rate now, the accelerometer the mean specific force at
+  the IMU since its last sample (the velocity change over the interval, as an IMU's delta-velocity output, plus the
+  lever-arm terms ᾱ × r + ω × (ω × r)), in the frame at the interval's end; both in the IMU frame.
+- GNSS: position (with a random walk) and velocity, world frame. Motion capture: position and attitude (a small
+  rotation of σ per axis), with dropouts. Barometer: altitude with a drifting offset. Magnetometer: the world field
+  in the body frame. ESC telemetry: each rotor's speed (rotor-speed motors), rounded to its resolution.
+
+The readings go to the log (NaN where a sensor released nothing in that step), see `OnboardSensors.log_columns`.
+"""
+
+import math
+from dataclasses import dataclass, field
+from statistics import NormalDist
+
+import numpy as np
+from numba import njit
+
+from hexarotor.controllers.kernel import KernelSpec, RowLayout, section
+from hexarotor.controllers.kinematics import rotation_from_euler
+from hexarotor.estimation.ekf import (
+    DBA,
+    DBG,
+    DP,
+    DTHETA,
+    DV,
+    E_ACCEL_BIAS,
+    E_ERROR,
+    E_GYRO_BIAS,
+    E_H,
+    E_OMEGA,
+    E_POSITION,
+    E_PROPAGATED,
+    E_QUATERNION,
+    E_VELOCITY,
+    ERROR_SIZE,
+    ekf_clear_row,
+    ekf_fuse,
+    ekf_fuse_component,
+    ekf_inject,
+    ekf_predict,
+    ekf_row,
+    ekf_std,
+)
+from hexarotor.estimation.quaternion import (
+    quaternion_of_euler,
+    rotate_by_vector,
+    rotation_of_quaternion,
+    rotation_vector_between,
+)
+from hexarotor.physics.rotors import P_KIND, SPEED, state_at
+from hexarotor.physics.state import euler_from_quaternion
+from hexarotor.sensing.imu import IMU_DRAWS, ImuErrors, imu_rotation, imu_sample
+from hexarotor.vehicle.properties import GRAVITY
+
+#: The sensors of a suite, in the row's (and the log's) order.
+SENSORS = ("imu", "gnss", "mocap", "barometer", "magnetometer", "esc")
+IMU, GNSS, MOCAP, BAROMETER, MAGNETOMETER, ESC = range(6)
+#: Readings per sample (the log's columns; ESC: one per rotor, -1) and values a ring slot keeps (mocap: the
+#: attitude as a quaternion).
+READING_WIDTH = (6, 6, 6, 1, 3, -1)
+RING_WIDTH = (6, 6, 7, 1, 3, -1)
+#: Standard normals a sample draws (ESC: one per rotor).
+SENSOR_DRAWS = (IMU_DRAWS, 9, 7, 2, 3, -1)
+#: Most control steps a reading may be held back.
+MAX_LATENCY_STEPS = 1000
+
+# A sensor's section: its schedule (rate increment f Δt, latency steps, ring slots, first draw, log offset, last
+# sample step), its own parameters and state from D_OWN, then its ring (slots × (1 + ring width): a fresh flag,
+# then the values).
+D_INCREMENT, D_LATENCY, D_SLOTS, D_DRAWS, D_LOG, D_LAST = range(6)
+D_OWN = 6
+# IMU: the error model's row (26), position r (3, body), R_bi (9), then the last sample's velocity (3, world) and
+# body rates (3), whether there was one, the bias (6), the last released sample's step.
+I_ERRORS, I_POSITION, I_ROTATION = D_OWN, D_OWN + 26, D_OWN + 29
+I_VELOCITY, I_RATES, I_HAS_LAST, I_BIAS, I_RELEASED = D_OWN + 38, D_OWN + 41, D_OWN + 44, D_OWN + 45, D_OWN + 51
+I_SIZE = D_OWN + 52
+# GNSS: σ position (3), σ velocity (3), random walk (m/√s), the walk's offset (3).
+G_POSITION_STD, G_VELOCITY_STD, G_WALK, G_OFFSET = D_OWN, D_OWN + 3, D_OWN + 6, D_OWN + 7
+G_SIZE = D_OWN + 10
+# Motion capture: σ position, σ attitude (rad), the draw below which a sample drops out.
+M_POSITION_STD, M_ATTITUDE_STD, M_DROPOUT = D_OWN, D_OWN + 1, D_OWN + 2
+M_SIZE = D_OWN + 3
+# Barometer: σ, the drift's walk (m/√s), the drift.
+B_STD, B_WALK, B_DRIFT = D_OWN, D_OWN + 1, D_OWN + 2
+B_SIZE = D_OWN + 3
+# Magnetometer: σ (per axis, gauss), the world field (3, gauss).
+MAG_STD, MAG_FIELD = D_OWN, D_OWN + 1
+MAG_SIZE = D_OWN + 4
+# ESC telemetry: σ (rad/s), resolution (rad/s).
+ESC_STD, ESC_RESOLUTION = D_OWN, D_OWN + 1
+ESC_SIZE = D_OWN + 2
+OWN_SIZE = (I_SIZE, G_SIZE, M_SIZE, B_SIZE, MAG_SIZE, ESC_SIZE)
+
+# The header: the step counter, the control period, the estimator (0 truth, 1 ekf), its initialisation (0 from
+# the measurements, 1 exact), whether it started, its history's slots, the rotor count N.
+H_COUNTER, H_PERIOD, H_ESTIMATOR, H_EXACT, H_STARTED, H_HISTORY_SLOTS, H_ROTORS = range(7)
+H_SIZE = 7
+# Row sections (hexarotor.controllers.kernel.RowLayout), in this order.
+ROW = RowLayout.of("header", *SENSORS, "log", "ekf", "history", "scratch")
+S_HEADER, S_LOG, S_EKF, S_HISTORY, S_SCRATCH = 0, 7, 8, 9, 10
+SCRATCH_SIZE = 48
+#: A history slot: the filter's position, velocity and attitude quaternion at one control step.
+HISTORY_WIDTH = 10
+#: The estimate's log columns (ekf only).
+ESTIMATE_COLUMNS = (
+    *(f"estimate_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")),
+    *(f"estimate_std_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")),
+    *(f"estimate_gyroscope_bias_{a}" for a in "xyz"), *(f"estimate_accelerometer_bias_{a}" for a in "xyz"),
+    *(f"estimate_std_gyroscope_bias_{a}" for a in "xyz"), *(f"estimate_std_accelerometer_bias_{a}" for a in "xyz"),
+)
+#: Floors of the variances the filter assumes (a noise-free sensor still gets a finite weight).
+POSITION_VARIANCE_FLOOR, VELOCITY_VARIANCE_FLOOR, ANGLE_VARIANCE_FLOOR = 1e-12, 1e-12, 1e-12
+MAGNETIC_VARIANCE_FLOOR = 1e-12
+DENSITY_FLOOR = 1e-9
+_E_H = E_H
+
+
+@dataclass(frozen=True)
+class ImuSensor:
+    """An IMU at `position` (m, body frame, from the centre of mass) turned by `orientation_deg` from the body
+    frame, with its error model, sampled at `update_rate` (Hz), its readings `latency` (s) old."""
+
+    errors: ImuErrors = field(default_factory=ImuErrors)
+    update_rate: float = 1000.0
+    latency: float = 0.0
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    orientation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class GnssSensor:
+    """Position (world, m; σ per axis, plus a random walk of `position_random_walk` m/√s) and velocity (m/s)."""
+
+    update_rate: float = 10.0
+    latency: float = 0.1
+    position_noise_std: tuple[float, float, float] = (0.3, 0.3, 0.5)
+    velocity_noise_std: tuple[float, float, float] = (0.05, 0.05, 0.1)
+    position_random_walk: float = 0.01
+
+
+@dataclass(frozen=True)
+class MocapSensor:
+    """Position (world, m) and attitude (a rotation of σ rad per body axis), a sample lost with
+    `dropout_probability`."""
+
+    update_rate: float = 200.0
+    latency: float = 0.005
+    position_noise_std: float = 0.0005
+    attitude_noise_std: float = math.radians(0.1)
+    dropout_probability: float = 0.0
+
+
+@dataclass(frozen=True)
+class BarometerSensor:
+    """Altitude (m, world z) with white noise and an offset drifting as a random walk (m/√s)."""
+
+    update_rate: float = 50.0
+    latency: float = 0.0
+    noise_std: float = 0.1
+    drift_random_walk: float = 0.005
+
+
+@dataclass(frozen=True)
+class MagnetometerSensor:
+    """The world magnetic field `field` (gauss) in the body frame, with white noise (gauss per axis)."""
+
+    update_rate: float = 50.0
+    latency: float = 0.0
+    noise_std: float = 0.005
+    field: tuple[float, float, float] = (0.21, 0.0, -0.42)
+
+
+@dataclass(frozen=True)
+class EscTelemetry:
+    """Each rotor's speed (rad/s) as its ESC reports it: white noise, rounded to `resolution` (0: none)."""
+
+    update_rate: float = 500.0
+    latency: float = 0.0
+    noise_std: float = 2.0
+    resolution: float = 0.0
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """`kind` "truth" (the controllers get the true state) or "ekf" (the filter's estimate). The filter starts
+    at the first control step: "measured" takes roll and pitch from the first accelerometer sample (the vehicle
+    taken as unaccelerated), position, velocity and yaw from the launch point (the scenario's initial state), with
+    the 1σ given; "exact" takes the true state and biases. Its covariance is propagated at `covariance_rate` Hz
+    (PX4's EKF2: 100 Hz)."""
+
+    kind: str = "truth"
+    initial: str = "measured"
+    covariance_rate: float = 100.0
+    initial_position_std: float = 0.5
+    initial_velocity_std: float = 0.5
+    initial_attitude_std: tuple[float, float, float] = (math.radians(2.0), math.radians(2.0), math.radians(10.0))
+    initial_gyroscope_bias_std: float = 0.02
+    initial_accelerometer_bias_std: float = 0.2
+
+
+@dataclass(frozen=True)
+class OnboardSensors:
+    """An onboard sensor suite (each sensor None when absent) and its estimator, for a vehicle of `rotors` rotors
+    flown at `control_period` s."""
+
+    control_period: float
+    rotors: int
+    imu: ImuSensor | None = None
+    gnss: GnssSensor | None = None
+    mocap: MocapSensor | None = None
+    barometer: BarometerSensor | None = None
+    magnetometer: MagnetometerSensor | None = None
+    esc: EscTelemetry | None = None
+    estimator: Estimator = field(default_factory=Estimator)
+    name = "onboard"
+
+    def sensors(self) -> tuple:
+        """The sensors in the row's order (None where absent)."""
+        return (self.imu, self.gnss, self.mocap, self.barometer, self.magnetometer, self.esc)
+
+    def _width(self, table: tuple[int, ...], index: int) -> int:
+        return self.rotors if table[index] < 0 else table[index]
+
+    @property
+    def draws(self) -> int:
+        """Standard normals per control step: those of every present sensor."""
+        return sum(self._width(SENSOR_DRAWS, i) for i, s in enumerate(self.sensors()) if s is not None)
+
+    @property
+    def log_columns(self) -> tuple[str, ...]:
+        """The log's columns of the readings (and of the estimate, with the filter), in the row's order."""
+        names = {
+            IMU: [f"imu_gyro_{a}" for a in "xyz"] + [f"imu_accel_{a}" for a in "xyz"],
+            GNSS: [f"gnss_{a}" for a in ("x", "y", "z", "vx", "vy", "vz")],
+            MOCAP: [f"mocap_{a}" for a in ("x", "y", "z", "roll", "pitch", "yaw")],
+            BAROMETER: ["barometer_altitude"],
+            MAGNETOMETER: [f"magnetometer_{a}" for a in "xyz"],
+            ESC: [f"rotor_speed_measured_{i + 1}" for i in range(self.rotors)],
+        }
+        columns = [c for i, s in enumerate(self.sensors()) if s is not None for c in names[i]]
+        if self.estimator.kind == "ekf":
+            columns += ESTIMATE_COLUMNS
+        return tuple(columns)
+
+    @property
+    def log_offset(self) -> int:
+        """Where the log's columns start in the kernel's row."""
+        return int(self.kernel().parameters[S_LOG])
+
+    def latency_steps(self, latency: float) -> int:
+        """A latency (s) in whole control steps (rounded to the nearest)."""
+        return round(latency / self.control_period)
+
+    def _sensor_block(self, index: int, sensor, draws_at: int, log_at: int) -> np.ndarray:
+        dt = self.control_period
+        latency = self.latency_steps(sensor.latency)
+        slots = latency + 1
+        ring = self._width(RING_WIDTH, index) + 1
+        own = np.zeros(OWN_SIZE[index] + slots * ring)
+        own[D_INCREMENT], own[D_LATENCY], own[D_SLOTS] = sensor.update_rate * dt, latency, slots
+        own[D_DRAWS], own[D_LOG], own[D_LAST] = draws_at, log_at, -1.0
+        if index == IMU:
+            own[I_ERRORS:I_ERRORS + 26] = sensor.errors.parameters(sensor.update_rate)
+            own[I_POSITION:I_POSITION + 3] = sensor.position
+            own[I_ROTATION:I_ROTATION + 9] = imu_rotation(sensor.orientation_deg).ravel()
+            own[I_BIAS:I_BIAS + 6] = sensor.errors.turn_on_bias
+            own[I_RELEASED] = -1.0
+        elif index == GNSS:
+            own[G_POSITION_STD:G_POSITION_STD + 3] = sensor.position_noise_std
+            own[G_VELOCITY_STD:G_VELOCITY_STD + 3] = sensor.velocity_noise_std
+            own[G_WALK] = sensor.position_random_walk
+        elif index == MOCAP:
+            own[M_POSITION_STD], own[M_ATTITUDE_STD] = sensor.position_noise_std, sensor.attitude_noise_std
+            probability = sensor.dropout_probability
+            own[M_DROPOUT] = -math.inf if probability <= 0.0 else NormalDist().inv_cdf(min(probability, 1 - 1e-16))
+        elif index == BAROMETER:
+            own[B_STD], own[B_WALK] = sensor.noise_std, sensor.drift_random_walk
+        elif index == MAGNETOMETER:
+            own[MAG_STD] = sensor.noise_std
+            own[MAG_FIELD:MAG_FIELD + 3] = sensor.field
+        else:
+            own[ESC_STD], own[ESC_RESOLUTION] = sensor.noise_std, sensor.resolution
+        return own
+
+    def kernel(self) -> KernelSpec:
+        """The engine's kernel and its row (header, a section per sensor, the log's readings, the filter, its
+        history, scratch)."""
+        values: dict[str, np.ndarray] = {}
+        draws_at = log_at = 0
+        slots = 1
+        for index, (name, sensor) in enumerate(zip(SENSORS, self.sensors(), strict=True)):
+            if sensor is None:
+                values[name] = np.zeros(0)
+                continue
+            values[name] = self._sensor_block(index, sensor, draws_at, log_at)
+            draws_at += self._width(SENSOR_DRAWS, index)
+            log_at += self._width(READING_WIDTH, index)
+            if index in (GNSS, MOCAP, BAROMETER, MAGNETOMETER):
+                slots = max(slots, self.latency_steps(sensor.latency) + 1)
+        estimator = self.estimator
+        ekf = estimator.kind == "ekf"
+        header = np.zeros(H_SIZE)
+        header[H_PERIOD] = self.control_period
+        header[H_ESTIMATOR] = 1.0 if ekf else 0.0
+        header[H_EXACT] = 1.0 if estimator.initial == "exact" else 0.0
+        header[H_HISTORY_SLOTS] = slots
+        header[H_ROTORS] = self.rotors
+        values["header"] = header
+        values["log"] = np.full(len(self.log_columns), math.nan)
+        if ekf:
+            imu = self.imu
+            errors = imu.errors
+            std = np.concatenate([[estimator.initial_position_std] * 3, [estimator.initial_velocity_std] * 3,
+                                  estimator.initial_attitude_std, [estimator.initial_gyroscope_bias_std] * 3,
+                                  [estimator.initial_accelerometer_bias_std] * 3])
+            noise = tuple(max(d, DENSITY_FLOOR) for d in (
+                errors.gyroscope_noise_density, errors.accelerometer_noise_density, errors.gyroscope_random_walk,
+                errors.accelerometer_random_walk))
+            values["ekf"] = ekf_row(std, noise, 1.0 / estimator.covariance_rate)
+            values["history"] = np.zeros(slots * HISTORY_WIDTH)
+        else:
+            values["ekf"], values["history"] = np.zeros(0), np.zeros(0)
+        values["scratch"] = np.zeros(SCRATCH_SIZE)
+        return KernelSpec(onboard_kernel, ROW.pack(values))
+
+
+@njit(cache=True, _nrt=False)
+def _due(own: np.ndarray, k: int) -> bool:
+    """Whether the sensor samples at control step k: ⌊k f Δt⌋ moved on (always at step 0)."""
+    if k == 0:
+        return True
+    increment = own[D_INCREMENT]
+    return math.floor(k * increment + 1e-9) > math.floor((k - 1) * increment + 1e-9)
+
+
+@njit(cache=True, _nrt=False)
+def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, measured_out: np.ndarray,
+                   rotor_row: np.ndarray) -> None:
+    """One control step of the suite: sample the due sensors, release the readings whose latency has passed (into
+    the log section, NaN elsewhere), run the estimator, write the state the controllers see."""
+    header = section(p, S_HEADER)
+    log = section(p, S_LOG)
+    scratch = section(p, S_SCRATCH)
+    k = int(header[H_COUNTER])
+    dt = header[H_PERIOD]
+    for i in range(log.shape[0]):
+        log[i] = math.nan
+    rotation = scratch[0:9]
+    rotation_from_euler(true_state[6:9], rotation.reshape((3, 3)))
+    quaternion = scratch[9:13]
+    quaternion_of_euler(true_state[6], true_state[7], true_state[8], quaternion)
+    released = scratch[13:19]  # 1 where sensor s released a reading in this step
+    work = scratch[19:SCRATCH_SIZE]
+    n = int(header[H_ROTORS])
+    for s in range(6):
+        released[s] = 0.0
+        own = section(p, 1 + s)
+        if own.shape[0] == 0:
+            continue
+        width = RING_WIDTH[s] if s != ESC else n
+        slots = int(own[D_SLOTS])
+        head = _ring_slot(own, k % slots, width)
+        head[0] = 0.0
+        if _due(own, k):
+            d = draws[int(own[D_DRAWS]):]
+            if _sample(s, own, k, dt, true_state, rotation, quaternion, d, rotor_row, head[1:], work):
+                head[0] = 1.0
+            own[D_LAST] = k
+        out = _ring_slot(own, (k + 1) % slots, width)  # written `latency` steps ago
+        if out[0] == 1.0:
+            released[s] = 1.0
+            _log_reading(s, out[1:], log[int(own[D_LOG]):], work)
+    if header[H_ESTIMATOR] == 0.0:
+        for i in range(12):
+            measured_out[i] = true_state[i]
+    else:
+        _estimate(p, k, dt, true_state, quaternion, released, measured_out, work)
+    header[H_COUNTER] = k + 1
+
+
+@njit(cache=True, inline="always")
+def _ring_slot(own: np.ndarray, slot: int, width: int) -> np.ndarray:
+    """Slot `slot` of a sensor's ring (the fresh flag, then `width` values); the ring ends the section."""
+    slots = int(own[D_SLOTS])
+    start = own.shape[0] - slots * (width + 1) + slot * (width + 1)
+    return own[start:start + width + 1]
+
+
+@njit(cache=True, _nrt=False)
+def _sample(s: int, own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rotation: np.ndarray,
+            quaternion: np.ndarray, d: np.ndarray, rotor_row: np.ndarray, out: np.ndarray, work: np.ndarray) -> bool:
+    """Sensor s's reading now into `out` (its ring's values); False when it has none (a dropout). `work`:
+    scratch."""
+    if s == IMU:
+        _imu_reading(own, k, dt, true_state, rotation, d, out, work)
+    elif s == GNSS:
+        elapsed = dt * (k - own[D_LAST]) if own[D_LAST] >= 0.0 else 0.0
+        for i in range(3):
+            own[G_OFFSET + i] += own[G_WALK] * math.sqrt(elapsed) * d[6 + i]
+            out[i] = true_state[i] + own[G_OFFSET + i] + own[G_POSITION_STD + i] * d[i]
+            out[3 + i] = true_state[3 + i] + own[G_VELOCITY_STD + i] * d[3 + i]
+    elif s == MOCAP:
+        if d[6] < own[M_DROPOUT]:
+            return False
+        for i in range(3):
+            out[i] = true_state[i] + own[M_POSITION_STD] * d[i]
+        for i in range(4):
+            out[3 + i] = quaternion[i]
+        sigma = own[M_ATTITUDE_STD]
+        rotate_by_vector(out[3:7], sigma * d[3], sigma * d[4], sigma * d[5], work[0:8])
+    elif s == BAROMETER:
+        elapsed = dt * (k - own[D_LAST]) if own[D_LAST] >= 0.0 else 0.0
+        own[B_DRIFT] += own[B_WALK] * math.sqrt(elapsed) * d[1]
+        out[0] = true_state[2] + own[B_DRIFT] + own[B_STD] * d[0]
+    elif s == MAGNETOMETER:
+        for i in range(3):  # Rᵀ B
+            value = 0.0
+            for j in range(3):
+                value += rotation[3 * j + i] * own[MAG_FIELD + j]
+            out[i] = value + own[MAG_STD] * d[i]
+    else:
+        n = out.shape[0]
+        state = state_at(n)
+        step = own[ESC_RESOLUTION]
+        for i in range(n):
+            if rotor_row[P_KIND * n + i] == SPEED:
+                value = rotor_row[state + i] + own[ESC_STD] * d[i]
+                if step > 0.0:
+                    value = step * math.floor(value / step + 0.5)
+            else:
+                value = math.nan
+            out[i] = value
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def _imu_reading(own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rotation: np.ndarray, d: np.ndarray,
+                 out: np.ndarray, work: np.ndarray) -> None:
+    """The IMU's sample: body rates now and the mean specific force since its last sample (zero acceleration at
+    the first), at its position, in its frame, through its error model."""
+    r = own[I_POSITION:I_POSITION + 3]
+    acceleration = work[0:3]
+    angular = work[3:6]
+    if own[I_HAS_LAST] == 1.0:
+        elapsed = dt * (k - own[D_LAST])
+        for i in range(3):
+            acceleration[i] = (true_state[3 + i] - own[I_VELOCITY + i]) / elapsed
+            angular[i] = (true_state[9 + i] - own[I_RATES + i]) / elapsed
+    else:
+        for i in range(3):
+            acceleration[i] = 0.0
+            angular[i] = 0.0
+    for i in range(3):
+        own[I_VELOCITY + i] = true_state[3 + i]
+        own[I_RATES + i] = true_state[9 + i]
+    own[I_HAS_LAST] = 1.0
+    acceleration[2] += GRAVITY  # a − g
+    wx, wy, wz = true_state[9], true_state[10], true_state[11]
+    cx = wy * r[2] - wz * r[1]  # ω × r
+    cy = wz * r[0] - wx * r[2]
+    cz = wx * r[1] - wy * r[0]
+    lever = work[6:9]
+    lever[0] = angular[1] * r[2] - angular[2] * r[1] + wy * cz - wz * cy
+    lever[1] = angular[2] * r[0] - angular[0] * r[2] + wz * cx - wx * cz
+    lever[2] = angular[0] * r[1] - angular[1] * r[0] + wx * cy - wy * cx
+    body = work[9:12]
+    for i in range(3):  # Rᵀ (a − g) + lever-arm terms
+        body[i] = (rotation[i] * acceleration[0] + rotation[3 + i] * acceleration[1]
+                   + rotation[6 + i] * acceleration[2]) + lever[i]
+    rates = work[12:15]
+    force = work[15:18]
+    imu_to_body = own[I_ROTATION:I_ROTATION + 9]
+    for i in range(3):  # R_biᵀ
+        rates[i] = imu_to_body[i] * wx + imu_to_body[3 + i] * wy + imu_to_body[6 + i] * wz
+        force[i] = imu_to_body[i] * body[0] + imu_to_body[3 + i] * body[1] + imu_to_body[6 + i] * body[2]
+    imu_sample(rates, force, own[I_BIAS:I_BIAS + 6], d[0:IMU_DRAWS], own[I_ERRORS:I_ERRORS + 26], out)
+
+
+@njit(cache=True, _nrt=False)
+def _log_reading(s: int, values: np.ndarray, log: np.ndarray, work: np.ndarray) -> None:
+    """A released reading into its log columns (mocap: the attitude as ZYX Euler angles)."""
+    if s == MOCAP:
+        for i in range(3):
+            log[i] = values[i]
+        euler_from_quaternion(values[3:7], log[3:6])
+        return
+    for i in range(values.shape[0]):
+        log[i] = values[i]
+
+
+@njit(cache=True, inline="always")
+def _released_values(own: np.ndarray, k: int, width: int) -> np.ndarray:
+    """The values of the reading released at step k (written `latency` steps ago)."""
+    slots = int(own[D_SLOTS])
+    return _ring_slot(own, (k + 1) % slots, width)[1:]
+
+
+@njit(cache=True, inline="always")
+def _at_measurement(e: np.ndarray, history: np.ndarray, k: int, latency: int, slots: int) -> np.ndarray:
+    """The filter's position, velocity and attitude (10) when a reading `latency` steps old was taken: its
+    history (corrected since), or its nominal state now."""
+    if latency == 0:
+        return e[0:HISTORY_WIDTH]  # position, velocity, quaternion lead the filter's row
+    slot = (k - latency) % slots
+    return history[HISTORY_WIDTH * slot:HISTORY_WIDTH * (slot + 1)]
+
+
+@njit(cache=True, _nrt=False)
+def _fuse_axis(e: np.ndarray, index: int, innovation: float, variance: float) -> None:
+    """Fuse a measurement of error-state component `index`."""
+    ekf_fuse_component(e, index, innovation, variance)
+
+
+@njit(cache=True, _nrt=False)
+def _correct(e: np.ndarray, history: np.ndarray, slots: int, work: np.ndarray) -> None:
+    """Add the error state to the nominal state, and the same correction to the history (a later delayed
+    reading is compared with the past as it is now known)."""
+    dx = work[0:ERROR_SIZE]
+    for i in range(ERROR_SIZE):
+        dx[i] = e[E_ERROR + i]
+    ekf_inject(e)
+    for slot in range(slots):
+        h = history[HISTORY_WIDTH * slot:HISTORY_WIDTH * (slot + 1)]
+        if h[6] == 0.0 and h[7] == 0.0 and h[8] == 0.0 and h[9] == 0.0:
+            continue  # not written yet
+        for i in range(3):
+            h[i] += dx[DP + i]
+            h[3 + i] += dx[DV + i]
+        # q ⊗ Exp(δθ) to first order, q + ½ q ⊗ (0, δθ) (δθ is a correction: small; the slot is read, not
+        # propagated, and normalised where it is compared, rotation_vector_between)
+        w, x, y, z = h[6], h[7], h[8], h[9]
+        a, b, c = 0.5 * dx[DTHETA], 0.5 * dx[DTHETA + 1], 0.5 * dx[DTHETA + 2]
+        h[6] = w - x * a - y * b - z * c
+        h[7] = x + w * a + y * c - z * b
+        h[8] = y + w * b - x * c + z * a
+        h[9] = z + w * c + x * b - y * a
+
+
+@njit(cache=True, _nrt=False)
+def _start(p: np.ndarray, e: np.ndarray, true_state: np.ndarray, quaternion: np.ndarray, released: np.ndarray,
+           k: int, work: np.ndarray) -> None:
+    """The filter's nominal state at its first step (see Estimator)."""
+    header = section(p, S_HEADER)
+    imu = section(p, 1 + IMU)
+    for i in range(3):
+        e[E_POSITION + i] = true_state[i]
+        e[E_VELOCITY + i] = true_state[3 + i]
+    imu_to_body = imu[I_ROTATION:I_ROTATION + 9]
+    if header[H_EXACT] == 1.0:
+        for i in range(4):
+            e[E_QUATERNION + i] = quaternion[i]
+        for s in range(2):
+            for i in range(3):
+                value = 0.0
+                for j in range(3):
+                    value += imu_to_body[3 * i + j] * imu[I_BIAS + 3 * s + j]
+                e[(E_GYRO_BIAS if s == 0 else E_ACCEL_BIAS) + i] = value
+        return
+    roll, pitch = true_state[6], true_state[7]
+    if released[IMU] == 1.0:
+        reading = _released_values(imu, k, 6)
+        f = work[0:3]
+        for i in range(3):
+            f[i] = (imu_to_body[3 * i] * reading[3] + imu_to_body[3 * i + 1] * reading[4]
+                    + imu_to_body[3 * i + 2] * reading[5])
+        roll = math.atan2(f[1], f[2])
+        pitch = math.atan2(-f[0], math.sqrt(f[1] * f[1] + f[2] * f[2]))
+    quaternion_of_euler(roll, pitch, true_state[8], e[E_QUATERNION:E_QUATERNION + 4])
+
+
+@njit(cache=True, _nrt=False)
+def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaternion: np.ndarray,
+              released: np.ndarray, measured_out: np.ndarray, work: np.ndarray) -> None:
+    """The filter's step: propagate with the released IMU sample, fuse the released measurements (each against
+    the filter's state when it was taken), write the estimate for the controllers and the log."""
+    header = section(p, S_HEADER)
+    e = section(p, S_EKF)
+    history = section(p, S_HISTORY)
+    slots = int(header[H_HISTORY_SLOTS])
+    if header[H_STARTED] == 0.0:
+        _start(p, e, true_state, quaternion, released, k, work)
+        header[H_STARTED] = 1.0
+    imu = section(p, 1 + IMU)
+    imu_to_body = imu[I_ROTATION:I_ROTATION + 9]
+    if released[IMU] == 1.0:
+        reading = _released_values(imu, k, 6)
+        omega = work[0:3]
+        force = work[3:6]
+        for i in range(3):
+            omega[i] = (imu_to_body[3 * i] * reading[0] + imu_to_body[3 * i + 1] * reading[1]
+                        + imu_to_body[3 * i + 2] * reading[2]) - e[E_GYRO_BIAS + i]
+            force[i] = (imu_to_body[3 * i] * reading[3] + imu_to_body[3 * i + 1] * reading[4]
+                        + imu_to_body[3 * i + 2] * reading[5]) - e[E_ACCEL_BIAS + i]
+        elapsed = dt * (k - imu[I_RELEASED]) if imu[I_RELEASED] >= 0.0 else 0.0
+        alpha = work[6:9]
+        for i in range(3):
+            alpha[i] = (omega[i] - e[E_OMEGA + i]) / elapsed if elapsed > 0.0 and e[E_PROPAGATED] == 1.0 else 0.0
+        r = imu[I_POSITION:I_POSITION + 3]
+        wx, wy, wz = omega[0], omega[1], omega[2]
+        cx, cy, cz = wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]
+        force[0] -= alpha[1] * r[2] - alpha[2] * r[1] + wy * cz - wz * cy
+        force[1] -= alpha[2] * r[0] - alpha[0] * r[2] + wz * cx - wx * cz
+        force[2] -= alpha[0] * r[1] - alpha[1] * r[0] + wx * cy - wy * cx
+        ekf_predict(e, omega, force, elapsed)
+        imu[I_RELEASED] = k
+    gnss = section(p, 1 + GNSS)
+    if released[GNSS] == 1.0:
+        z = _released_values(gnss, k, 6)
+        then = _at_measurement(e, history, k, int(gnss[D_LATENCY]), slots)
+        for i in range(3):
+            variance = gnss[G_POSITION_STD + i] ** 2 + POSITION_VARIANCE_FLOOR
+            _fuse_axis(e, DP + i, z[i] - then[i], variance)
+        for i in range(3):
+            variance = gnss[G_VELOCITY_STD + i] ** 2 + VELOCITY_VARIANCE_FLOOR
+            _fuse_axis(e, DV + i, z[3 + i] - then[3 + i], variance)
+        _correct(e, history, slots, work)
+    mocap = section(p, 1 + MOCAP)
+    if released[MOCAP] == 1.0:
+        z = _released_values(mocap, k, 7)
+        then = _at_measurement(e, history, k, int(mocap[D_LATENCY]), slots)
+        variance = mocap[M_POSITION_STD] ** 2 + POSITION_VARIANCE_FLOOR
+        for i in range(3):
+            _fuse_axis(e, DP + i, z[i] - then[i], variance)
+        angle = work[0:3]
+        rotation_vector_between(then[6:10], z[3:7], angle)
+        variance = mocap[M_ATTITUDE_STD] ** 2 + ANGLE_VARIANCE_FLOOR
+        for i in range(3):
+            _fuse_axis(e, DTHETA + i, angle[i], variance)
+        _correct(e, history, slots, work)
+    barometer = section(p, 1 + BAROMETER)
+    if released[BAROMETER] == 1.0:
+        z = _released_values(barometer, k, 1)
+        then = _at_measurement(e, history, k, int(barometer[D_LATENCY]), slots)
+        _fuse_axis(e, DP + 2, z[0] - then[2], barometer[B_STD] ** 2 + POSITION_VARIANCE_FLOOR)
+        _correct(e, history, slots, work)
+    magnetometer = section(p, 1 + MAGNETOMETER)
+    if released[MAGNETOMETER] == 1.0:
+        z = _released_values(magnetometer, k, 3)
+        then = _at_measurement(e, history, k, int(magnetometer[D_LATENCY]), slots)
+        rotation = work[0:9]
+        rotation_of_quaternion(then[6:10], rotation)
+        expected = work[9:12]
+        for i in range(3):  # m̂ = R̂ᵀ B
+            expected[i] = (rotation[i] * magnetometer[MAG_FIELD] + rotation[3 + i] * magnetometer[MAG_FIELD + 1]
+                           + rotation[6 + i] * magnetometer[MAG_FIELD + 2])
+        mx, my, mz = expected[0], expected[1], expected[2]
+        variance = magnetometer[MAG_STD] ** 2 + MAGNETIC_VARIANCE_FLOOR
+        for i in range(3):  # Rᵀ B with R = R̂ Exp(δθ): m̂ + [m̂]× δθ, one row of [m̂]× per axis
+            ekf_clear_row(e)
+            if i == 0:
+                e[_E_H + DTHETA + 1], e[_E_H + DTHETA + 2] = -mz, my
+            elif i == 1:
+                e[_E_H + DTHETA], e[_E_H + DTHETA + 2] = mz, -mx
+            else:
+                e[_E_H + DTHETA], e[_E_H + DTHETA + 1] = -my, mx
+            ekf_fuse(e, z[i] - expected[i], variance)
+        _correct(e, history, slots, work)
+    # the state the controllers see
+    for i in range(3):
+        measured_out[i] = e[E_POSITION + i]
+        measured_out[3 + i] = e[E_VELOCITY + i]
+        measured_out[9 + i] = e[E_OMEGA + i]
+    euler_from_quaternion(e[E_QUATERNION:E_QUATERNION + 4], measured_out[6:9])
+    slot = history[HISTORY_WIDTH * (k % slots):HISTORY_WIDTH * (k % slots + 1)]
+    for i in range(HISTORY_WIDTH):
+        slot[i] = e[i]
+    log = section(p, S_LOG)
+    at = log.shape[0] - len(ESTIMATE_COLUMNS)
+    for i in range(9):
+        log[at + i] = measured_out[i]
+        log[at + 9 + i] = ekf_std(e, i)
+    for i in range(3):
+        log[at + 18 + i] = e[E_GYRO_BIAS + i]
+        log[at + 21 + i] = e[E_ACCEL_BIAS + i]
+        log[at + 24 + i] = ekf_std(e, DBG + i)
+        log[at + 27 + i] = ekf_std(e, DBA + i)
