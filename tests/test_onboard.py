@@ -233,3 +233,64 @@ def test_an_estimator_needs_the_onboard_sensors() -> None:
     with pytest.raises(ScenarioError, match=r"estimator\.type"):
         parse_scenario(text, "test.toml")
     assert math.isfinite(parse_scenario(text.replace("ekf", "truth"), "test.toml").duration)
+
+
+VIBRATION = """
+duration = 3.0
+[vehicle]
+airframe = "x500"
+[simulation]
+floor = false
+[initial]
+position = [0.0, 0.0, 1.0]
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[allocation]
+type = "prioritized"
+[sensors]
+type = "onboard"
+[sensors.imu]
+rotor_imbalance = {imbalance}
+[[faults]]
+type = "propeller_damage"
+rotors = [1]
+thrust_factor = 1.0
+torque_factor = 1.0
+imbalance = {damage}
+start = 0.0
+"""
+
+
+def vibration_peak(imbalance: str, damage: float) -> tuple[float, float, float, float]:
+    """(peak frequency Hz, its amplitude m/s² from the Welch spectrum of the accelerometer's x, rotor 1's mean speed
+    rad/s, the vehicle's mass kg) of a hover of the x500."""
+    from scipy.signal import welch
+
+    simulation, log = flown(VIBRATION.format(imbalance=imbalance, damage=damage))
+    last = slice(1000, None)  # after the first second
+    accel = column(log, "imu_accel_x")[last]
+    frequencies, density = welch(accel - accel.mean(), fs=1000.0, nperseg=1000, window="hann")
+    peak = int(np.argmax(density))
+    band = slice(peak - 3, peak + 4)  # the Hann window spreads a line over a few bins
+    power = float(np.sum(density[band]) * (frequencies[1] - frequencies[0]))
+    speed = float(np.mean(log.column("rotor_speed")[last, 0]))
+    return float(frequencies[peak]), math.sqrt(2.0 * power), speed, simulation.vehicle.mass
+
+
+def test_a_damaged_propeller_shakes_the_accelerometer_at_its_rotation_frequency_in_proportion_to_its_imbalance():
+    """The imbalance u of rotor 1 turns a force u ω² with it: the accelerometer's x shows a line at ω/2π whose
+    amplitude is u ω² / m (a closed form), and twice the imbalance gives twice the line."""
+    low = vibration_peak("0.0", 2e-5)
+    high = vibration_peak("0.0", 4e-5)
+    for frequency, amplitude, speed, mass in (low, high):
+        assert abs(frequency - speed / (2 * math.pi)) <= 1.5  # within the 1 Hz bins
+    expected = [u * speed ** 2 / mass for u, (_, _, speed, mass) in ((2e-5, low), (4e-5, high))]
+    assert low[1] == pytest.approx(expected[0], rel=0.1)
+    assert high[1] == pytest.approx(expected[1], rel=0.1)
+    assert high[1] / low[1] == pytest.approx(2.0, rel=0.05)
+    # without any imbalance there is no line: the spectrum is the flight's own, far below
+    assert vibration_peak("0.0", 0.0)[1] < 0.05 * low[1]
+    # every rotor a little out of balance (their angles apart): the line of the rotors' common frequency
+    frequency, amplitude, speed, mass = vibration_peak("1e-6", 0.0)
+    assert abs(frequency - speed / (2 * math.pi)) <= 1.5 and 0.2 < amplitude / (1e-6 * speed ** 2 / mass) < 4.0

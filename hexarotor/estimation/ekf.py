@@ -52,8 +52,9 @@ E_ELAPSED = E_COVARIANCE_PERIOD + 1
 E_OMEGA = E_ELAPSED + 1
 E_FORCE = E_OMEGA + 3
 E_PROPAGATED = E_FORCE + 3
+E_CHANGED = E_PROPAGATED + 1  # 1 once P changed since a reader last cleared it (its 1σ need not be recomputed)
 #: Floats of the filter's row.
-EKF_SIZE = E_PROPAGATED + 1
+EKF_SIZE = E_CHANGED + 1
 
 # The error state's blocks.
 DP, DV, DTHETA, DBG, DBA = 0, 3, 6, 9, 12
@@ -70,6 +71,7 @@ def ekf_row(initial_std: np.ndarray, noise: tuple[float, float, float, float], c
     for offset, density in zip((E_GYRO_NOISE, E_ACCEL_NOISE, E_GYRO_WALK, E_ACCEL_WALK), noise, strict=True):
         row[offset] = density ** 2
     row[E_COVARIANCE_PERIOD] = covariance_period
+    row[E_CHANGED] = 1.0
     return row
 
 
@@ -107,6 +109,7 @@ def ekf_propagate_covariance(e: np.ndarray) -> None:
     if dt <= 0.0:
         return
     e[E_ELAPSED] = 0.0
+    e[E_CHANGED] = 1.0
     n = ERROR_SIZE
     f = e[E_F:E_F + n * n]
     rotation = e[E_SCRATCH:E_SCRATCH + 9]
@@ -189,6 +192,7 @@ def ekf_fuse(e: np.ndarray, innovation: float, variance: float) -> float:
         corrected -= h[i] * e[E_ERROR + i]
     if not s > 0.0:
         return s
+    e[E_CHANGED] = 1.0
     for i in range(n):
         e[E_ERROR + i] += pht[i] * corrected / s
     for i in range(n):
@@ -211,6 +215,7 @@ def ekf_fuse_component(e: np.ndarray, index: int, innovation: float, variance: f
     s = pht[index] + variance
     if not s > 0.0:
         return s
+    e[E_CHANGED] = 1.0
     gain = (innovation - e[E_ERROR + index]) / s
     for i in range(n):
         e[E_ERROR + i] += pht[i] * gain

@@ -42,7 +42,8 @@ SCALE, OSCILLATE, STUCK, BIAS, HOLD, OFF, SLUGGISH, DELAY, DAMAGE = range(9)
 class Fault:
     """A fault on `rotors` (1-based) in `mode` (see the module). `effectiveness` holds one value per listed rotor
     (Λ for `scale`, the mean for `oscillate`; unused by `stuck` and `bias`); `value` is the stuck thrust or the
-    bias (N); `amplitude` (of Λ) and `frequency` (Hz) shape `oscillate`."""
+    bias (N); `amplitude` (of Λ) and `frequency` (Hz) shape `oscillate`; `amplitude` is a `damage`'s added imbalance
+    (kg·m)."""
 
     rotors: tuple[int, ...]
     effectiveness: tuple[float, ...]
@@ -94,7 +95,8 @@ class Fault:
         if self.mode == "delay":
             return f"rotors {rotors}: commands delayed by {int(self.value)} control step(s)"
         if self.mode == "damage":
-            return f"rotors {rotors}: propeller damaged: thrust × {values}, drag torque × {self.value:g}"
+            shaken = f", imbalance {self.amplitude:g} kg·m" if self.amplitude else ""
+            return f"rotors {rotors}: propeller damaged: thrust × {values}, drag torque × {self.value:g}{shaken}"
         if self.mode == "oscillate":
             return (f"rotors {rotors}: effectiveness oscillates around {values} by ±{self.amplitude:g} at "
                     f"{self.frequency:g} Hz")
@@ -115,14 +117,14 @@ class Fault:
 @njit(cache=True)
 def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np.ndarray, times: np.ndarray,
                      shapes: np.ndarray, out: np.ndarray, offset: np.ndarray, motor: np.ndarray) -> None:
-    """Λ(t), the thrust offsets (N, newtons) and the motor faults (6 per rotor: hexarotor.physics.rotors) of the R
+    """Λ(t), the thrust offsets (N, newtons) and the motor faults (7 per rotor: hexarotor.physics.rotors) of the R
     rotors (R = len(out)) from the fault table: kinds (n), masks and targets (n×R), times (n×3: start, ramp, end)
     and shapes (n×3: value, amplitude, frequency). A stuck rotor holds the value of the last active `stuck` entry
     (stuck faults do not add up); biases add on top; time-constant and torque factors multiply; the longest delay
     and the last hold act."""
     for i in range(out.shape[0]):
         effectiveness, bias, held, stuck = 1.0, 0.0, 0.0, False
-        hold, hold_value, tau_factor, delay, torque, off = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0
+        hold, hold_value, tau_factor, delay, torque, off, imbalance = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0
         for k in range(kinds.shape[0]):
             start, ramp, end = times[k, 0], times[k, 1], times[k, 2]
             if masks[k, i] == 0.0 or t < start or t >= end:
@@ -150,15 +152,16 @@ def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np
             else:  # damaged propeller: thrust × target (Λ), torque × value: the torque's own factor is value / target
                 effectiveness *= targets[k, i]
                 torque *= shapes[k, 0] / targets[k, i]
+                imbalance += shapes[k, 1]  # (the damage's imbalance, kg·m, in the amplitude's place)
         out[i] = 0.0 if stuck else effectiveness
         offset[i] = bias + held
-        m = motor[6 * i:6 * i + 6]
-        m[0], m[1], m[2], m[3], m[4], m[5] = hold, hold_value, tau_factor, delay, torque, off
+        m = motor[7 * i:7 * i + 7]
+        m[0], m[1], m[2], m[3], m[4], m[5], m[6] = hold, hold_value, tau_factor, delay, torque, off, imbalance
 
 
 @njit(cache=True, _nrt=False)
 def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray, motor: np.ndarray) -> None:
-    """Λ(t), offsets (R = len(out) each) and motor faults (6R) from a flat fault table p = [n, kinds (n), masks
+    """Λ(t), offsets (R = len(out) each) and motor faults (7R) from a flat fault table p = [n, kinds (n), masks
     (R n), targets (R n), times (3n), shapes (3n)], all row-major."""
     n = int(p[0])
     rotors = out.shape[0]
@@ -166,8 +169,8 @@ def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray, m
         for i in range(rotors):
             out[i] = 1.0
             offset[i] = 0.0
-            m = motor[6 * i:6 * i + 6]
-            m[0], m[1], m[2], m[3], m[4], m[5] = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0
+            m = motor[7 * i:7 * i + 7]
+            m[0], m[1], m[2], m[3], m[4], m[5], m[6] = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0
         return
     at = 1 + n
     width = rotors * n

@@ -60,10 +60,11 @@ PER_ROTOR = 22
 # so far (J) and whether it is empty (1 once the ESCs cut the motors; the row's state: reset with it at every run).
 (B_BATTERY_ENERGY, B_VOLTAGE_FULL, B_VOLTAGE_EMPTY, B_EFFICIENCY, B_DRAWN, B_EMPTY) = (10, 11, 12, 13, 14, 15)
 BODY_SIZE = 16
-# Motor faults (6 per rotor, written by the fault stage at every control step): hold mode (0 none, 1 frozen where
-# it is, 2 held at the value), held value, time-constant factor, delay (control steps), torque factor, off (1).
-(F_HOLD, F_HOLD_VALUE, F_TAU_FACTOR, F_DELAY, F_TORQUE, F_OFF) = range(6)
-MOTOR_FAULTS = 6
+# Motor faults (7 per rotor, written by the fault stage at every control step): hold mode (0 none, 1 frozen where
+# it is, 2 held at the value), held value, time-constant factor, delay (control steps), torque factor, off (1), the
+# imbalance a damaged propeller adds (kg·m: only the onboard accelerometer sees it, hexarotor.sensing.onboard).
+(F_HOLD, F_HOLD_VALUE, F_TAU_FACTOR, F_DELAY, F_TORQUE, F_OFF, F_IMBALANCE) = range(7)
+MOTOR_FAULTS = 7
 #: Most control steps a delayed-rotor fault may hold a command back.
 MAX_DELAY_STEPS = 1000
 #: Ground effect: the hub height is held at least this many propeller radii above the floor.

@@ -756,7 +756,7 @@ register(Plugin(
 def _propeller_damage(v: Mapping[str, Any], context: BuildContext) -> Fault:
     _after_start(v)
     return Fault(v["rotors"], (v["thrust_factor"],) * len(v["rotors"]), v["start"], 0.0, v["end"], "damage",
-                 v["torque_factor"])
+                 v["torque_factor"], v["imbalance"])
 
 
 register(Plugin(
@@ -767,6 +767,9 @@ register(Plugin(
     {"rotors": ROTORS,
      "thrust_factor": Field("number", low=0.0, low_open=True, high=1.0, doc="k_T → factor · k_T"),
      "torque_factor": Field("number", low=0.0, high=2.0, doc="k_Q → factor · k_Q"),
+     "imbalance": Field("number", default=0.0, low=0.0, high=1e-2, unit="kg·m",
+                        doc="the mass imbalance the damage adds (mass × eccentricity): a force imbalance × ω² "
+                            "rotating with the rotor, which the onboard accelerometer sees"),
      "start": START, "end": END},
 ))
 

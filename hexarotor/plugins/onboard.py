@@ -53,6 +53,9 @@ IMU_KEYS: dict[str, Field] = {
                              doc=CLIPPED),
     "accelerometer_range": Field("number", default=None, low=0.0, low_open=True, allow_inf=True, unit="m/s²",
                                  doc=CLIPPED),
+    "rotor_imbalance": Field("number_or_numbers", default=0.0, low=0.0, high=1e-2, unit="kg·m",
+                             doc="each rotor's mass imbalance (one value for all, or one per rotor): a force u ω² "
+                                 "turning with the rotor, which the accelerometer sees (rotor-speed motors)"),
     "gyroscope_resolution": Field("number", default=None, low=0.0, unit="rad/s", doc=COUNT),
     "accelerometer_resolution": Field("number", default=None, low=0.0, unit="m/s²", doc=COUNT),
 }
@@ -120,15 +123,16 @@ def imu_sensor(v: Mapping[str, Any], control_rate: float) -> ImuSensor:
         accelerometer_resolution=chosen("accelerometer_resolution", 0.0),
     )
     rate = v["update_rate"] if v["update_rate"] is not None else control_rate
-    return ImuSensor(errors, rate, v["latency"], v["position"], v["orientation_deg"])
+    return ImuSensor(errors, rate, v["latency"], v["position"], v["orientation_deg"], v["rotor_imbalance"])
 
 
-def onboard_sensors(v: Mapping[str, Any], control_rate: float, rotors: int, estimator: Estimator) -> OnboardSensors:
+def onboard_sensors(v: Mapping[str, Any], control_rate: float, rotors: int, estimator: Estimator,
+                    mass: float = 1.0) -> OnboardSensors:
     """The suite of [sensors] type = "onboard"'s sub-tables (validated), for a flight at `control_rate` Hz."""
     gnss, mocap, barometer, magnetometer, esc = (v[name] for name in ("gnss", "mocap", "barometer", "magnetometer",
                                                                       "esc"))
     return OnboardSensors(
-        control_period=1.0 / control_rate, rotors=rotors,
+        control_period=1.0 / control_rate, rotors=rotors, mass=mass,
         imu=imu_sensor(v["imu"], control_rate) if v["imu"] is not None else None,
         gnss=GnssSensor(**gnss) if gnss is not None else None,
         mocap=MocapSensor(mocap["update_rate"], mocap["latency"], mocap["position_noise_std"],

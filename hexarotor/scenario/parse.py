@@ -339,7 +339,7 @@ def parse_scenario(
             check.fail(f"disturbance.{error.key}", error.reason)
     sensor_kind, sensor_values = _plugin_table(check, document, "sensors")
     sensors = onboard(check, sensor_kind, sensor_values, document.get("estimator"), sim["control_rate"],
-                      v["duration"], airframe)
+                      v["duration"], airframe, vehicle.mass)
     if sensors is None:
         sensors = _built(check, "sensors", sensor_kind, sensor_values)
     return Scenario(

@@ -44,7 +44,7 @@ def vehicle_extent(airframe: Airframe) -> float:
 
 
 def onboard(check: Validator, kind: str, values: Any, table: Any, control_rate: float, duration: float,
-            airframe: Airframe) -> OnboardSensors | None:
+            airframe: Airframe, mass: float | None = None) -> OnboardSensors | None:
     """The onboard suite when [sensors] type = "onboard" (None for another type), with the [estimator] `table`;
     refuses what the flight cannot honour."""
     chosen = estimator(check, table)
@@ -93,4 +93,10 @@ def onboard(check: Validator, kind: str, values: Any, table: Any, control_rate: 
         if chosen.covariance_rate > control_rate * (1 + 1e-9):
             check.fail("estimator.covariance_rate", f"{chosen.covariance_rate:g} Hz is above the control rate "
                                                     f"{control_rate:g} Hz")
-    return onboard_sensors(values, control_rate, airframe.rotor_count, chosen)
+    if values["imu"] is not None:
+        imbalance = values["imu"]["rotor_imbalance"]
+        if isinstance(imbalance, tuple) and len(imbalance) != airframe.rotor_count:
+            check.fail("sensors.imu.rotor_imbalance", f"has {len(imbalance)} values; the airframe has "
+                                                      f"{airframe.rotor_count} rotors (or give one value for all)")
+    return onboard_sensors(values, control_rate, airframe.rotor_count, chosen,
+                           mass if mass is not None else airframe.mass)

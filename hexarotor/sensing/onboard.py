@@ -26,7 +26,6 @@ import numpy as np
 from numba import njit
 
 from hexarotor.controllers.kernel import KernelSpec, RowLayout, section
-from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.estimation.ekf import (
     DBA,
     DBG,
@@ -34,6 +33,7 @@ from hexarotor.estimation.ekf import (
     DTHETA,
     DV,
     E_ACCEL_BIAS,
+    E_CHANGED,
     E_ERROR,
     E_GYRO_BIAS,
     E_H,
@@ -57,7 +57,7 @@ from hexarotor.estimation.quaternion import (
     rotation_of_quaternion,
     rotation_vector_between,
 )
-from hexarotor.physics.rotors import P_KIND, SPEED, state_at
+from hexarotor.physics.rotors import F_IMBALANCE, MOTOR_FAULTS, P_KIND, P_SPIN, SPEED, faults_at, geometry_at, state_at
 from hexarotor.physics.state import euler_from_quaternion
 from hexarotor.sensing.imu import IMU_DRAWS, ImuErrors, imu_rotation, imu_sample
 from hexarotor.vehicle.properties import GRAVITY
@@ -80,10 +80,12 @@ MAX_LATENCY_STEPS = 1000
 D_INCREMENT, D_LATENCY, D_SLOTS, D_DRAWS, D_LOG, D_LAST = range(6)
 D_OWN = 6
 # IMU: the error model's row (26), position r (3, body), R_bi (9), then the last sample's velocity (3, world) and
-# body rates (3), whether there was one, the bias (6), the last released sample's step.
+# body rates (3), whether there was one, the bias (6), the last released sample's step, then the vibration's terms.
 I_ERRORS, I_POSITION, I_ROTATION = D_OWN, D_OWN + 26, D_OWN + 29
 I_VELOCITY, I_RATES, I_HAS_LAST, I_BIAS, I_RELEASED = D_OWN + 38, D_OWN + 41, D_OWN + 44, D_OWN + 45, D_OWN + 51
-I_SIZE = D_OWN + 52
+# Then the vehicle's mass (kg), each rotor's imbalance (N, kg·m) and angle (N, rad): the vibration.
+I_MASS, I_IMBALANCE = D_OWN + 52, D_OWN + 53
+I_SIZE = D_OWN + 53  # (+ 2N)
 # GNSS: σ position (3), σ velocity (3), random walk (m/√s), the walk's offset (3).
 G_POSITION_STD, G_VELOCITY_STD, G_WALK, G_OFFSET = D_OWN, D_OWN + 3, D_OWN + 6, D_OWN + 7
 G_SIZE = D_OWN + 10
@@ -128,13 +130,16 @@ _E_H = E_H
 @dataclass(frozen=True)
 class ImuSensor:
     """An IMU at `position` (m, body frame, from the centre of mass) turned by `orientation_deg` from the body
-    frame, with its error model, sampled at `update_rate` (Hz), its readings `latency` (s) old."""
+    frame, with its error model, sampled at `update_rate` (Hz), its readings `latency` (s) old. Each rotor's
+    imbalance u (kg·m) shakes it: a force u ω² turning with the rotor in its plane, over the vehicle's mass."""
 
     errors: ImuErrors = field(default_factory=ImuErrors)
     update_rate: float = 1000.0
     latency: float = 0.0
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: Each rotor's mass imbalance (kg·m; one value for all, or one per rotor): the vibration it sees.
+    rotor_imbalance: float | tuple[float, ...] = 0.0
 
 
 @dataclass(frozen=True)
@@ -216,6 +221,8 @@ class OnboardSensors:
     control_period: float
     rotors: int
     imu: ImuSensor | None = None
+    #: The vehicle's mass (kg), for the vibration's acceleration.
+    mass: float = 1.0
     gnss: GnssSensor | None = None
     mocap: MocapSensor | None = None
     barometer: BarometerSensor | None = None
@@ -266,7 +273,8 @@ class OnboardSensors:
         latency = self.latency_steps(sensor.latency)
         slots = latency + 1
         ring = self._width(RING_WIDTH, index) + 1
-        own = np.zeros(OWN_SIZE[index] + slots * ring)
+        extra = 2 * self.rotors if index == IMU else 0
+        own = np.zeros(OWN_SIZE[index] + extra + slots * ring)
         own[D_INCREMENT], own[D_LATENCY], own[D_SLOTS] = sensor.update_rate * dt, latency, slots
         own[D_DRAWS], own[D_LOG], own[D_LAST] = draws_at, log_at, -1.0
         if index == IMU:
@@ -275,6 +283,12 @@ class OnboardSensors:
             own[I_ROTATION:I_ROTATION + 9] = imu_rotation(sensor.orientation_deg).ravel()
             own[I_BIAS:I_BIAS + 6] = sensor.errors.turn_on_bias
             own[I_RELEASED] = -1.0
+            own[I_MASS] = self.mass
+            own[I_IMBALANCE:I_IMBALANCE + self.rotors] = np.broadcast_to(
+                np.asarray(sensor.rotor_imbalance, dtype=float), (self.rotors,))
+            # the rotors' angles at the start: the golden angle apart (no two in step, none cancelling another)
+            own[I_IMBALANCE + self.rotors:I_IMBALANCE + 2 * self.rotors] = (
+                np.arange(self.rotors) * math.pi * (3.0 - math.sqrt(5.0))) % (2.0 * math.pi)
         elif index == GNSS:
             own[G_POSITION_STD:G_POSITION_STD + 3] = sensor.position_noise_std
             own[G_VELOCITY_STD:G_VELOCITY_STD + 3] = sensor.velocity_noise_std
@@ -353,12 +367,13 @@ def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, mea
     scratch = section(p, S_SCRATCH)
     k = int(header[H_COUNTER])
     dt = header[H_PERIOD]
-    for i in range(log.shape[0]):
+    readings = log.shape[0] - (len(ESTIMATE_COLUMNS) if header[H_ESTIMATOR] == 1.0 else 0)
+    for i in range(readings):  # (the estimate's columns are written at every step)
         log[i] = math.nan
     rotation = scratch[0:9]
-    rotation_from_euler(true_state[6:9], rotation.reshape((3, 3)))
     quaternion = scratch[9:13]
     quaternion_of_euler(true_state[6], true_state[7], true_state[8], quaternion)
+    rotation_of_quaternion(quaternion, rotation)
     released = scratch[13:19]  # 1 where sensor s released a reading in this step
     work = scratch[19:SCRATCH_SIZE]
     n = int(header[H_ROTORS])
@@ -373,7 +388,7 @@ def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, mea
         head[0] = 0.0
         if _due(own, k):
             d = draws[int(own[D_DRAWS]):]
-            if _sample(s, own, k, dt, true_state, rotation, quaternion, d, rotor_row, head[1:], work):
+            if _sample(s, own, k, dt, true_state, rotation, quaternion, d, rotor_row, head[1:], work, n):
                 head[0] = 1.0
             own[D_LAST] = k
         out = _ring_slot(own, (k + 1) % slots, width)  # written `latency` steps ago
@@ -398,11 +413,12 @@ def _ring_slot(own: np.ndarray, slot: int, width: int) -> np.ndarray:
 
 @njit(cache=True, _nrt=False)
 def _sample(s: int, own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rotation: np.ndarray,
-            quaternion: np.ndarray, d: np.ndarray, rotor_row: np.ndarray, out: np.ndarray, work: np.ndarray) -> bool:
+            quaternion: np.ndarray, d: np.ndarray, rotor_row: np.ndarray, out: np.ndarray, work: np.ndarray,
+            n: int) -> bool:
     """Sensor s's reading now into `out` (its ring's values); False when it has none (a dropout). `work`:
     scratch."""
     if s == IMU:
-        _imu_reading(own, k, dt, true_state, rotation, d, out, work)
+        _imu_reading(own, k, dt, true_state, rotation, d, out, work, rotor_row, n)
     elif s == GNSS:
         elapsed = dt * (k - own[D_LAST]) if own[D_LAST] >= 0.0 else 0.0
         for i in range(3):
@@ -445,9 +461,10 @@ def _sample(s: int, own: np.ndarray, k: int, dt: float, true_state: np.ndarray, 
 
 @njit(cache=True, _nrt=False)
 def _imu_reading(own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rotation: np.ndarray, d: np.ndarray,
-                 out: np.ndarray, work: np.ndarray) -> None:
+                 out: np.ndarray, work: np.ndarray, rotor_row: np.ndarray, n: int) -> None:
     """The IMU's sample: body rates now and the mean specific force since its last sample (zero acceleration at
-    the first), at its position, in its frame, through its error model."""
+    the first), at its position, plus the rotors' vibration, in its frame, through its error model."""
+    elapsed = dt * (k - own[D_LAST]) if own[D_LAST] >= 0.0 else 0.0
     r = own[I_POSITION:I_POSITION + 3]
     acceleration = work[0:3]
     angular = work[3:6]
@@ -477,6 +494,7 @@ def _imu_reading(own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rot
     for i in range(3):  # Rᵀ (a − g) + lever-arm terms
         body[i] = (rotation[i] * acceleration[0] + rotation[3 + i] * acceleration[1]
                    + rotation[6 + i] * acceleration[2]) + lever[i]
+    _vibration(own, rotor_row, n, elapsed, body)
     rates = work[12:15]
     force = work[15:18]
     imu_to_body = own[I_ROTATION:I_ROTATION + 9]
@@ -484,6 +502,40 @@ def _imu_reading(own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rot
         rates[i] = imu_to_body[i] * wx + imu_to_body[3 + i] * wy + imu_to_body[6 + i] * wz
         force[i] = imu_to_body[i] * body[0] + imu_to_body[3 + i] * body[1] + imu_to_body[6 + i] * body[2]
     imu_sample(rates, force, own[I_BIAS:I_BIAS + 6], d[0:IMU_DRAWS], own[I_ERRORS:I_ERRORS + 26], out)
+
+
+@njit(cache=True, _nrt=False)
+def _vibration(own: np.ndarray, rotor_row: np.ndarray, n: int, elapsed: float, body: np.ndarray) -> None:
+    """Add each rotor's imbalance to the specific force (body frame): u ω² / m along a direction turning with the
+    rotor in its plane, u its own imbalance plus a damaged propeller's (the motor-fault row). Each rotor's angle
+    advances by its spin × speed × the time since the last sample. Rotor-speed motors only (a thrust lag has no
+    speed). The force is the accelerometer's only: the flight's physics does not carry it."""
+    geometry, faults, state = geometry_at(n), faults_at(n), state_at(n)
+    inverse_mass = 1.0 / own[I_MASS]
+    for i in range(n):
+        if rotor_row[P_KIND * n + i] != SPEED:
+            continue
+        omega = rotor_row[state + i]
+        phase = own[I_IMBALANCE + n + i] + rotor_row[P_SPIN * n + i] * omega * elapsed
+        phase -= 2.0 * math.pi * math.floor(phase / (2.0 * math.pi))
+        own[I_IMBALANCE + n + i] = phase
+        u = own[I_IMBALANCE + i] + rotor_row[faults + MOTOR_FAULTS * i + F_IMBALANCE]
+        if u == 0.0:
+            continue
+        axis = geometry + 3 * n + 3 * i
+        ax, ay, az = rotor_row[axis], rotor_row[axis + 1], rotor_row[axis + 2]
+        if abs(ax) < 0.9:  # e₁ = axis × x̂, else axis × ŷ; e₂ = axis × e₁
+            e1x, e1y, e1z = 0.0, az, -ay
+        else:
+            e1x, e1y, e1z = -az, 0.0, ax
+        norm = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+        e1x, e1y, e1z = e1x / norm, e1y / norm, e1z / norm
+        e2x, e2y, e2z = ay * e1z - az * e1y, az * e1x - ax * e1z, ax * e1y - ay * e1x
+        amplitude = u * omega * omega * inverse_mass
+        c, s = amplitude * math.cos(phase), amplitude * math.sin(phase)
+        body[0] += c * e1x + s * e2x
+        body[1] += c * e1y + s * e2y
+        body[2] += c * e1z + s * e2z
 
 
 @njit(cache=True, _nrt=False)
@@ -678,9 +730,13 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
     at = log.shape[0] - len(ESTIMATE_COLUMNS)
     for i in range(9):
         log[at + i] = measured_out[i]
-        log[at + 9 + i] = ekf_std(e, i)
     for i in range(3):
         log[at + 18 + i] = e[E_GYRO_BIAS + i]
         log[at + 21 + i] = e[E_ACCEL_BIAS + i]
-        log[at + 24 + i] = ekf_std(e, DBG + i)
-        log[at + 27 + i] = ekf_std(e, DBA + i)
+    if e[E_CHANGED] == 1.0:  # the 1σ columns keep their values while P does
+        e[E_CHANGED] = 0.0
+        for i in range(9):
+            log[at + 9 + i] = ekf_std(e, i)
+        for i in range(3):
+            log[at + 24 + i] = ekf_std(e, DBG + i)
+            log[at + 27 + i] = ekf_std(e, DBA + i)
