@@ -283,7 +283,7 @@ def test_a_damaged_propeller_shakes_the_accelerometer_at_its_rotation_frequency_
     amplitude is u ω² / m (a closed form), and twice the imbalance gives twice the line."""
     low = vibration_peak("0.0", 2e-5)
     high = vibration_peak("0.0", 4e-5)
-    for frequency, amplitude, speed, mass in (low, high):
+    for frequency, _, speed, _ in (low, high):
         assert abs(frequency - speed / (2 * math.pi)) <= 1.5  # within the 1 Hz bins
     expected = [u * speed ** 2 / mass for u, (_, _, speed, mass) in ((2e-5, low), (4e-5, high))]
     assert low[1] == pytest.approx(expected[0], rel=0.1)
