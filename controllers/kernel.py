@@ -12,7 +12,9 @@ Stage signatures (all arrays float64; p = the plug-in's parameter row, s = its s
 
 `effectiveness` is the true Λ: only an allocator that `knows_effectiveness` may read it in `f`; `energy` is the
 testbed's diagnostic and may always. `measured` is the state the controller sees (position m, world velocity m/s,
-ZYX Euler angles rad, body rates rad/s), for allocators that estimate from it (RLS, fault detection). N is the
+ZYX Euler angles rad, body rates rad/s), for allocators that estimate from it (RLS, fault detection). In the engine
+it is 16 long: [12:15] the IMU's specific force at the centre of mass (m/s², body frame, bias-corrected) and [15]
+1 where the sensor model gives it (the onboard suite with its filter), else 0. N is the
 vehicle's rotor count: a kernel reads it from the length of `thrust_out`.
 
 Parameter rows with sections (`RowLayout`): the row starts with a header of k + 1 numbers, the start of each of its

@@ -618,3 +618,28 @@ def test_a_threshold_that_could_never_be_exceeded_is_refused(tmp_path, capsys) -
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "allocation.threshold" in err and "in (0, 1)" in err, err
+
+
+def test_with_the_imu_the_observed_force_is_the_filtered_specific_force_and_agrees_with_the_velocity_path() -> None:
+    """measured[12:15] (the IMU's specific force f at the centre of mass, body frame) with measured[15] = 1: the
+    force is m H[f] (one filter step by hand), and on a flight of constant acceleration a at a fixed tilted attitude
+    both paths settle to the same m Rᵀ (a + g e₃) (f = Rᵀ (a + g e₃)); the moment is the gyro path's either way."""
+    dt, tau = 0.001, 0.05
+    p = observer_parameters(MASS, INERTIA, GRAVITY, tau, MOTOR_LAGS)
+    angles = np.array([0.3, -0.2, 1.1])
+    r = rotation(*angles)
+    a = np.array([0.7, -0.4, 0.9])
+    f = r.T @ (a + GRAVITY * E3)
+    rates = np.array([0.2, -0.1, 0.3])
+    s_velocity, s_inertial = np.zeros(clock_at(6) + 1), np.zeros(clock_at(6) + 1)
+    for k in range(2000):
+        velocity = a * k * dt
+        state = np.concatenate([np.zeros(3), velocity, angles, rates])
+        y_velocity = np.array(observe_wrench(dt, p, s_velocity, state, 6))
+        before = s_inertial[0:3].copy()
+        y_inertial = np.array(observe_wrench(dt, p, s_inertial, np.concatenate([state, f, [1.0]]), 6))
+        if k == 5:  # one step by hand: H[f] ← H[f] + (dt/τ)(f − H[f]), y = m H[f]
+            np.testing.assert_allclose(y_inertial[:3], MASS * (before + dt / tau * (f - before)), rtol=1e-13)
+    np.testing.assert_allclose(y_inertial[:3], MASS * f, rtol=1e-9)
+    np.testing.assert_allclose(y_velocity[:3], MASS * f, rtol=1e-6)  # (its filter's transient: e^(−2 s / τ))
+    np.testing.assert_allclose(y_inertial[3:], y_velocity[3:], rtol=1e-12)

@@ -294,3 +294,52 @@ def test_a_damaged_propeller_shakes_the_accelerometer_at_its_rotation_frequency_
     # every rotor a little out of balance (their angles apart): the line of the rotors' common frequency
     frequency, amplitude, speed, mass = vibration_peak("1e-6", 0.0)
     assert abs(frequency - speed / (2 * math.pi)) <= 1.5 and 0.2 < amplitude / (1e-6 * speed ** 2 / mass) < 4.0
+
+
+ROTOR_LOSS = """
+duration = 12.0
+[vehicle]
+airframe = "hexarotor_ppnnpn"
+[simulation]
+seed = 4
+[initial]
+position = [0.0, 0.0, 1.0]
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[allocation]
+type = "fdi"
+[[faults]]
+rotors = [1]
+effectiveness = 0.0
+start = 5.0
+{sensing}
+"""
+PX4_LIKE = """
+[sensors]
+type = "onboard"
+[sensors.imu]
+part = "icm42688p"
+[sensors.mocap]
+[estimator]
+type = "ekf"
+"""
+
+
+@pytest.mark.slow
+def test_fdi_on_the_estimate_isolates_a_lost_rotor_and_holds_the_vehicle_as_on_the_true_state() -> None:
+    """hexarotor_ppnnpn loses rotor 1 at 5 s; fdi observes the wrench from the IMU's specific force and the
+    filtered gyro (the onboard suite with its filter) instead of the true velocity's derivative. It isolates
+    rotor 1 (and no other) and holds the position within 10 cm, as on the true state."""
+    for sensing in ("", PX4_LIKE):
+        simulation = build_simulation(parse_scenario(ROTOR_LOSS.format(sensing=sensing), "test.toml"))
+        keep = KeepLog()
+        result = simulation.run([keep])
+        log = keep.log
+        assert result.status == "completed"
+        isolated = [e for e in keep.events if e.kind == "rotor_isolated"]
+        assert [e.message.split(":")[0] for e in isolated] == ["rotor 1"], isolated
+        assert 5.0 <= isolated[0].time_s < 5.5
+        after = log.time > 5.0
+        error = np.linalg.norm(log.position[after] - [0.0, 0.0, 1.0], axis=1)
+        assert np.max(error) < 0.10, (sensing != "", np.max(error))

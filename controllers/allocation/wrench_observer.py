@@ -6,7 +6,9 @@ v_f = H[v]), so that
 
     y = [ Rᵀ m (H[v̇] + g e₃) ;  J H[ω̇] + ω × Jω ]   ≈   B diag(H[u]) Λ,
 
-where u is the thrust the rotors deliver before a fault scales it: the clipped commands through the motor lag τ_m
+where u is the thrust the rotors deliver before a fault scales it (with an IMU in the loop, `measured` of 16
+with [15] = 1, the force is m H[f] from its specific force f at the centre of mass, body frame, instead of the
+velocity's derivative): the clipped commands through the motor lag τ_m
 (the model's actuator dynamics). Both sides pass through the same filter, so y and B diag(H[u]) Λ match in time.
 
 Parameter section `observer` (after the constrained allocation's row, constrained.ROW): m, J (9, row-major), g, τ,
@@ -89,6 +91,14 @@ def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray
         s[filtered + i] += alpha * (s[MOTOR + i] - s[filtered + i])
     r = rotation_entries(measured[6], measured[7], measured[8])
     mass = p[MASS]
+    inertial = measured.shape[0] >= 16 and measured[15] == 1.0
+    if inertial:  # the IMU's specific force (body frame), through the same first-order filter as the thrusts
+        if s[clock] == 0.0:
+            for i in range(3):
+                s[VELOCITY_FILTERED + i] = measured[12 + i]
+        for i in range(3):
+            s[VELOCITY_FILTERED + i] += alpha * (measured[12 + i] - s[VELOCITY_FILTERED + i])
+        force = (mass * s[VELOCITY_FILTERED], mass * s[VELOCITY_FILTERED + 1], mass * s[VELOCITY_FILTERED + 2])
     fx = mass * (measured[3] - s[VELOCITY_FILTERED]) / tau
     fy = mass * (measured[4] - s[VELOCITY_FILTERED + 1]) / tau
     fz = mass * ((measured[5] - s[VELOCITY_FILTERED + 2]) / tau + p[GRAVITY])
@@ -99,9 +109,15 @@ def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray
     j = p[INERTIA:INERTIA + 9]
     h0, h1, h2 = j[0] * w0 + j[1] * w1 + j[2] * w2, j[3] * w0 + j[4] * w1 + j[5] * w2, j[6] * w0 + j[7] * w1 + j[8] * w2
     for i in range(3):
-        s[VELOCITY_FILTERED + i] += alpha * (measured[3 + i] - s[VELOCITY_FILTERED + i])
+        if not inertial:
+            s[VELOCITY_FILTERED + i] += alpha * (measured[3 + i] - s[VELOCITY_FILTERED + i])
         s[RATE_FILTERED + i] += alpha * (measured[9 + i] - s[RATE_FILTERED + i])
     s[clock] += dt
+    if inertial:
+        return (force[0], force[1], force[2],
+                j[0] * d0 + j[1] * d1 + j[2] * d2 + w1 * h2 - w2 * h1,
+                j[3] * d0 + j[4] * d1 + j[5] * d2 + w2 * h0 - w0 * h2,
+                j[6] * d0 + j[7] * d1 + j[8] * d2 + w0 * h1 - w1 * h0)
     return (
         r[0] * fx + r[3] * fy + r[6] * fz,
         r[1] * fx + r[4] * fy + r[7] * fz,

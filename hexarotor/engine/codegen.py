@@ -44,7 +44,8 @@ from hexarotor.controllers.kinematics import rotation_from_euler as _rotation_fr
 from hexarotor.engine.layout import (
     ACTIVE, ACTIVE_BASE, ALLOCATION_BLOCK, ALLOCATION_KIND, ATTITUDE_BLOCK, ATTITUDE_KIND, CONTACT, CONTROLLER_BLOCK,
     CONTROLLER_KIND, DISTURBANCE_BLOCK, DISTURBANCE_DRAWS, DISTURBANCE_KIND, DROPPED, EVENTS, FAULT_BLOCK, FAULT_KIND,
-    GROUND_BLOCK, IDS, ISOLATED, L_BODY, L_COMMAND, L_CONSTS, L_EFFECTIVENESS, L_ERRORS, L_ERRORS_END, L_ESTIMATE,
+    GROUND_BLOCK, IDS, ISOLATED, MEASURED_SIZE,
+    L_BODY, L_COMMAND, L_CONSTS, L_EFFECTIVENESS, L_ERRORS, L_ERRORS_END, L_ESTIMATE,
     L_NORM,
     L_POSITION, L_REFERENCE, L_REFERENCES, L_ROTOR_SPEED, L_SATURATED, L_SCRATCH, L_STATE, L_THRUST, L_TIME, L_V,
     L_V0, L_WIDTH, L_WRENCH, L_WRENCH_DESIRED, MASK, OFFSETS, PENDING, POSITION_BLOCK, POSITION_KIND, ROTOR_BLOCK,
@@ -144,7 +145,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk
         if k >= iv[STEPS_TOTAL]:
             iv[ACTIVE] = 0
             continue
-        measured = r[scratch_at + S_MEASURED:scratch_at + S_MEASURED + 12]
+        measured = r[scratch_at + S_MEASURED:scratch_at + S_MEASURED + MEASURED_SIZE]
         rotation = r[scratch_at + S_ROTATION:scratch_at + S_ROTATION + 9].reshape((3, 3))
         xi = r[scratch_at + S_XI:scratch_at + S_XI + 6]
         true_state = r[state_at:state_at + 12]

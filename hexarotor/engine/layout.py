@@ -54,7 +54,10 @@ LAYOUT_SIZE = 23
 # The scratch section of work[v], from layout[L_SCRATCH]: fixed part first, then N thrust offsets, then the
 # disturbance wrench (6) and the wind velocity (3, world, m/s; zero without wind), then the N clipped commands the
 # rotor stage reads.
-S_MEASURED, S_ROTATION, S_XI, S_V0, S_ENERGY, S_OFFSETS = 0, 12, 21, 27, 28, 29
+S_MEASURED, S_ROTATION, S_XI, S_V0, S_ENERGY, S_OFFSETS = 0, 16, 25, 31, 32, 33
+#: The measured state the stages share: the state (12), then the IMU's specific force at the centre of mass (3,
+#: body frame, bias-corrected) and 1 where the sensor model gives it (the onboard suite with its filter), else 0.
+MEASURED_SIZE = 16
 #: The disturbance's section: the wrench (6), then the wind velocity (3) for the rotors' aerodynamics.
 DISTURBANCE_SIZE = 9
 

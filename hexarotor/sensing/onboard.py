@@ -34,6 +34,7 @@ from hexarotor.estimation.ekf import (
     DV,
     E_ACCEL_BIAS,
     E_CHANGED,
+    E_FORCE,
     E_ERROR,
     E_GYRO_BIAS,
     E_H,
@@ -723,6 +724,10 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
         measured_out[3 + i] = e[E_VELOCITY + i]
         measured_out[9 + i] = e[E_OMEGA + i]
     euler_from_quaternion(e[E_QUATERNION:E_QUATERNION + 4], measured_out[6:9])
+    if measured_out.shape[0] >= 16:  # the IMU's specific force at the centre of mass, for the wrench observers
+        for i in range(3):
+            measured_out[12 + i] = e[E_FORCE + i]
+        measured_out[15] = 1.0 if e[E_PROPAGATED] == 1.0 else 0.0
     slot = history[HISTORY_WIDTH * (k % slots):HISTORY_WIDTH * (k % slots + 1)]
     for i in range(HISTORY_WIDTH):
         slot[i] = e[i]
