@@ -4,6 +4,7 @@ schedules and latencies, determinism across a batch, the filter exact on exact d
 noisy data, and the scenario checks."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -343,3 +344,86 @@ def test_fdi_on_the_estimate_isolates_a_lost_rotor_and_holds_the_vehicle_as_on_t
         after = log.time > 5.0
         error = np.linalg.norm(log.position[after] - [0.0, 0.0, 1.0], axis=1)
         assert np.max(error) < 0.10, (sensing != "", np.max(error))
+
+
+SENSOR_FAULTS = """
+duration = 3.0
+[vehicle]
+airframe = "x500"
+[simulation]
+floor = false
+seed = 9
+[initial]
+position = [0.0, 0.0, 1.0]
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[allocation]
+type = "prioritized"
+[sensors]
+type = "onboard"
+[sensors.imu]
+[sensors.gnss]
+latency = 0.0
+[sensors.esc]
+[estimator]
+type = "ekf"
+{faults}
+"""
+
+
+def sensor_fault(sensor: str, mode: str, axis: str = "all", value: float = 0.0, start: float = 1.0,
+                 end: float = 2.0) -> str:
+    return (f'[[faults]]\ntype = "sensor"\nsensor = "{sensor}"\nmode = "{mode}"\naxis = "{axis}"\nvalue = {value}\n'
+            f"start = {start}\nend = {end}\n")
+
+
+def test_sensor_faults_stick_offset_add_noise_and_lose_readings_in_their_window_only() -> None:
+    faults = (sensor_fault("gyroscope", "stuck", "x") + sensor_fault("accelerometer", "offset", "z", 1.5)
+              + sensor_fault("gyroscope", "noise", "y", 0.2) + sensor_fault("gnss", "lost")
+              + sensor_fault("esc", "lost", "2"))
+    simulation = build_simulation(parse_scenario(SENSOR_FAULTS.format(faults=faults), "test.toml"))
+    keep = KeepLog()
+    simulation.run([keep])
+    log = keep.log
+    _, clean = flown(SENSOR_FAULTS.format(faults=sensor_fault("gyroscope", "noise", "y", 0.0, 0.0, 0.001)))
+    time = log.time
+    inside = (time >= 1.0 - 1e-9) & (time < 2.0 - 1e-9)
+    gyro_x = column(log, "imu_gyro_x")
+    assert np.all(gyro_x[inside] == gyro_x[inside][0]) and np.ptp(log.angular_velocity[inside, 0]) > 0.0
+    np.testing.assert_allclose(gyro_x[~inside], log.angular_velocity[~inside, 0], atol=1e-12)
+    accel_z = column(log, "imu_accel_z")
+    # the first faulty sample: until then both flights are the same (the faults then steer this one apart)
+    assert accel_z[inside][0] - column(clean, "imu_accel_z")[inside][0] == pytest.approx(1.5, abs=1e-9)
+    np.testing.assert_array_equal(accel_z[time < 1.0], column(clean, "imu_accel_z")[time < 1.0])
+    noise = column(log, "imu_gyro_y") - log.angular_velocity[:, 1]
+    assert np.std(noise[inside]) == pytest.approx(0.2, rel=0.1)
+    assert np.max(np.abs(noise[~inside])) < 1e-12
+    fixes = np.isfinite(column(log, "gnss_x"))
+    assert not np.any(fixes[inside]) and np.any(fixes[time >= 2.0])
+    std = column(log, "estimate_std_x")
+    assert std[inside][-1] > 1.5 * std[time < 1.0][-1]  # dead reckoning on the IMU: its σ grows,
+    assert std[-1] < 0.7 * std[inside][-1]  # and falls again once the fixes are back
+    esc = np.isfinite(column(log, "rotor_speed_measured_2"))
+    assert not np.any(esc[inside]) and np.all(np.isfinite(column(log, "rotor_speed_measured_1"))[::2][inside[::2]])
+    starts = [e.message for e in keep.events if e.kind == "fault_start"]
+    assert "sensor gnss: lost" in starts and "sensor gyroscope: stuck (axis x)" in starts
+
+
+@pytest.mark.parametrize(("faults", "key"), [
+    (sensor_fault("mocap", "lost"), "faults[1].sensor"),
+    (sensor_fault("esc", "lost", "9"), "faults[1].axis"),
+    (sensor_fault("gyroscope", "offset", "w"), "faults[1].axis"),
+    (sensor_fault("gyroscope", "noise", "x", -1.0), "faults[1].value"),
+    (sensor_fault("gyroscope", "lost", start=2.0, end=1.0), "faults[1].end"),
+    (sensor_fault("gnss", "lost", "x"), "faults[1].axis"),
+])
+def test_bad_sensor_faults_are_refused_naming_the_key(faults: str, key: str) -> None:
+    with pytest.raises(ScenarioError, match=re.escape(f"test.toml: {key}")):
+        parse_scenario(SENSOR_FAULTS.format(faults=faults), "test.toml")
+
+
+def test_a_sensor_fault_needs_the_onboard_suite() -> None:
+    text = 'duration = 1.0\n[reference]\ntype = "hover"\n' + sensor_fault("gyroscope", "lost", start=0.5, end=0.8)
+    with pytest.raises(ScenarioError, match="onboard"):
+        parse_scenario(text, "test.toml")

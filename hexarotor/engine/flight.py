@@ -453,7 +453,8 @@ class BatchFlight:
                 finally:  # a sink that raises must not be handed the same rows again
                     chunks_sent[v] += 1
 
-        pending_faults = [list(s.faults.events()) for s in simulations]
+        pending_faults = [sorted([*s.faults.events(), *(s.sensors.events() if hasattr(s.sensors, "events") else ())],
+                                 key=lambda event: event[0]) for s in simulations]  # (sensor faults: their own)
         next_fault = min((p[0][0] for p in pending_faults if p), default=math.inf)
         generators = [np.random.default_rng(s.settings.seed) for s in simulations]
         draws = [s.sensors.draws + s.disturbance.draws for s in simulations]

@@ -6,8 +6,10 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from hexarotor.plugins.registry import Plugin, register
+from hexarotor.plugins.builtin import END, START  # (registered before this module is imported)
+from hexarotor.plugins.registry import OptionError, Plugin, register
 from hexarotor.scenario.schema import Field
+from hexarotor.sensing.faults import AXES, FAULTY_SENSORS, MODES, SensorFault
 from hexarotor.sensing.imu import ImuErrors
 from hexarotor.sensing.imu_parts import IMU_PARTS
 from hexarotor.sensing.onboard import (
@@ -153,4 +155,41 @@ register(Plugin(
     lambda v, context: dict(v),
     {name: Field("table", default=None, fields=tuple(keys.items()), doc=f"[sensors.{name}]")
      for name, keys in SENSOR_TABLES.items()},
+))
+
+
+def _sensor_fault(v: Mapping[str, Any], context: Any) -> SensorFault:
+    axis = v["axis"]
+    if v["sensor"] == "esc":
+        if axis not in ("all",) and not (isinstance(axis, str) and axis.isdigit() and int(axis) >= 1):
+            raise OptionError("axis", f'for esc, a rotor number ("1", "2", …) or "all", got "{axis}"')
+        index = -1 if axis == "all" else int(axis) - 1
+    else:
+        if axis not in AXES:
+            raise OptionError("axis", f"must be one of {', '.join(repr(a) for a in AXES)}, got {axis!r}")
+        index = -1 if axis == "all" else AXES.index(axis)
+    if v["mode"] == "lost" and index >= 0 and v["sensor"] != "esc":
+        raise OptionError("axis", f'a lost {v["sensor"]} loses its whole reading: "all" (one rotor\'s telemetry '
+                                  'may be lost alone: sensor = "esc")')
+    if not v["end"] > v["start"]:
+        raise OptionError("end", f"{v['end']!r} s must be after start ({v['start']!r} s)")
+    if v["mode"] == "noise" and v["value"] < 0.0:
+        raise OptionError("value", "a noise fault's value is a σ ≥ 0")
+    return SensorFault(v["sensor"], v["mode"], index, v["value"], v["start"], v["end"])
+
+
+register(Plugin(
+    "fault", "sensor",
+    "a sensor of the onboard suite stuck, offset, noisier or lost from `start` until `end` (hexarotor.sensing.faults)",
+    _sensor_fault,
+    {
+        "sensor": Field("string", choices=tuple(FAULTY_SENSORS), doc="which reading"),
+        "mode": Field("string", choices=MODES, doc="stuck (held), offset (+ value), noise (+ σ = value), lost"),
+        "axis": Field("string", default="all",
+                      doc='"x", "y", "z" or "all"; for esc a rotor number as a string ("1") or "all"'),
+        "value": Field("number", default=0.0, low=-1e6, high=1e6,
+                       doc="the offset or the σ, in the sensor's unit (rad/s, m/s², m, gauss)"),
+        "start": START,
+        "end": END,
+    },
 ))

@@ -16,7 +16,8 @@ from hexarotor.physics.disturbances import Disturbance, NoDisturbance
 from hexarotor.physics.sensors import SensorModel
 from hexarotor.plugins.registry import STAGES, OptionError, options_fields, plugins
 from hexarotor.scenario.schema import MAX_DURATION, Field, ScenarioError, Validator, read_toml
-from hexarotor.scenario.sensing import onboard
+from hexarotor.scenario.sensing import onboard, with_sensor_faults
+from hexarotor.sensing.faults import SensorFault
 from hexarotor.vehicle.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe, vehicle_option
 from hexarotor.vehicle.effectiveness import effectiveness_matrix
 from hexarotor.vehicle.model import (
@@ -222,15 +223,16 @@ def _built(check: Validator, stage: str, kind: str, values: dict) -> object:
         check.fail(f"{STAGES[stage]}.{error.key}", error.reason)
 
 
-def _faults(check: Validator, entries: object, last_step: float | None) -> FaultSchedule:
+def _faults(check: Validator, entries: object, last_step: float | None) -> tuple[FaultSchedule, tuple]:
     """The [[faults]] entries, each built by the fault model its `type` selects; each must start by the flight's
     `last_step` (s, the last control step of the file's own duration; None when --duration replaces it: a
-    shortened look at a scenario may end before its fault)."""
+    shortened look at a scenario may end before its fault). Returns the rotor faults' schedule and the sensor
+    faults (hexarotor.sensing.faults, each with its entry's key), apart."""
     if entries is None:
-        return FaultSchedule((), check.rotor_count)
+        return FaultSchedule((), check.rotor_count), ()
     if not isinstance(entries, list):
         check.fail("faults", "must be an array of tables ([[faults]])")
-    faults = []
+    faults, sensor_faults = [], []
     registered = plugins("fault")
     kind_field = Field("string", default=DEFAULT_TYPES["fault"], choices=tuple(registered))
     for n, entry in enumerate(entries, start=1):
@@ -241,14 +243,18 @@ def _faults(check: Validator, entries: object, last_step: float | None) -> Fault
         values = check.section({k: v for k, v in entry.items() if k != "type"}, f"{key}.",
                                dict(registered[kind].fields), also_allowed=("type",))
         try:
-            faults.append(registered[kind].build(values, None))
+            built = registered[kind].build(values, None)
         except OptionError as error:
             check.fail(f"{key}.{error.key}", error.reason)
-        if last_step is not None and faults[-1].start > last_step + 1e-9:
-            check.fail(f"{key}.start", f"{faults[-1].start!r} s is after the flight's last control step "
+        if isinstance(built, SensorFault):
+            sensor_faults.append((key, built))
+        else:
+            faults.append(built)
+        if last_step is not None and built.start > last_step + 1e-9:
+            check.fail(f"{key}.start", f"{built.start!r} s is after the flight's last control step "
                                        f"({last_step:.9g} s; duration, simulation.control_rate)")
     try:
-        return FaultSchedule.of(faults, check.rotor_count)
+        return FaultSchedule.of(faults, check.rotor_count), tuple(sensor_faults)
     except ValueError as error:
         check.fail("faults", str(error))
 
@@ -342,6 +348,10 @@ def parse_scenario(
                       v["duration"], airframe, vehicle.mass)
     if sensors is None:
         sensors = _built(check, "sensors", sensor_kind, sensor_values)
+    faults, sensor_faults = _faults(check, document.get("faults"),
+                                    last_control_time(v["duration"], sim["control_rate"]) if duration is None else None)
+    if sensor_faults:
+        sensors = with_sensor_faults(check, sensors, sensor_faults)
     return Scenario(
         name=v["name"] or default_name,
         description=v["description"],
@@ -364,8 +374,7 @@ def parse_scenario(
         allocation=allocation,
         allocation_options=allocation_options,
         sensors=sensors,
-        faults=_faults(check, document.get("faults"),
-                       last_control_time(v["duration"], sim["control_rate"]) if duration is None else None),
+        faults=faults,
         disturbance=disturbance,
         model_error=model_error,
         text=text,

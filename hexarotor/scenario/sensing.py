@@ -4,12 +4,14 @@ than the flight, the IMU inside the vehicle, ESC telemetry only of rotor-speed m
 filter). Each problem is one line naming the key (hexarotor.scenario.schema.Validator)."""
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from hexarotor.plugins.onboard import onboard_sensors
 from hexarotor.scenario.schema import Field, Validator
+from hexarotor.sensing.faults import FAULTY_SENSORS
 from hexarotor.sensing.onboard import MAX_LATENCY_STEPS, SENSORS, Estimator, OnboardSensors
 from hexarotor.vehicle.airframe import Airframe
 
@@ -100,3 +102,18 @@ def onboard(check: Validator, kind: str, values: Any, table: Any, control_rate: 
                                                       f"{airframe.rotor_count} rotors (or give one value for all)")
     return onboard_sensors(values, control_rate, airframe.rotor_count, chosen,
                            mass if mass is not None else airframe.mass)
+
+
+def with_sensor_faults(check: Validator, sensors: Any, faults: tuple) -> OnboardSensors:
+    """The onboard suite with its sensor faults ((key, SensorFault) pairs), each of a sensor the suite has."""
+    for key, fault in faults:
+        if not isinstance(sensors, OnboardSensors):
+            check.fail(f"{key}.type", 'a sensor fault needs [sensors] type = "onboard"')
+        suite_sensor = FAULTY_SENSORS[fault.sensor][0]
+        if getattr(sensors, suite_sensor) is None:
+            check.fail(f"{key}.sensor", f'"{fault.sensor}" is not on the vehicle: add [sensors.{suite_sensor}]')
+        if fault.sensor == "esc" and fault.axis >= sensors.rotors:
+            check.fail(f"{key}.axis", f"rotor {fault.axis + 1} does not exist: the vehicle has {sensors.rotors}")
+        if fault.sensor == "barometer" and fault.axis > 0:
+            check.fail(f"{key}.axis", 'the barometer has one axis: "x" or "all"')
+    return replace(sensors, faults=tuple(fault for _, fault in faults))

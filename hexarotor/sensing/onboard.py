@@ -60,6 +60,8 @@ from hexarotor.estimation.quaternion import (
 )
 from hexarotor.physics.rotors import F_IMBALANCE, MOTOR_FAULTS, P_KIND, P_SPIN, SPEED, faults_at, geometry_at, state_at
 from hexarotor.physics.state import euler_from_quaternion
+from hexarotor.sensing.faults import FAULTY_SENSORS, SensorFault
+from hexarotor.sensing.faults import MODES as FAULT_MODES
 from hexarotor.sensing.imu import IMU_DRAWS, ImuErrors, imu_rotation, imu_sample
 from hexarotor.vehicle.properties import GRAVITY
 
@@ -105,12 +107,16 @@ ESC_SIZE = D_OWN + 2
 OWN_SIZE = (I_SIZE, G_SIZE, M_SIZE, B_SIZE, MAG_SIZE, ESC_SIZE)
 
 # The header: the step counter, the control period, the estimator (0 truth, 1 ekf), its initialisation (0 from
-# the measurements, 1 exact), whether it started, its history's slots, the rotor count N.
-H_COUNTER, H_PERIOD, H_ESTIMATOR, H_EXACT, H_STARTED, H_HISTORY_SLOTS, H_ROTORS = range(7)
-H_SIZE = 7
+# the measurements, 1 exact), whether it started, its history's slots, the rotor count N, a sensor fault's floats.
+H_COUNTER, H_PERIOD, H_ESTIMATOR, H_EXACT, H_STARTED, H_HISTORY_SLOTS, H_ROTORS, H_FAULT_WIDTH = range(8)
+H_SIZE = 8
 # Row sections (hexarotor.controllers.kernel.RowLayout), in this order.
-ROW = RowLayout.of("header", *SENSORS, "log", "ekf", "history", "scratch")
-S_HEADER, S_LOG, S_EKF, S_HISTORY, S_SCRATCH = 0, 7, 8, 9, 10
+ROW = RowLayout.of("header", *SENSORS, "log", "ekf", "history", "scratch", "faults")
+S_HEADER, S_LOG, S_EKF, S_HISTORY, S_SCRATCH, S_FAULTS = 0, 7, 8, 9, 10, 11
+# A sensor fault (hexarotor.sensing.faults): the suite's sensor, the first value it changes and how many, its mode
+# (MODES' order), axis (−1: all), value, start, end (s), its first draw (−1: none), whether it began, then the
+# values it holds (stuck).
+Q_SENSOR, Q_FIRST, Q_WIDTH, Q_MODE, Q_AXIS, Q_VALUE, Q_START, Q_END, Q_DRAWS, Q_BEGAN, Q_HELD = range(11)
 SCRATCH_SIZE = 48
 #: A history slot: the filter's position, velocity and attitude quaternion at one control step.
 HISTORY_WIDTH = 10
@@ -230,7 +236,24 @@ class OnboardSensors:
     magnetometer: MagnetometerSensor | None = None
     esc: EscTelemetry | None = None
     estimator: Estimator = field(default_factory=Estimator)
+    #: Sensor faults (hexarotor.sensing.faults).
+    faults: tuple[SensorFault, ...] = ()
     name = "onboard"
+
+    def events(self) -> list[tuple[float, str, str]]:
+        """(time_s, kind, message) of every sensor fault's start and end, in time order."""
+        events = []
+        for fault in self.faults:
+            events.append((fault.start, "fault_start", fault.describe()))
+            if math.isfinite(fault.end):
+                events.append((fault.end, "fault_recovery", f"sensor {fault.sensor}: back to normal"))
+        return sorted(events, key=lambda e: e[0])
+
+    def _fault_draws(self) -> int:
+        return max(3, self.rotors)
+
+    def _fault_width(self) -> int:
+        return Q_HELD + max(3, self.rotors)
 
     def sensors(self) -> tuple:
         """The sensors in the row's order (None where absent)."""
@@ -242,7 +265,8 @@ class OnboardSensors:
     @property
     def draws(self) -> int:
         """Standard normals per control step: those of every present sensor."""
-        return sum(self._width(SENSOR_DRAWS, i) for i, s in enumerate(self.sensors()) if s is not None)
+        own = sum(self._width(SENSOR_DRAWS, i) for i, s in enumerate(self.sensors()) if s is not None)
+        return own + self._fault_draws() * sum(1 for f in self.faults if f.mode == "noise")
 
     @property
     def log_columns(self) -> tuple[str, ...]:
@@ -346,6 +370,19 @@ class OnboardSensors:
         else:
             values["ekf"], values["history"] = np.zeros(0), np.zeros(0)
         values["scratch"] = np.zeros(SCRATCH_SIZE)
+        width = self._fault_width()
+        header[H_FAULT_WIDTH] = width
+        rows = np.zeros((len(self.faults), width))
+        for row, fault in zip(rows, self.faults, strict=True):
+            sensor, first, count = FAULTY_SENSORS[fault.sensor]
+            row[Q_SENSOR], row[Q_FIRST] = SENSORS.index(sensor), first
+            row[Q_WIDTH] = self.rotors if count < 0 else count
+            row[Q_MODE], row[Q_AXIS], row[Q_VALUE] = FAULT_MODES.index(fault.mode), fault.axis, fault.value
+            row[Q_START], row[Q_END], row[Q_DRAWS] = fault.start, fault.end, -1.0
+            if fault.mode == "noise":
+                row[Q_DRAWS] = draws_at
+                draws_at += self._fault_draws()
+        values["faults"] = rows.ravel()
         return KernelSpec(onboard_kernel, ROW.pack(values))
 
 
@@ -390,7 +427,7 @@ def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, mea
         if _due(own, k):
             d = draws[int(own[D_DRAWS]):]
             if _sample(s, own, k, dt, true_state, rotation, quaternion, d, rotor_row, head[1:], work, n):
-                head[0] = 1.0
+                head[0] = 0.0 if _faulty(p, s, k * dt, head[1:], draws) else 1.0
             own[D_LAST] = k
         out = _ring_slot(own, (k + 1) % slots, width)  # written `latency` steps ago
         if out[0] == 1.0:
@@ -458,6 +495,38 @@ def _sample(s: int, own: np.ndarray, k: int, dt: float, true_state: np.ndarray, 
                 value = math.nan
             out[i] = value
     return True
+
+
+@njit(cache=True, _nrt=False)
+def _faulty(p: np.ndarray, s: int, t: float, values: np.ndarray, draws: np.ndarray) -> bool:
+    """Apply the sensor faults of sensor s active at time t (s) to its reading `values`; True when one of them
+    loses the reading."""
+    faults = section(p, S_FAULTS)
+    width = int(section(p, S_HEADER)[H_FAULT_WIDTH])
+    for f in range(faults.shape[0] // width if width > 0 else 0):
+        q = faults[f * width:(f + 1) * width]
+        if int(q[Q_SENSOR]) != s or t < q[Q_START] - 1e-12 or t >= q[Q_END] - 1e-12:
+            continue
+        mode = int(q[Q_MODE])
+        first, count, axis = int(q[Q_FIRST]), int(q[Q_WIDTH]), int(q[Q_AXIS])
+        if mode == 3:  # lost: the whole reading, or one rotor's telemetry (NaN)
+            if axis < 0:
+                return True
+            values[first + axis] = math.nan
+            continue
+        low, high = (axis, axis + 1) if axis >= 0 else (0, count)
+        began = q[Q_BEGAN] == 1.0
+        q[Q_BEGAN] = 1.0
+        for c in range(low, high):
+            if mode == 0:  # stuck: held where it was when the fault began
+                if not began:
+                    q[Q_HELD + c] = values[first + c]
+                values[first + c] = q[Q_HELD + c]
+            elif mode == 1:  # offset
+                values[first + c] += q[Q_VALUE]
+            else:  # noise
+                values[first + c] += q[Q_VALUE] * draws[int(q[Q_DRAWS]) + c]
+    return False
 
 
 @njit(cache=True, _nrt=False)
