@@ -137,3 +137,58 @@ def test_overlapping_stuck_faults_hold_one_value_and_biases_add() -> None:
                                  Fault((2,), (1.0,), 1.0, mode="bias", value=0.25)])
     effectiveness, offset = schedule.effectiveness_and_offset(2.0)
     assert effectiveness[1] == 0.0 and offset[1] == 3.75  # 3 N stuck (not 6) plus 0.75 N of bias
+
+
+DETECTED = """
+duration = 8.0
+[vehicle]
+airframe = "hexarotor_ppnnpn"
+[initial]
+position = [0.0, 0.0, 1.0]
+[reference]
+type = "hover"
+position = [0.0, 0.0, 1.0]
+[allocation]
+type = "{allocation}"
+[[faults]]
+rotors = [1]
+effectiveness = {effectiveness}
+start = 5.0
+{detected}
+"""
+
+
+def _detected_flight(effectiveness: float, detected: bool, allocation: str = "fdi"):
+    from hexarotor.scenario.parse import parse_scenario
+
+    text = DETECTED.format(allocation=allocation, effectiveness=effectiveness,
+                           detected="detected = true" if detected else "")
+    simulation = build_simulation(parse_scenario(text, "test.toml"))
+    keep = KeepLog()
+    simulation.run([keep])
+    return keep
+
+
+def test_a_detected_fault_is_taken_by_fdi_at_its_start_instead_of_after_its_residual_test() -> None:
+    """PX4's detected failure: the flight controller is told rotor 1's loss at 5 s. fdi declares it at 5.000 s
+    (its own detector, undetected: later), and holds the position closer; a partial loss it would ignore (below its
+    threshold) is allocated with the told Λ̂."""
+    found = _detected_flight(0.0, detected=False)
+    told = _detected_flight(0.0, detected=True)
+    isolated = {name: [e.time_s for e in keep.events if e.kind == "rotor_isolated"]
+                for name, keep in (("found", found), ("told", told))}
+    assert isolated["told"] == [pytest.approx(5.0, abs=1e-9)]
+    assert isolated["found"][0] > 5.05
+    errors = {name: np.max(np.linalg.norm(keep.log.position[keep.log.time > 5.0] - [0.0, 0.0, 1.0], axis=1))
+              for name, keep in (("found", found), ("told", told))}
+    assert errors["told"] < errors["found"]
+    partial = _detected_flight(0.5, detected=True).log
+    estimate = partial.column("effectiveness_estimate")[:, 0]
+    np.testing.assert_array_equal(estimate[partial.time < 5.0 - 1e-9], 1.0)
+    np.testing.assert_array_equal(estimate[partial.time >= 5.0 - 1e-9], 0.5)
+    assert np.all(_detected_flight(0.5, detected=False).log.column("effectiveness_estimate")[:, 0] == 1.0)
+
+
+def test_a_detected_fault_is_refused_by_an_allocation_without_a_detector() -> None:
+    with pytest.raises(ScenarioError, match="detected = true"):
+        _detected_flight(0.0, detected=True, allocation="nominal")

@@ -31,9 +31,14 @@ from .wrench_observer import ROW as OBSERVING_ROW
 
 #: The parameter row: the observing allocators' sections, then the detector's: threshold, delay (s), warm-up (s),
 #: the most rotors it may declare failed.
-ROW = OBSERVING_ROW.then("detector")
+ROW = OBSERVING_ROW.then("detector", "told")
 DETECTOR = ROW.index("detector")
 THRESHOLD, DELAY, WARM_UP, MAX_FAILURES = range(4)
+#: The told section: detected faults (`detected = true`, PX4's failure injection), one row each of the rotor's
+#: index, the start and end (s) and the effectiveness the flight controller is told it has: a rotor told 0 is
+#: declared failed at the start without the residual test, one told Λ > 0 is allocated with Λ̂ = Λ.
+TOLD = ROW.index("told")
+TOLD_WIDTH = 4
 #: Rotors whose filtered thrust is below this (N) cannot be judged: their column explains nothing.
 JUDGED_THRUST = 0.2
 
@@ -81,6 +86,11 @@ def detect_failures(dt: float, p: np.ndarray, state: np.ndarray, measured: np.nd
     own = section(p, DETECTOR)
     timers = clock_at(rotors) + 1
     flags = declared_at(rotors)
+    told = section(p, TOLD)
+    now = state[clock_at(rotors)]  # (this step's time: the observer advances the clock)
+    for f in range(told.shape[0] // TOLD_WIDTH):
+        if told[TOLD_WIDTH * f + 3] == 0.0 and told[TOLD_WIDTH * f + 1] - 1e-9 <= now:
+            state[flags + int(told[TOLD_WIDTH * f])] = 1.0  # told it failed: declared, latched
     produced = observe_wrench(dt, section(p, OBSERVER), state, measured, rotors)
     declared = 0
     for i in range(rotors):
@@ -120,6 +130,19 @@ def detect_failures(dt: float, p: np.ndarray, state: np.ndarray, measured: np.nd
 
 
 @njit(cache=True, _nrt=False)
+def apply_told(p: np.ndarray, state: np.ndarray, rotors: int, dt: float, estimate: np.ndarray) -> None:
+    """Λ̂ᵢ ← min(Λ̂ᵢ, Λ told) for the rotors told a partial loss at this step (after detect_failures: the clock has
+    passed it, the step's time is the clock less dt)."""
+    told = section(p, TOLD)
+    now = state[clock_at(rotors)] - dt
+    for f in range(told.shape[0] // TOLD_WIDTH):
+        start, end, value = told[TOLD_WIDTH * f + 1], told[TOLD_WIDTH * f + 2], told[TOLD_WIDTH * f + 3]
+        i = int(told[TOLD_WIDTH * f])
+        if value > 0.0 and start - 1e-9 <= now < end - 1e-9:
+            estimate[i] = min(estimate[i], value)
+
+
+@njit(cache=True, _nrt=False)
 def fdi_kernel(
     wrench_desired: np.ndarray, adaptation_signal: np.ndarray, dt: float, p: np.ndarray, state: np.ndarray,
     effectiveness: np.ndarray, measured: np.ndarray, thrust_out: np.ndarray, estimate_out: np.ndarray,
@@ -131,6 +154,7 @@ def fdi_kernel(
     flags = declared_at(rotors)
     for i in range(rotors):
         estimate_out[i] = 0.0 if state[flags + i] > 0.0 else 1.0
+    apply_told(p, state, rotors, dt, estimate_out)
     constrained_thrust(p, estimate_out, wrench_desired, thrust_out)
     remember_command(section(p, THRUST_MIN), section(p, THRUST_MAX), state, thrust_out)
 
@@ -148,6 +172,7 @@ class FdiAllocator(KernelAllocator, StatelessAllocator):
         StatelessAllocator.__init__(self, allocation_matrix)
         values = self._detector_values(weights, thrust_min, thrust_max, mass, inertia, gravity, motor_time_constants,
                                        settings)
+        self._values, self._row = values, ROW
         self._use(ROW.pack(values), np.zeros(state_size(self.rotor_count)))
 
     def _detector_values(self, weights: np.ndarray, thrust_min: np.ndarray, thrust_max: np.ndarray, mass: float,
@@ -163,4 +188,11 @@ class FdiAllocator(KernelAllocator, StatelessAllocator):
                                   mass, inertia, gravity, settings.filter_time,
                                   np.broadcast_to(motor_time_constants, (rotors,)))
         values["detector"] = [settings.threshold, settings.delay, settings.warm_up, float(settings.max_failures)]
+        values["told"] = np.zeros(0)
         return values
+
+    def tell(self, told: list[tuple[int, float, float, float]]) -> None:
+        """Tell the detector of faults it need not find (`detected = true`): (rotor index 0…N−1, start s, end s,
+        effectiveness) each; the row is packed again with them (and the state reset)."""
+        self._values["told"] = np.asarray(told, dtype=np.float64).ravel()
+        self._use(self._row.pack(self._values), self._initial)

@@ -18,7 +18,7 @@ from ..relaxed_hover import STATES, RelaxedHover, row_size
 from .base import StatelessAllocator
 from .constrained import MATRIX, THRUST_MAX, THRUST_MIN, constrained_thrust
 from .fdi import ROW as FDI_ROW
-from .fdi import DetectorSettings, FdiAllocator, declared_at, detect_failures, state_size
+from .fdi import DetectorSettings, FdiAllocator, apply_told, declared_at, detect_failures, state_size
 from .linear import solve_in_place
 from .wrench_observer import remember_command
 
@@ -150,6 +150,7 @@ def fdi_relaxed_hover_kernel(
     else:
         for i in range(rotors):
             estimate_out[i] = 0.0 if state[flags + i] > 0.0 else 1.0
+        apply_told(p, state, rotors, dt, estimate_out)
         constrained_thrust(p, estimate_out, wrench_desired, thrust_out)
     remember_command(section(p, THRUST_MIN), section(p, THRUST_MAX), state, thrust_out)
 
@@ -176,4 +177,5 @@ class FdiRelaxedHoverAllocator(FdiAllocator):
                   for d in designs]
         values["relaxed"] = np.concatenate([[position_gain, velocity_gain, mass * gravity],
                                             np.diag(np.asarray(inertia, dtype=float).reshape(3, 3)), *blocks])
+        self._values, self._row = values, ROW
         self._use(ROW.pack(values), np.zeros(relaxed_state_size(rotors)))

@@ -54,6 +54,9 @@ class Fault:
     value: float = 0.0
     amplitude: float = 0.0
     frequency: float = 0.0
+    #: PX4's detected failure (`detected = true`): the flight controller is told the rotors' effectiveness from
+    #: `start` (see `told`) instead of leaving it to its detector.
+    detected: bool = False
 
     def __post_init__(self) -> None:
         if not self.rotors or any(r < 1 for r in self.rotors):
@@ -102,6 +105,14 @@ class Fault:
                     f"{self.frequency:g} Hz")
         verb = "ramps to" if self.ramp > 0 else "drops to"
         return f"rotors {rotors}: effectiveness {verb} {values}"
+
+    def told(self) -> list[tuple[int, float, float, float]]:
+        """What a detected fault tells the flight controller: (rotor index 0…N−1, start s, end s, effectiveness:
+        the fault's final Λ, 0 for a motor off) per rotor; nothing for an undetected one."""
+        if not self.detected:
+            return []
+        values = (0.0,) * len(self.rotors) if self.mode == "off" else self.effectiveness
+        return [(r - 1, self.start, self.end, float(e)) for r, e in zip(self.rotors, values, strict=True)]
 
     def lost_rotors(self) -> tuple[int, ...]:
         """Rotors this fault leaves without any thrust of their own (Λ = 0 or stuck at zero)."""
@@ -204,6 +215,10 @@ class FaultSchedule:
         times = np.array([(f.start, f.ramp, f.end) for f in self.faults], dtype=np.float64).reshape(n, 3)
         shapes = np.array([(f.value, f.amplitude, f.frequency) for f in self.faults], dtype=np.float64).reshape(n, 3)
         object.__setattr__(self, "_table", (kinds, masks, targets, times, shapes))
+
+    def told(self) -> list[tuple[int, float, float, float]]:
+        """Every detected fault's (rotor index, start, end, effectiveness) (Fault.told)."""
+        return [entry for fault in self.faults for entry in fault.told()]
 
     @property
     def has_offsets(self) -> bool:

@@ -663,10 +663,16 @@ def _per_rotor(v: Mapping[str, Any]) -> tuple[float, ...]:
     return effectiveness
 
 
+DETECTED = Field("bool", default=False,
+                 doc="the flight controller is told the rotors' effectiveness from `start` (PX4's failure "
+                     "injection) instead of finding it: fdi and fdi_relaxed_hover take it without their residual "
+                     "test; an allocation without a detector refuses it")
+
+
 def _loss_of_effectiveness(v: Mapping[str, Any], context: BuildContext) -> Fault:
     effectiveness = _per_rotor(v)
     _after_start(v, v["ramp"])
-    return Fault(v["rotors"], effectiveness, v["start"], v["ramp"], v["end"])
+    return Fault(v["rotors"], effectiveness, v["start"], v["ramp"], v["end"], detected=v["detected"])
 
 
 register(Plugin(
@@ -680,6 +686,7 @@ register(Plugin(
         "ramp": Field("number", default=0.0, low=0.0, high=MAX_DURATION, unit="s",
                       doc="0 = abrupt; else Λ falls linearly from 1 over this long"),
         "end": END,
+        "detected": DETECTED,
     },
 ))
 
@@ -714,7 +721,8 @@ def _timed(mode: str, value_key: str | None = None) -> Callable[[Mapping[str, An
     def build(v: Mapping[str, Any], context: BuildContext) -> Fault:
         _after_start(v)
         value = float(v[value_key]) if value_key else 0.0
-        return Fault(v["rotors"], (1.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], mode, value)
+        return Fault(v["rotors"], (1.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], mode, value,
+                     detected=v.get("detected", False))
 
     return build
 
@@ -723,19 +731,19 @@ register(Plugin(
     "fault", "motor_off",
     "the motors switched off at `start`: their target speed (or thrust) is 0, so they coast down on τ_down; "
     "on until `end`",
-    _timed("off"), {"rotors": ROTORS, "start": START, "end": END},
+    _timed("off"), {"rotors": ROTORS, "start": START, "end": END, "detected": DETECTED},
 ))
 
 
 def _propeller_lost(v: Mapping[str, Any], context: BuildContext) -> Fault:
     _after_start(v)
-    return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"])
+    return Fault(v["rotors"], (0.0,) * len(v["rotors"]), v["start"], 0.0, v["end"], detected=v["detected"])
 
 
 register(Plugin(
     "fault", "propeller_lost",
     "the propellers fly off at `start`: thrust and drag torque 0 at once (the motor spins on); until `end`",
-    _propeller_lost, {"rotors": ROTORS, "start": START, "end": END},
+    _propeller_lost, {"rotors": ROTORS, "start": START, "end": END, "detected": DETECTED},
 ))
 
 register(Plugin(
@@ -756,7 +764,7 @@ register(Plugin(
 def _propeller_damage(v: Mapping[str, Any], context: BuildContext) -> Fault:
     _after_start(v)
     return Fault(v["rotors"], (v["thrust_factor"],) * len(v["rotors"]), v["start"], 0.0, v["end"], "damage",
-                 v["torque_factor"], v["imbalance"])
+                 v["torque_factor"], v["imbalance"], detected=v["detected"])
 
 
 register(Plugin(
@@ -770,7 +778,7 @@ register(Plugin(
      "imbalance": Field("number", default=0.0, low=0.0, high=1e-2, unit="kg·m",
                         doc="the mass imbalance the damage adds (mass × eccentricity): a force imbalance × ω² "
                             "rotating with the rotor, which the onboard accelerometer sees"),
-     "start": START, "end": END},
+     "start": START, "end": END, "detected": DETECTED},
 ))
 
 

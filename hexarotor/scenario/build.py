@@ -161,6 +161,13 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
                 options_for("allocation", scenario.allocation, scenario.allocation_options), context)
     except OptionError as error:
         raise ScenarioError(f"{scenario.source}: {stage}.{error.key}: {error.reason}") from None
+    told = scenario.faults.told()
+    if told:  # detected faults: the allocation's detector is told them (fdi's), no other can use it
+        if not hasattr(allocator, "tell"):
+            raise ScenarioError(f"{scenario.source}: faults: detected = true tells the flight controller's detector "
+                                f"of the fault, and the {scenario.allocation} allocation has none (fdi and "
+                                "fdi_relaxed_hover have one); remove detected or choose one of them")
+        allocator.tell(told)
     return Simulation(
         model=model,
         controller=controller,
