@@ -95,11 +95,11 @@ def test_the_fault_kernel_of_no_fault_writes_what_the_schedule_gives() -> None:
     """The kernel's short cut for a vehicle without faults writes Λ = 1, no offset and healthy motors over whatever
     the rows held, exactly what effectiveness_at gives for an empty table."""
     from hexarotor.faults.schedule import fault_kernel
-    from hexarotor.physics.rotors import motor_fault_defaults
+    from hexarotor.physics.rotors import MOTOR_FAULTS, motor_fault_defaults
 
     for rotors in (4, 6, 8):
         empty = FaultSchedule.of([], rotors)
-        out, offset, motor = np.full(rotors, 7.0), np.full(rotors, 7.0), np.full(6 * rotors, 7.0)
+        out, offset, motor = np.full(rotors, 7.0), np.full(rotors, 7.0), np.full(MOTOR_FAULTS * rotors, 7.0)
         fault_kernel(1.5, empty.kernel_parameters(), out, offset, motor)
         expected_out, expected_offset = empty.effectiveness_and_offset(1.5)
         assert np.array_equal(out, expected_out) and np.array_equal(offset, expected_offset)

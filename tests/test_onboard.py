@@ -427,3 +427,41 @@ def test_a_sensor_fault_needs_the_onboard_suite() -> None:
     text = 'duration = 1.0\n[reference]\ntype = "hover"\n' + sensor_fault("gyroscope", "lost", start=0.5, end=0.8)
     with pytest.raises(ScenarioError, match="onboard"):
         parse_scenario(text, "test.toml")
+
+
+BIASED = """
+[sensors.imu]
+part = "bmi088"
+gyroscope_random_walk = 0.0
+accelerometer_random_walk = 0.0
+turn_on_bias = [0.01, -0.015, 0.008, 0.15, -0.1, 0.2]
+[sensors.gnss]
+[sensors.barometer]
+[sensors.magnetometer]
+"""
+
+
+@pytest.mark.slow
+def test_the_biases_converge_within_the_time_the_docs_state() -> None:
+    """A BMI088 with a turn-on bias of 0.008–0.015 rad/s and 0.1–0.2 m/s² (no walk: the truth stays put), GNSS,
+    barometer and magnetometer, the aggressive flight: 10 s after the start every gyro bias is known within
+    2·10⁻³ rad/s, the accelerometer's z within 0.02 m/s² and x, y within 0.05 m/s² (docs/sensing.md), each error
+    within 4 of the filter's own σ, over four seeds."""
+    true = np.array([0.01, -0.015, 0.008, 0.15, -0.1, 0.2])
+    texts = [CIRCLE.format(duration=10.0, seed=seed, sensors=BIASED, estimator='type = "ekf"') for seed in range(4)]
+    simulations = [build_simulation(parse_scenario(text, "test.toml")) for text in texts]
+    keeps = [KeepLog() for _ in texts]
+    BatchFlight(simulations).run([[keep] for keep in keeps])
+    bounds = np.array([2e-3, 2e-3, 2e-3, 0.05, 0.05, 0.02])
+    for keep in keeps:
+        log = keep.log
+        estimate = np.array([column(log, f"estimate_{kind}_bias_{a}")[-1]
+                             for kind in ("gyroscope", "accelerometer") for a in "xyz"])
+        std = np.array([column(log, f"estimate_std_{kind}_bias_{a}")[-1]
+                        for kind in ("gyroscope", "accelerometer") for a in "xyz"])
+        error = np.abs(estimate - true)
+        assert np.all(error < bounds), (error, bounds)
+        assert np.all(error < 4 * std), (error, std)
+        start = np.array([column(log, f"estimate_{kind}_bias_{a}")[0] for kind in ("gyroscope", "accelerometer")
+                          for a in "xyz"])
+        assert np.all(np.abs(start - true) > 0.5 * np.abs(true))  # it did start unknowing (0)

@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from hexarotor.controllers.kernel import KernelSpec
+from hexarotor.physics.rotors import MOTOR_FAULTS
 
 MODES = ("scale", "oscillate", "stuck", "bias", "hold", "off", "sluggish", "delay", "damage")
 SCALE, OSCILLATE, STUCK, BIAS, HOLD, OFF, SLUGGISH, DELAY, DAMAGE = range(9)
@@ -133,6 +134,8 @@ def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np
     and shapes (n×3: value, amplitude, frequency). A stuck rotor holds the value of the last active `stuck` entry
     (stuck faults do not add up); biases add on top; time-constant and torque factors multiply; the longest delay
     and the last hold act."""
+    if motor.shape[0] < MOTOR_FAULTS * out.shape[0]:  # (numba checks no bounds: a short row would be overrun)
+        raise ValueError("the motor-fault rows hold fewer than MOTOR_FAULTS values per rotor")
     for i in range(out.shape[0]):
         effectiveness, bias, held, stuck = 1.0, 0.0, 0.0, False
         hold, hold_value, tau_factor, delay, torque, off, imbalance = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0
@@ -166,7 +169,7 @@ def effectiveness_at(t: float, kinds: np.ndarray, masks: np.ndarray, targets: np
                 imbalance += shapes[k, 1]  # (the damage's imbalance, kg·m, in the amplitude's place)
         out[i] = 0.0 if stuck else effectiveness
         offset[i] = bias + held
-        m = motor[7 * i:7 * i + 7]
+        m = motor[MOTOR_FAULTS * i:MOTOR_FAULTS * i + MOTOR_FAULTS]
         m[0], m[1], m[2], m[3], m[4], m[5], m[6] = hold, hold_value, tau_factor, delay, torque, off, imbalance
 
 
@@ -180,7 +183,7 @@ def fault_kernel(t: float, p: np.ndarray, out: np.ndarray, offset: np.ndarray, m
         for i in range(rotors):
             out[i] = 1.0
             offset[i] = 0.0
-            m = motor[7 * i:7 * i + 7]
+            m = motor[MOTOR_FAULTS * i:MOTOR_FAULTS * i + MOTOR_FAULTS]
             m[0], m[1], m[2], m[3], m[4], m[5], m[6] = 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0
         return
     at = 1 + n
@@ -280,14 +283,16 @@ class FaultSchedule:
     def effectiveness_and_offset(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Λ(t) and the thrust offsets (newtons), N values each."""
         out, offset = np.empty(self.rotor_count), np.empty(self.rotor_count)
-        effectiveness_at(t, *self._table, out, offset, np.empty(6 * self.rotor_count))
+        effectiveness_at(t, *self._table, out, offset, np.empty(MOTOR_FAULTS * self.rotor_count))
         return out, offset
 
     def motor_faults(self, t: float) -> np.ndarray:
-        """The motor-fault section at t (N × 6: hold mode, held value, τ factor, delay, torque factor, off)."""
-        out, offset, motor = np.empty(self.rotor_count), np.empty(self.rotor_count), np.empty(6 * self.rotor_count)
+        """The motor-fault section at t (N × MOTOR_FAULTS: hold mode, held value, τ factor, delay, torque factor,
+        off, imbalance)."""
+        out, offset = np.empty(self.rotor_count), np.empty(self.rotor_count)
+        motor = np.empty(MOTOR_FAULTS * self.rotor_count)
         effectiveness_at(t, *self._table, out, offset, motor)
-        return motor.reshape(self.rotor_count, 6)
+        return motor.reshape(self.rotor_count, MOTOR_FAULTS)
 
     def events(self) -> list[tuple[float, str, str]]:
         """(time_s, kind, message) for every fault start, ramp end and recovery, in time order."""

@@ -23,7 +23,8 @@ class SensorModel(Protocol):
     draws: int
 
     def kernel(self) -> KernelSpec:
-        """f(true_state[12], draws[≥ draws], p, measured_out[12]) and its parameter row."""
+        """f(true_state[12], draws[≥ draws], p, measured_out[≥ 12]) and its parameter row; a kernel of five
+        arguments also gets the rotor stage's row (hexarotor.sensing.onboard)."""
 
 
 @njit(cache=True, _nrt=False)

@@ -4,10 +4,12 @@ datasheet figures (neither datasheet gives one) but the order of magnitude that 
 classes report, and are marked so. The turn-on bias is left at zero: a datasheet gives its range (BMI088 gyro
 ±1 °/s, accel ±20 mg), not a value; set `turn_on_bias` to fly one.
 
-- Bosch BMI088 (datasheet BST-BMI088-DS001, rev. 1.x): gyroscope noise density 0.014 °/s/√Hz, accelerometer
-  175 µg/√Hz (x, y; 190 µg/√Hz z), ranges ±2000 °/s and ±24 g, 16-bit output.
-- TDK InvenSense ICM-42688-P (datasheet DS-000347, rev. 1.x): gyroscope 0.0028 °/s/√Hz, accelerometer 70 µg/√Hz,
-  ranges ±2000 °/s and ±16 g, 16-bit output.
+- Bosch BMI088 (datasheet BST-BMI088-DS001, rev. 1.3–1.4): ranges ±2000 °/s and ±24 g, 16-bit output (the
+  datasheet's register tables); gyroscope noise density 0.014 °/s/√Hz (its typical value, as Bosch's application
+  engineers quote it); accelerometer 175 µg/√Hz, the typical x/y value as we read it (z is higher): check it
+  against your datasheet revision before relying on it.
+- TDK InvenSense ICM-42688-P (datasheet DS-000347, v1.7): gyroscope 2.8 mdps/√Hz, accelerometer 70 µg/√Hz, ranges
+  ±2000 °/s and ±16 g (its first page), 16-bit register output.
 """
 
 import math
