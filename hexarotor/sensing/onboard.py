@@ -43,7 +43,6 @@ from hexarotor.estimation.ekf import (
     E_PROPAGATED,
     E_QUATERNION,
     E_VELOCITY,
-    ERROR_SIZE,
     ekf_clear_row,
     ekf_fuse,
     ekf_fuse_component,
@@ -117,9 +116,13 @@ S_HEADER, S_LOG, S_EKF, S_HISTORY, S_SCRATCH, S_FAULTS = 0, 7, 8, 9, 10, 11
 # (MODES' order), axis (−1: all), value, start, end (s), its first draw (−1: none), whether it began, then the
 # values it holds (stuck).
 Q_SENSOR, Q_FIRST, Q_WIDTH, Q_MODE, Q_AXIS, Q_VALUE, Q_START, Q_END, Q_DRAWS, Q_BEGAN, Q_HELD = range(11)
-SCRATCH_SIZE = 48
-#: A history slot: the filter's position, velocity and attitude quaternion at one control step.
-HISTORY_WIDTH = 10
+SCRATCH_SIZE = 64
+#: A history slot: the filter's position, velocity and attitude quaternion at one control step (10), then the
+#: sums of the corrections made until then (9: δp, δv, δθ). The history section starts with the sums until now, so
+#: that a slot is brought up to date by the corrections made since it was written in O(1) (`_at_measurement`).
+HISTORY_STATE = 10
+HISTORY_WIDTH = HISTORY_STATE + 9
+CORRECTIONS = 9
 #: The estimate's log columns (ekf only).
 ESTIMATE_COLUMNS = (
     *(f"estimate_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")),
@@ -366,7 +369,7 @@ class OnboardSensors:
                 errors.gyroscope_noise_density, errors.accelerometer_noise_density, errors.gyroscope_random_walk,
                 errors.accelerometer_random_walk))
             values["ekf"] = ekf_row(std, noise, 1.0 / estimator.covariance_rate)
-            values["history"] = np.zeros(slots * HISTORY_WIDTH)
+            values["history"] = np.zeros(CORRECTIONS + slots * HISTORY_WIDTH)
         else:
             values["ekf"], values["history"] = np.zeros(0), np.zeros(0)
         values["scratch"] = np.zeros(SCRATCH_SIZE)
@@ -627,14 +630,29 @@ def _released_values(own: np.ndarray, k: int, width: int) -> np.ndarray:
     return _ring_slot(own, (k + 1) % slots, width)[1:]
 
 
-@njit(cache=True, inline="always")
-def _at_measurement(e: np.ndarray, history: np.ndarray, k: int, latency: int, slots: int) -> np.ndarray:
-    """The filter's position, velocity and attitude (10) when a reading `latency` steps old was taken: its
-    history (corrected since), or its nominal state now."""
+@njit(cache=True, _nrt=False)
+def _at_measurement(e: np.ndarray, history: np.ndarray, k: int, latency: int, slots: int, out: np.ndarray) -> None:
+    """The filter's position, velocity and attitude (10, into `out`) when a reading `latency` steps old was
+    taken, as it is known now: its history slot plus the corrections made since (the attitude's to first order,
+    then normalised); or its nominal state now."""
     if latency == 0:
-        return e[0:HISTORY_WIDTH]  # position, velocity, quaternion lead the filter's row
-    slot = (k - latency) % slots
-    return history[HISTORY_WIDTH * slot:HISTORY_WIDTH * (slot + 1)]
+        for i in range(HISTORY_STATE):
+            out[i] = e[i]  # position, velocity, quaternion lead the filter's row
+        return
+    at = CORRECTIONS + HISTORY_WIDTH * ((k - latency) % slots)
+    for i in range(6):
+        out[i] = history[at + i] + history[i] - history[at + HISTORY_STATE + i]
+    a = 0.5 * (history[6] - history[at + HISTORY_STATE + 6])
+    b = 0.5 * (history[7] - history[at + HISTORY_STATE + 7])
+    c = 0.5 * (history[8] - history[at + HISTORY_STATE + 8])
+    w, x, y, z = history[at + 6], history[at + 7], history[at + 8], history[at + 9]
+    out[6] = w - x * a - y * b - z * c  # q ⊗ (1, δθ/2)
+    out[7] = x + w * a + y * c - z * b
+    out[8] = y + w * b - x * c + z * a
+    out[9] = z + w * c + x * b - y * a
+    norm = math.sqrt(out[6] * out[6] + out[7] * out[7] + out[8] * out[8] + out[9] * out[9])
+    for i in range(6, 10):
+        out[i] /= norm
 
 
 @njit(cache=True, _nrt=False)
@@ -645,27 +663,13 @@ def _fuse_axis(e: np.ndarray, index: int, innovation: float, variance: float) ->
 
 @njit(cache=True, _nrt=False)
 def _correct(e: np.ndarray, history: np.ndarray, slots: int, work: np.ndarray) -> None:
-    """Add the error state to the nominal state, and the same correction to the history (a later delayed
-    reading is compared with the past as it is now known)."""
-    dx = work[0:ERROR_SIZE]
-    for i in range(ERROR_SIZE):
-        dx[i] = e[E_ERROR + i]
+    """Add the error state to the nominal state, and to the sums of corrections the history is read with (a later
+    delayed reading is compared with the past as it is now known)."""
+    for i in range(3):
+        history[i] += e[E_ERROR + DP + i]
+        history[3 + i] += e[E_ERROR + DV + i]
+        history[6 + i] += e[E_ERROR + DTHETA + i]
     ekf_inject(e)
-    for slot in range(slots):
-        h = history[HISTORY_WIDTH * slot:HISTORY_WIDTH * (slot + 1)]
-        if h[6] == 0.0 and h[7] == 0.0 and h[8] == 0.0 and h[9] == 0.0:
-            continue  # not written yet
-        for i in range(3):
-            h[i] += dx[DP + i]
-            h[3 + i] += dx[DV + i]
-        # q ⊗ Exp(δθ) to first order, q + ½ q ⊗ (0, δθ) (δθ is a correction: small; the slot is read, not
-        # propagated, and normalised where it is compared, rotation_vector_between)
-        w, x, y, z = h[6], h[7], h[8], h[9]
-        a, b, c = 0.5 * dx[DTHETA], 0.5 * dx[DTHETA + 1], 0.5 * dx[DTHETA + 2]
-        h[6] = w - x * a - y * b - z * c
-        h[7] = x + w * a + y * c - z * b
-        h[8] = y + w * b - x * c + z * a
-        h[9] = z + w * c + x * b - y * a
 
 
 @njit(cache=True, _nrt=False)
@@ -738,7 +742,8 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
     gnss = section(p, 1 + GNSS)
     if released[GNSS] == 1.0:
         z = _released_values(gnss, k, 6)
-        then = _at_measurement(e, history, k, int(gnss[D_LATENCY]), slots)
+        then = work[30:40]
+        _at_measurement(e, history, k, int(gnss[D_LATENCY]), slots, then)
         for i in range(3):
             variance = gnss[G_POSITION_STD + i] ** 2 + POSITION_VARIANCE_FLOOR
             _fuse_axis(e, DP + i, z[i] - then[i], variance)
@@ -749,7 +754,8 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
     mocap = section(p, 1 + MOCAP)
     if released[MOCAP] == 1.0:
         z = _released_values(mocap, k, 7)
-        then = _at_measurement(e, history, k, int(mocap[D_LATENCY]), slots)
+        then = work[30:40]
+        _at_measurement(e, history, k, int(mocap[D_LATENCY]), slots, then)
         variance = mocap[M_POSITION_STD] ** 2 + POSITION_VARIANCE_FLOOR
         for i in range(3):
             _fuse_axis(e, DP + i, z[i] - then[i], variance)
@@ -762,13 +768,15 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
     barometer = section(p, 1 + BAROMETER)
     if released[BAROMETER] == 1.0:
         z = _released_values(barometer, k, 1)
-        then = _at_measurement(e, history, k, int(barometer[D_LATENCY]), slots)
+        then = work[30:40]
+        _at_measurement(e, history, k, int(barometer[D_LATENCY]), slots, then)
         _fuse_axis(e, DP + 2, z[0] - then[2], barometer[B_STD] ** 2 + POSITION_VARIANCE_FLOOR)
         _correct(e, history, slots, work)
     magnetometer = section(p, 1 + MAGNETOMETER)
     if released[MAGNETOMETER] == 1.0:
         z = _released_values(magnetometer, k, 3)
-        then = _at_measurement(e, history, k, int(magnetometer[D_LATENCY]), slots)
+        then = work[30:40]
+        _at_measurement(e, history, k, int(magnetometer[D_LATENCY]), slots, then)
         rotation = work[0:9]
         rotation_of_quaternion(then[6:10], rotation)
         expected = work[9:12]
@@ -797,9 +805,11 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
         for i in range(3):
             measured_out[12 + i] = e[E_FORCE + i]
         measured_out[15] = 1.0 if e[E_PROPAGATED] == 1.0 else 0.0
-    slot = history[HISTORY_WIDTH * (k % slots):HISTORY_WIDTH * (k % slots + 1)]
-    for i in range(HISTORY_WIDTH):
-        slot[i] = e[i]
+    at = CORRECTIONS + HISTORY_WIDTH * (k % slots)
+    for i in range(HISTORY_STATE):
+        history[at + i] = e[i]
+    for i in range(CORRECTIONS):
+        history[at + HISTORY_STATE + i] = history[i]
     log = section(p, S_LOG)
     at = log.shape[0] - len(ESTIMATE_COLUMNS)
     for i in range(9):
