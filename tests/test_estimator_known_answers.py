@@ -637,9 +637,13 @@ def test_with_the_imu_the_observed_force_is_the_filtered_specific_force_and_agre
         state = np.concatenate([np.zeros(3), velocity, angles, rates])
         y_velocity = np.array(observe_wrench(dt, p, s_velocity, state, 6))
         before = s_inertial[0:3].copy()
-        y_inertial = np.array(observe_wrench(dt, p, s_inertial, np.concatenate([state, f, [1.0]]), 6))
-        if k == 5:  # one step by hand: H[f] ← H[f] + (dt/τ)(f − H[f]), y = m H[f]
-            np.testing.assert_allclose(y_inertial[:3], MASS * (before + dt / tau * (f - before)), rtol=1e-13)
+        # a force that jumps at 0.5 s and back at 1 s: the filter's own step response, then back to f
+        now = f * (1.5 if 500 <= k < 1000 else 1.0)
+        y_inertial = np.array(observe_wrench(dt, p, s_inertial, np.concatenate([state, now, [1.0]]), 6))
+        if k in (5, 501, 1003):  # one step by hand: H[f] ← H[f] + (dt/τ)(f − H[f]), y = m H[f]
+            np.testing.assert_allclose(y_inertial[:3], MASS * (before + dt / tau * (now - before)), rtol=1e-13)
+        if k == 999:  # the step response of H: 1 − e^(−t/τ) of the jump after 0.5 s (discretised: (1 − dt/τ)^n)
+            np.testing.assert_allclose(y_inertial[:3], MASS * f * (1.5 - 0.5 * (1 - dt / tau) ** 500), rtol=1e-12)
     np.testing.assert_allclose(y_inertial[:3], MASS * f, rtol=1e-9)
     np.testing.assert_allclose(y_velocity[:3], MASS * f, rtol=1e-6)  # (its filter's transient: e^(−2 s / τ))
     np.testing.assert_allclose(y_inertial[3:], y_velocity[3:], rtol=1e-12)

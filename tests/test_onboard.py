@@ -222,10 +222,19 @@ def test_the_filter_is_consistent_over_fifty_seeded_flights() -> None:
     ("[sensors.esc]", 'type = "truth"', "sensors.esc"),
     ("[sensors.imu]\nunknown = 1", 'type = "truth"', "sensors.imu.unknown"),
     ("", 'type = "truth"', "sensors"),
+    # (a hostile-input review: each of these once gave a traceback, NumPy warnings or a flight of nonsense)
+    ("[sensors.imu]\naccelerometer_random_walk = 1e308\n[sensors.mocap]", 'type = "ekf"',
+     "sensors.imu.accelerometer_random_walk"),
+    ("[sensors.imu]\nposition = [1e300, 0.0, 0.0]", 'type = "truth"', "sensors.imu.position[0]"),
+    ("[sensors.imu]\nscale_factor = [-1.0, 0, 0, 0, 0, 0]", 'type = "truth"', "sensors.imu.scale_factor[0]"),
+    ("[sensors.imu]\nrotor_imbalance = 0.005", 'type = "truth"', "sensors.imu.rotor_imbalance"),
+    ("[sensors.imu]\n[sensors.mocap]", 'type = "ekf"\ninitial_position_std = 1e300',
+     "estimator.initial_position_std"),
+    ("[sensors.magnetometer]\nfield = [1e300, 0.0, 0.0]", 'type = "truth"', "sensors.magnetometer.field[0]"),
 ])
 def test_bad_sensor_tables_are_refused_naming_the_key(sensors: str, estimator: str, key: str) -> None:
     text = CIRCLE.format(duration=1.0, seed=1, sensors=sensors, estimator=estimator)
-    with pytest.raises(ScenarioError, match=f"test.toml: {key.replace('.', '[.]')}"):
+    with pytest.raises(ScenarioError, match=re.escape(f"test.toml: {key}")):
         parse_scenario(text, "test.toml")
 
 

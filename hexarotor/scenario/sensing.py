@@ -23,12 +23,14 @@ ESTIMATOR_KEYS: dict[str, Field] = {
                          "point; exact: the true state and biases"),
     "covariance_rate": Field("number", default=100.0, low=0.0, low_open=True, unit="Hz",
                              doc="how often the covariance is propagated (PX4's EKF2: 100 Hz)"),
-    "initial_position_std": Field("number", default=0.5, low=0.0, unit="m", doc="1σ at the start"),
-    "initial_velocity_std": Field("number", default=0.5, low=0.0, unit="m/s", doc="1σ at the start"),
-    "initial_attitude_std_deg": Field("vector", default=(2.0, 2.0, 10.0), low=0.0, unit="deg",
+    "initial_position_std": Field("number", default=0.5, low=0.0, high=1e3, unit="m", doc="1σ at the start"),
+    "initial_velocity_std": Field("number", default=0.5, low=0.0, high=1e3, unit="m/s", doc="1σ at the start"),
+    "initial_attitude_std_deg": Field("vector", default=(2.0, 2.0, 10.0), low=0.0, high=180.0, unit="deg",
                                       doc="1σ at the start, about the body axes"),
-    "initial_gyroscope_bias_std": Field("number", default=0.02, low=0.0, unit="rad/s", doc="1σ at the start"),
-    "initial_accelerometer_bias_std": Field("number", default=0.2, low=0.0, unit="m/s²", doc="1σ at the start"),
+    "initial_gyroscope_bias_std": Field("number", default=0.02, low=0.0, high=10.0, unit="rad/s",
+                                        doc="1σ at the start"),
+    "initial_accelerometer_bias_std": Field("number", default=0.2, low=0.0, high=100.0, unit="m/s²",
+                                            doc="1σ at the start"),
 }
 
 
@@ -79,8 +81,11 @@ def onboard(check: Validator, kind: str, values: Any, table: Any, control_rate: 
         if distance > reach:
             check.fail("sensors.imu.position", f"{distance:.3g} m from the centre of mass is outside the vehicle "
                                                f"(its farthest rotor hub is {reach:.3g} m away)")
+    lagging = [i + 1 for i, rotor in enumerate(airframe.rotors) if rotor.motor != "speed"]
+    if values["imu"] is not None and lagging and any(np.atleast_1d(values["imu"]["rotor_imbalance"])):
+        check.fail("sensors.imu.rotor_imbalance", f"rotor(s) {lagging} of the airframe are thrust_lag motors, which "
+                                                  'have no speed to turn an imbalance: vibration needs motor = "speed"')
     if values["esc"] is not None:
-        lagging = [i + 1 for i, rotor in enumerate(airframe.rotors) if rotor.motor != "speed"]
         if lagging:
             check.fail("sensors.esc", f"rotor(s) {lagging} of the airframe are thrust_lag motors, which have no "
                                       'speed to report: ESC telemetry needs motor = "speed"')
