@@ -59,6 +59,14 @@ def flown(text: str):
     return simulation, keep.log
 
 
+def flown_together(texts: list[str]) -> list[KeepLog]:
+    """The kept logs and events of scenarios `texts` flown as one batch."""
+    simulations = [build_simulation(parse_scenario(text, "test.toml")) for text in texts]
+    keeps = [KeepLog() for _ in texts]
+    BatchFlight(simulations).run([[keep] for keep in keeps])
+    return keeps
+
+
 def column(log, name: str) -> np.ndarray:
     return log.column(name)[:, 0]
 
@@ -137,9 +145,7 @@ part = "bmi088"
 """
     texts = [CIRCLE.format(duration=0.5, seed=seed, sensors=sensors, estimator='type = "ekf"') for seed in (5, 6, 7)]
     alone = [flown(text)[1] for text in texts]
-    simulations = [build_simulation(parse_scenario(text, "test.toml")) for text in texts]
-    keeps = [KeepLog() for _ in texts]
-    BatchFlight(simulations).run([[keep] for keep in keeps])
+    keeps = flown_together(texts)
     for one, kept in zip(alone, keeps, strict=True):
         batch = kept.log
         assert one.data.shape == batch.data.shape
@@ -183,9 +189,7 @@ def test_the_filter_is_consistent_over_fifty_seeded_flights() -> None:
     runs = 50
     texts = [CIRCLE.format(duration=10.0, seed=seed, sensors=CONSISTENCY, estimator='type = "ekf"')
              for seed in range(runs)]
-    simulations = [build_simulation(parse_scenario(text, "test.toml")) for text in texts]
-    keeps = [KeepLog() for _ in texts]
-    BatchFlight(simulations).run([[keep] for keep in keeps])
+    keeps = flown_together(texts)
     logs = [keep.log for keep in keeps]
     checked = np.arange(2000, 10000, 250)  # after the first 2 s (the start's large σ), every 0.25 s
     names = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")
@@ -458,9 +462,7 @@ def test_the_biases_converge_within_the_time_the_docs_state() -> None:
     within 4 of the filter's own σ, over four seeds."""
     true = np.array([0.01, -0.015, 0.008, 0.15, -0.1, 0.2])
     texts = [CIRCLE.format(duration=10.0, seed=seed, sensors=BIASED, estimator='type = "ekf"') for seed in range(4)]
-    simulations = [build_simulation(parse_scenario(text, "test.toml")) for text in texts]
-    keeps = [KeepLog() for _ in texts]
-    BatchFlight(simulations).run([[keep] for keep in keeps])
+    keeps = flown_together(texts)
     bounds = np.array([2e-3, 2e-3, 2e-3, 0.05, 0.05, 0.02])
     for keep in keeps:
         log = keep.log

@@ -99,9 +99,14 @@ def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray
         for i in range(3):
             s[VELOCITY_FILTERED + i] += alpha * (measured[12 + i] - s[VELOCITY_FILTERED + i])
         force = (mass * s[VELOCITY_FILTERED], mass * s[VELOCITY_FILTERED + 1], mass * s[VELOCITY_FILTERED + 2])
-    fx = mass * (measured[3] - s[VELOCITY_FILTERED]) / tau
-    fy = mass * (measured[4] - s[VELOCITY_FILTERED + 1]) / tau
-    fz = mass * ((measured[5] - s[VELOCITY_FILTERED + 2]) / tau + p[GRAVITY])
+    else:  # Rᵀ m (H[v̇] + g e₃), H[v̇] = (v − H[v]) / τ
+        fx = mass * (measured[3] - s[VELOCITY_FILTERED]) / tau
+        fy = mass * (measured[4] - s[VELOCITY_FILTERED + 1]) / tau
+        fz = mass * ((measured[5] - s[VELOCITY_FILTERED + 2]) / tau + p[GRAVITY])
+        force = (r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,
+                 r[2] * fx + r[5] * fy + r[8] * fz)
+        for i in range(3):
+            s[VELOCITY_FILTERED + i] += alpha * (measured[3 + i] - s[VELOCITY_FILTERED + i])
     w0, w1, w2 = measured[9], measured[10], measured[11]
     d0 = (w0 - s[RATE_FILTERED]) / tau
     d1 = (w1 - s[RATE_FILTERED + 1]) / tau
@@ -109,19 +114,10 @@ def observe_wrench(dt: float, p: np.ndarray, s: np.ndarray, measured: np.ndarray
     j = p[INERTIA:INERTIA + 9]
     h0, h1, h2 = j[0] * w0 + j[1] * w1 + j[2] * w2, j[3] * w0 + j[4] * w1 + j[5] * w2, j[6] * w0 + j[7] * w1 + j[8] * w2
     for i in range(3):
-        if not inertial:
-            s[VELOCITY_FILTERED + i] += alpha * (measured[3 + i] - s[VELOCITY_FILTERED + i])
         s[RATE_FILTERED + i] += alpha * (measured[9 + i] - s[RATE_FILTERED + i])
     s[clock] += dt
-    if inertial:
-        return (force[0], force[1], force[2],
-                j[0] * d0 + j[1] * d1 + j[2] * d2 + w1 * h2 - w2 * h1,
-                j[3] * d0 + j[4] * d1 + j[5] * d2 + w2 * h0 - w0 * h2,
-                j[6] * d0 + j[7] * d1 + j[8] * d2 + w0 * h1 - w1 * h0)
     return (
-        r[0] * fx + r[3] * fy + r[6] * fz,
-        r[1] * fx + r[4] * fy + r[7] * fz,
-        r[2] * fx + r[5] * fy + r[8] * fz,
+        force[0], force[1], force[2],
         j[0] * d0 + j[1] * d1 + j[2] * d2 + w1 * h2 - w2 * h1,
         j[3] * d0 + j[4] * d1 + j[5] * d2 + w2 * h0 - w0 * h2,
         j[6] * d0 + j[7] * d1 + j[8] * d2 + w0 * h1 - w1 * h0,

@@ -247,13 +247,13 @@ class BatchFlight:
             iv[OFFSETS] = int(s.faults.has_offsets)
             iv[DISTURBANCE_DRAWS] = s.sensors.draws
             iv[IDS:IDS + rotors] = vehicle.actuator_ids
-            sensor_columns = getattr(s.sensors, "log_columns", ())
+            sensor_columns = s.layout.sensor_columns
             if sensor_columns:
                 start = m0 + s.sensors.log_offset
                 iv[SENSOR_LOG:SENSOR_LOG + 2] = (start, start + len(sensor_columns))
         self._initial_work = self.work.copy()
         self.state_sizes = [a.state.size for a in allocators]
-        self.layouts = [LogLayout(size, base.error_fields, rotors, tuple(getattr(s.sensors, "log_columns", ())))
+        self.layouts = [LogLayout(size, base.error_fields, rotors, s.layout.sensor_columns)
                         for size, s in zip(self.state_sizes, self.simulations, strict=True)]
         # Memory stays bounded whatever the batch: CHUNK_BUDGET rows in all (a vehicle's log is the same whatever
         # its chunk size: chunks only decide when rows are handed on, and the noise is drawn in the same sequence).

@@ -20,6 +20,7 @@ The readings go to the log (NaN where a sensor released nothing in that step), s
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from statistics import NormalDist
 
 import numpy as np
@@ -287,9 +288,9 @@ class OnboardSensors:
             columns += ESTIMATE_COLUMNS
         return tuple(columns)
 
-    @property
+    @cached_property
     def log_offset(self) -> int:
-        """Where the log's columns start in the kernel's row."""
+        """Where the log's columns start in the kernel's row (its row built once, not at every look)."""
         return int(self.kernel().parameters[S_LOG])
 
     def latency_steps(self, latency: float) -> int:
@@ -556,13 +557,8 @@ def _imu_reading(own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rot
     own[I_HAS_LAST] = 1.0
     acceleration[2] += GRAVITY  # a − g
     wx, wy, wz = true_state[9], true_state[10], true_state[11]
-    cx = wy * r[2] - wz * r[1]  # ω × r
-    cy = wz * r[0] - wx * r[2]
-    cz = wx * r[1] - wy * r[0]
     lever = work[6:9]
-    lever[0] = angular[1] * r[2] - angular[2] * r[1] + wy * cz - wz * cy
-    lever[1] = angular[2] * r[0] - angular[0] * r[2] + wz * cx - wx * cz
-    lever[2] = angular[0] * r[1] - angular[1] * r[0] + wx * cy - wy * cx
+    lever_arm(angular, true_state[9:12], r, lever)
     body = work[9:12]
     for i in range(3):  # Rᵀ (a − g) + lever-arm terms
         body[i] = (rotation[i] * acceleration[0] + rotation[3 + i] * acceleration[1]
@@ -575,6 +571,25 @@ def _imu_reading(own: np.ndarray, k: int, dt: float, true_state: np.ndarray, rot
         rates[i] = imu_to_body[i] * wx + imu_to_body[3 + i] * wy + imu_to_body[6 + i] * wz
         force[i] = imu_to_body[i] * body[0] + imu_to_body[3 + i] * body[1] + imu_to_body[6 + i] * body[2]
     imu_sample(rates, force, own[I_BIAS:I_BIAS + 6], d[0:IMU_DRAWS], own[I_ERRORS:I_ERRORS + 26], out)
+
+
+@njit(cache=True, _nrt=False)
+def lever_arm(alpha: np.ndarray, omega: np.ndarray, r: np.ndarray, out: np.ndarray) -> None:
+    """α × r + ω × (ω × r) (m/s², body frame): what an accelerometer at r (m, from the centre of mass) reads
+    beyond the centre of mass's specific force, for angular acceleration α (rad/s²) and rate ω (rad/s)."""
+    wx, wy, wz = omega[0], omega[1], omega[2]
+    cx, cy, cz = wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]  # ω × r
+    out[0] = alpha[1] * r[2] - alpha[2] * r[1] + wy * cz - wz * cy
+    out[1] = alpha[2] * r[0] - alpha[0] * r[2] + wz * cx - wx * cz
+    out[2] = alpha[0] * r[1] - alpha[1] * r[0] + wx * cy - wy * cx
+
+
+@njit(cache=True, _nrt=False)
+def _to_body(imu_to_body: np.ndarray, values: np.ndarray, out: np.ndarray) -> None:
+    """out = R_bi values: a vector of the IMU frame in the body frame (R_bi: 9, row-major)."""
+    for i in range(3):
+        out[i] = (imu_to_body[3 * i] * values[0] + imu_to_body[3 * i + 1] * values[1]
+                  + imu_to_body[3 * i + 2] * values[2])
 
 
 @njit(cache=True, _nrt=False)
@@ -685,20 +700,14 @@ def _start(p: np.ndarray, e: np.ndarray, true_state: np.ndarray, quaternion: np.
     if header[H_EXACT] == 1.0:
         for i in range(4):
             e[E_QUATERNION + i] = quaternion[i]
-        for s in range(2):
-            for i in range(3):
-                value = 0.0
-                for j in range(3):
-                    value += imu_to_body[3 * i + j] * imu[I_BIAS + 3 * s + j]
-                e[(E_GYRO_BIAS if s == 0 else E_ACCEL_BIAS) + i] = value
+        _to_body(imu_to_body, imu[I_BIAS:I_BIAS + 3], e[E_GYRO_BIAS:E_GYRO_BIAS + 3])
+        _to_body(imu_to_body, imu[I_BIAS + 3:I_BIAS + 6], e[E_ACCEL_BIAS:E_ACCEL_BIAS + 3])
         return
     roll, pitch = true_state[6], true_state[7]
     if released[IMU] == 1.0:
         reading = _released_values(imu, k, 6)
         f = work[0:3]
-        for i in range(3):
-            f[i] = (imu_to_body[3 * i] * reading[3] + imu_to_body[3 * i + 1] * reading[4]
-                    + imu_to_body[3 * i + 2] * reading[5])
+        _to_body(imu_to_body, reading[3:6], f)
         roll = math.atan2(f[1], f[2])
         pitch = math.atan2(-f[0], math.sqrt(f[1] * f[1] + f[2] * f[2]))
     quaternion_of_euler(roll, pitch, true_state[8], e[E_QUATERNION:E_QUATERNION + 4])
@@ -722,21 +731,19 @@ def _estimate(p: np.ndarray, k: int, dt: float, true_state: np.ndarray, quaterni
         reading = _released_values(imu, k, 6)
         omega = work[0:3]
         force = work[3:6]
+        _to_body(imu_to_body, reading[0:3], omega)
+        _to_body(imu_to_body, reading[3:6], force)
         for i in range(3):
-            omega[i] = (imu_to_body[3 * i] * reading[0] + imu_to_body[3 * i + 1] * reading[1]
-                        + imu_to_body[3 * i + 2] * reading[2]) - e[E_GYRO_BIAS + i]
-            force[i] = (imu_to_body[3 * i] * reading[3] + imu_to_body[3 * i + 1] * reading[4]
-                        + imu_to_body[3 * i + 2] * reading[5]) - e[E_ACCEL_BIAS + i]
+            omega[i] -= e[E_GYRO_BIAS + i]
+            force[i] -= e[E_ACCEL_BIAS + i]
         elapsed = dt * (k - imu[I_RELEASED]) if imu[I_RELEASED] >= 0.0 else 0.0
         alpha = work[6:9]
         for i in range(3):
             alpha[i] = (omega[i] - e[E_OMEGA + i]) / elapsed if elapsed > 0.0 and e[E_PROPAGATED] == 1.0 else 0.0
-        r = imu[I_POSITION:I_POSITION + 3]
-        wx, wy, wz = omega[0], omega[1], omega[2]
-        cx, cy, cz = wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]
-        force[0] -= alpha[1] * r[2] - alpha[2] * r[1] + wy * cz - wz * cy
-        force[1] -= alpha[2] * r[0] - alpha[0] * r[2] + wz * cx - wx * cz
-        force[2] -= alpha[0] * r[1] - alpha[1] * r[0] + wx * cy - wy * cx
+        lever = work[9:12]  # the specific force moved from the IMU to the centre of mass
+        lever_arm(alpha, omega, imu[I_POSITION:I_POSITION + 3], lever)
+        for i in range(3):
+            force[i] -= lever[i]
         ekf_predict(e, omega, force, elapsed)
         imu[I_RELEASED] = k
     gnss = section(p, 1 + GNSS)
