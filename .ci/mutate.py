@@ -684,10 +684,10 @@ MUTANTS = (
            "if state[flags + i] > 0.0 or thrust[i] < JUDGED_THRUST:", "if state[flags + i] > 0.0:",
            ("test_estimator_known_answers.py",), "a rotor below 0.2 N, whose column explains nothing, may be declared"),
     Mutant("observer_force_rotated_to_world", "controllers/allocation/wrench_observer.py",
-           "        r[0] * fx + r[3] * fy + r[6] * fz,\n        r[1] * fx + r[4] * fy + r[7] * fz,\n"
-           "        r[2] * fx + r[5] * fy + r[8] * fz,\n",
-           "        r[0] * fx + r[1] * fy + r[2] * fz,\n        r[3] * fx + r[4] * fy + r[5] * fz,\n"
-           "        r[6] * fx + r[7] * fy + r[8] * fz,\n",
+           "        force = (r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,\n"
+           "                 r[2] * fx + r[5] * fy + r[8] * fz)",
+           "        force = (r[0] * fx + r[1] * fy + r[2] * fz, r[3] * fx + r[4] * fy + r[5] * fz,\n"
+           "                 r[6] * fx + r[7] * fy + r[8] * fz)",
            ("test_estimator_known_answers.py",), "the observed force R f instead of Rᵀ f"),
     Mutant("observer_gyroscopic_sign", "controllers/allocation/wrench_observer.py",
            "+ w1 * h2 - w2 * h1,\n        j[3] * d0 + j[4] * d1 + j[5] * d2 + w2 * h0 - w0 * h2,\n"
