@@ -261,3 +261,69 @@ def test_decimated_plots_keep_every_kth_step_across_chunks(tmp_path: Path) -> No
     np.testing.assert_array_equal(np.array(values)[:, :3], keep.log.position[::3])
     with pytest.raises(ValueError, match="plot_rate"):
         Recording(scenario, ["adaptive"], path=tmp_path / "z.rrd", plot_rate=0.0)
+
+
+def test_onboard_readings_and_estimate_are_recorded(tmp_path: Path, single) -> None:
+    """An x500 with every onboard sensor and the filter: …/onboard/<sensor> holds each reading at the steps its
+    sensor released one (its own rate, not thinned by the plot rate), equal to the log's columns; the estimate
+    entities hold the estimate beside the truth and the (wrapped) error beside the filter's 1σ at the plot rate;
+    the blueprint gets an `onboard` tab. A vehicle without the suite has no such entity."""
+    from dataclasses import replace
+
+    import rerun.blueprint as rrb
+
+    from hexarotor.controllers.kinematics import wrap_angle
+    from hexarotor.io.recording import blueprint, onboard_plots
+    from hexarotor.scenario.parse import parse_scenario
+
+    text = load_scenario("x500_hover_onboard").text.replace("duration = 10.0", "duration = 0.6") + """
+[sensors.gnss]
+[sensors.barometer]
+[sensors.magnetometer]
+[sensors.esc]
+update_rate = 300.0
+"""
+    scenario = parse_scenario(text, "onboard.toml")
+    path = tmp_path / "onboard.rrd"
+    keep = KeepLog()
+    with Recording(scenario, ["prioritized"], path=path, plot_rate=100.0) as recording:
+        simulation = build_simulation(scenario)
+        simulation = replace(simulation, settings=replace(simulation.settings, chunk_rows=128))
+        columns = simulation.layout.sensor_columns
+        recorder = recording.run("prioritized", simulation.model, scenario.control_rate, columns)
+        simulation.run([recorder, keep])
+    assert_closed(path)
+    recorded, log = Recorded(path), keep.log
+    root = "/runs/prioritized/onboard"
+    names = {p.name for p in onboard_plots(columns)}
+    assert names == {"imu_gyro", "imu_accel", "gnss_position", "gnss_velocity", "mocap_position",
+                     "mocap_attitude_deg", "barometer", "magnetometer", "rotor_speed_measured",
+                     "estimate_position", "estimate_position_error", "estimate_velocity", "estimate_velocity_error",
+                     "estimate_attitude_deg", "estimate_attitude_error_deg", "estimate_gyroscope_bias",
+                     "estimate_accelerometer_bias"}
+    nanoseconds = np.round(log.time * 1e9).astype(np.int64)
+    for entity, first, width, scale in (("imu_accel", "imu_accel_x", 3, 1.0), ("gnss_velocity", "gnss_vx", 3, 1.0),
+                                        ("mocap_attitude_deg", "mocap_roll", 3, 180.0 / math.pi),
+                                        ("barometer", "barometer_altitude", 1, 1.0),
+                                        ("rotor_speed_measured", "rotor_speed_measured_1", 4, 1.0)):
+        start = log.layout.columns[first].start
+        expected = log.data[: log.rows, start:start + width]
+        released = np.isfinite(expected[:, 0])
+        assert 0 < released.sum() < log.rows or entity == "imu_accel", entity
+        times, values = recorded.column(f"{root}/{entity}", "Scalars:scalars")
+        np.testing.assert_array_equal(times, nanoseconds[released], err_msg=entity)
+        np.testing.assert_allclose(np.array(values), expected[released] * scale, rtol=1e-15, err_msg=entity)
+    assert recorded.rows(f"{root}/gnss_position") == 5  # 10 Hz, 0.1 s late: released at 0.1, 0.2, …, 0.5 s
+    assert recorded.rows(f"{root}/rotor_speed_measured") == 180  # 300 Hz keeps its mean on the 1 kHz grid
+    times, values = recorded.column(f"{root}/estimate_attitude_error_deg", "Scalars:scalars")
+    np.testing.assert_array_equal(times, nanoseconds[::10])
+    estimate = np.column_stack([log.column(f"estimate_{a}")[:, 0] for a in ("roll", "pitch", "yaw")])[::10]
+    std = np.column_stack([log.column(f"estimate_std_{a}")[:, 0] for a in ("roll", "pitch", "yaw")])[::10]
+    np.testing.assert_allclose(np.array(values), np.degrees(np.hstack([wrap_angle(estimate - log.attitude[::10]),
+                                                                       std])), rtol=1e-12, atol=1e-15)
+    _, values = recorded.column(f"{root}/estimate_position", "Scalars:scalars")
+    estimate = np.column_stack([log.column(f"estimate_{a}")[:, 0] for a in "xyz"])[::10]
+    np.testing.assert_array_equal(np.array(values), np.hstack([estimate, log.position[::10]]))
+    assert isinstance(blueprint(["prioritized"], columns).root_container, rrb.Tabs)
+    assert not isinstance(blueprint(["prioritized"]).root_container, rrb.Tabs)
+    assert not [e for e in single[0].chunks if "/onboard/" in e]

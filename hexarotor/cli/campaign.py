@@ -301,6 +301,7 @@ def record_worst_flights(campaign, columns: dict, k: int, path: Path) -> Path:
                                  rr.TextDocument(scenario_text(campaign, index, allocation), media_type="text/plain"),
                                  static=True)
             simulation = build_simulation(flown)
-            BatchFlight([simulation]).run([[recording.run(label, simulation.model, flown.control_rate)]])
+            BatchFlight([simulation]).run([[recording.run(label, simulation.model, flown.control_rate,
+                                                          simulation.layout.sensor_columns)]])
     return path
 

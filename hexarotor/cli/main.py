@@ -122,7 +122,7 @@ def _fly(scenarios: list[Scenario], recording: "Recording | None",
     time series into the Parquet file `log` if given); return their results and JSON summaries, in order."""
     names = _names(scenarios)
     simulations = [build_simulation(scenario) for scenario in scenarios]
-    recorders = [recording.run(name, simulation.model, scenario.control_rate)
+    recorders = [recording.run(name, simulation.model, scenario.control_rate, simulation.layout.sensor_columns)
                  for name, scenario, simulation in zip(names, scenarios, simulations, strict=True)] if recording else []
     sinks = [[r] for r in recorders] or [[] for _ in scenarios]
     series = None

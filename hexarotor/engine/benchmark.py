@@ -69,7 +69,8 @@ def _recorded_run(scenario, folder: Path) -> tuple[float, float, int]:
     simulation = build_simulation(scenario)  # the model build (≈40 ms) is not part of any per-step figure
     start = time.perf_counter()
     with Recording(scenario, [scenario.allocation], path=path) as recording:
-        result = simulation.run([recording.run(scenario.allocation, simulation.model, scenario.control_rate)])
+        result = simulation.run([recording.run(scenario.allocation, simulation.model, scenario.control_rate,
+                                               simulation.layout.sensor_columns)])
     elapsed = time.perf_counter() - start
     size = path.stat().st_size
     path.unlink()

@@ -12,6 +12,9 @@ Entity layout (users query recordings by these paths; all time-varying data is o
                                          effectiveness falls to 0 (≈50 Hz, body frame)
     /runs/<allocation>/flown_path/<k>    LineStrips3D: the flown path, one strip per log chunk (≈50 Hz points)
     /runs/<allocation>/plots/<name>      Scalars, one row per control step (see `plots` for names and series)
+    /runs/<allocation>/onboard/<name>    Scalars of the onboard suite (see `onboard_plots`): each sensor's readings
+                                         at the steps it released one, the filter's estimate beside the truth,
+                                         its errors and 1σ, its biases
     /runs/<allocation>/events            TextLog: run start/end, faults, saturation, singularity, divergence
     /runs/<allocation>/summary           TextDocument: the JSON summary (static, written when the run ends)
 """
@@ -53,11 +56,15 @@ def sim_time(seconds: np.ndarray | float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Plot:
-    """A vector time-series entity: its values per chunk (rows × len(series)) and series names."""
+    """A vector time-series entity: its values per chunk (rows × len(series)) and series names. A `sampled` plot
+    (a sensor's readings) sends the rows where its first value is finite, all of them (the plot rate does not thin
+    a sensor's own rate); `group` is the subtree it lives in under its run."""
 
     name: str
     series: tuple[str, ...]
     values: Callable[[LogChunk], np.ndarray]
+    sampled: bool = False
+    group: str = "plots"
 
 
 def plots(rotors: int = 6, speeds: bool = False) -> tuple[Plot, ...]:
@@ -92,6 +99,75 @@ def plots(rotors: int = 6, speeds: bool = False) -> tuple[Plot, ...]:
 #: The entities of the six-rotor vehicles.
 PLOTS = plots(6)
 
+#: The onboard suite's readings: (the log's first column, entity, series, degrees?) per sensor quantity.
+READINGS = (
+    ("imu_gyro_x", "imu_gyro", ("gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s"), False),
+    ("imu_accel_x", "imu_accel", ("accel_x_m_s2", "accel_y_m_s2", "accel_z_m_s2"), False),
+    ("gnss_x", "gnss_position", XYZ, False),
+    ("gnss_vx", "gnss_velocity", ("vx", "vy", "vz"), False),
+    ("mocap_x", "mocap_position", XYZ, False),
+    ("mocap_roll", "mocap_attitude_deg", ("roll", "pitch", "yaw"), True),
+    ("barometer_altitude", "barometer", ("altitude_m",), False),
+    ("magnetometer_x", "magnetometer", ("x_gauss", "y_gauss", "z_gauss"), False),
+)
+#: The filter's estimated quantities: (its first estimate column, entity stem, series, truth field, degrees?).
+ESTIMATES = (
+    ("x", "position", XYZ, "position", False),
+    ("vx", "velocity", ("vx", "vy", "vz"), "velocity", False),
+    ("roll", "attitude", ("roll", "pitch", "yaw"), "attitude", True),
+)
+
+
+def _columns(first: str, width: int) -> Callable[[LogChunk], np.ndarray]:
+    """The `width` consecutive log columns from `first` (the onboard suite writes a quantity's axes together)."""
+
+    def values(chunk: LogChunk) -> np.ndarray:
+        start = chunk.layout.columns[first].start
+        return chunk.data[: chunk.rows, start:start + width]
+
+    return values
+
+
+def onboard_plots(sensor_columns: Sequence[str]) -> tuple[Plot, ...]:
+    """The entities of an onboard suite's log columns (hexarotor.sensing.onboard): each present sensor's readings
+    (sampled: the steps it released one), and with the filter its estimate beside the truth, its error beside its
+    own 1σ (attitude in degrees, the error wrapped) and its bias estimates with their 1σ."""
+    present = set(sensor_columns)
+    found = []
+    for first, name, series, degrees in READINGS:
+        if first in present:
+            raw = _columns(first, len(series))
+            found.append(Plot(name, tuple(series), (lambda c, raw=raw: np.degrees(raw(c))) if degrees else raw,
+                              sampled=True, group="onboard"))
+    speeds = sorted((c for c in present if c.startswith("rotor_speed_measured_")), key=lambda c: int(c.rsplit("_")[-1]))
+    if speeds:
+        found.append(Plot("rotor_speed_measured", tuple(f"rotor_{c.rsplit('_')[-1]}_rad_s" for c in speeds),
+                          _columns(speeds[0], len(speeds)), sampled=True, group="onboard"))
+    if "estimate_x" not in present:
+        return tuple(found)
+    for first, stem, series, truth, degrees in ESTIMATES:
+        estimate, std = _columns(f"estimate_{first}", 3), _columns(f"estimate_std_{first}", 3)
+
+        def both(c: LogChunk, estimate=estimate, truth=truth, degrees=degrees) -> np.ndarray:
+            values = np.hstack([estimate(c), c.column(truth)])
+            return np.degrees(values) if degrees else values
+
+        def error(c: LogChunk, estimate=estimate, std=std, truth=truth, degrees=degrees) -> np.ndarray:
+            difference = estimate(c) - c.column(truth)
+            values = np.hstack([wrap_angle(difference) if degrees else difference, std(c)])
+            return np.degrees(values) if degrees else values
+
+        unit = "_deg" if degrees else ""
+        found.append(Plot(f"estimate_{stem}{unit}",
+                          (*(f"{a}_estimate" for a in series), *(f"{a}_true" for a in series)), both, group="onboard"))
+        found.append(Plot(f"estimate_{stem}_error{unit}", (*(f"{a}_error" for a in series),
+                                                            *(f"{a}_std" for a in series)), error, group="onboard"))
+    for sensor, unit in (("gyroscope", "rad_s"), ("accelerometer", "m_s2")):
+        bias, std = _columns(f"estimate_{sensor}_bias_x", 3), _columns(f"estimate_std_{sensor}_bias_x", 3)
+        found.append(Plot(f"estimate_{sensor}_bias", (*(f"{a}_{unit}" for a in "xyz"), *(f"{a}_std" for a in "xyz")),
+                          lambda c, bias=bias, std=std: np.hstack([bias(c), std(c)]), group="onboard"))
+    return tuple(found)
+
 RUN_COLORS = {"nominal": (230, 80, 60), "adaptive": (60, 140, 230), "oracle": (70, 190, 90)}
 EVENT_LEVELS = {
     "diverged": rr.TextLogLevel.ERROR, "error": rr.TextLogLevel.ERROR, "interrupted": rr.TextLogLevel.WARN,
@@ -111,36 +187,48 @@ def quaternion_xyzw(attitude: np.ndarray) -> np.ndarray:
     return np.roll(quaternion_from_euler(attitude), -1, axis=-1)
 
 
-def blueprint(allocations: Sequence[str]) -> rrb.Blueprint:
+def blueprint(allocations: Sequence[str], sensor_columns: Sequence[str] = ()) -> rrb.Blueprint:
     """3D view left; position, error, thrust and effectiveness right; events below; time panel on sim_time
-    (following the newest data). With several runs, each panel overlays all of them."""
+    (following the newest data). With several runs, each panel overlays all of them. With an onboard suite
+    (`sensor_columns`, its log columns) a second tab shows the IMU, and the filter's estimate and errors."""
     roots = [run_root(a) for a in allocations]
     crowded = rrb.PlotLegend(visible=len(roots) == 1)
 
-    def plots(name: str) -> list[str]:
-        return [f"{root}/plots/{name}" for root in roots]
+    def plots(name: str, group: str = "plots") -> list[str]:
+        return [f"{root}/{group}/{name}" for root in roots]
 
     world = ["/world/**"] + [f"{root}/{part}/**" for root in roots for part in ("vehicle", "flown_path")]
     eye = rrb.EyeControls3D(position=(3.2, -3.2, 2.6), look_target=(0.0, 0.0, 0.6), eye_up=(0.0, 0.0, 1.0))
-    return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(
-                rrb.Spatial3DView(name="vehicle", origin="/", contents=world, eye_controls=eye),
-                rrb.Vertical(
-                    rrb.TimeSeriesView(name="position and reference [m]", contents=plots("position"),
-                                       plot_legend=crowded),
-                    rrb.TimeSeriesView(name="position error [m]", contents=plots("position_error"),
-                                       plot_legend=rrb.PlotLegend(corner="RightTop")),
-                    rrb.TimeSeriesView(name="rotor thrust, commanded and delivered [N]", contents=plots("thrust"),
-                                       plot_legend=crowded),
-                    rrb.TimeSeriesView(name="effectiveness, true and estimated", contents=plots("effectiveness"),
-                                       plot_legend=crowded),
-                ),
-                column_shares=[3, 2],
+    flight = rrb.Vertical(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="vehicle", origin="/", contents=world, eye_controls=eye),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="position and reference [m]", contents=plots("position"),
+                                   plot_legend=crowded),
+                rrb.TimeSeriesView(name="position error [m]", contents=plots("position_error"),
+                                   plot_legend=rrb.PlotLegend(corner="RightTop")),
+                rrb.TimeSeriesView(name="rotor thrust, commanded and delivered [N]", contents=plots("thrust"),
+                                   plot_legend=crowded),
+                rrb.TimeSeriesView(name="effectiveness, true and estimated", contents=plots("effectiveness"),
+                                   plot_legend=crowded),
             ),
-            rrb.TextLogView(name="events", contents=[f"{root}/events" for root in roots]),
-            row_shares=[4, 1],
+            column_shares=[3, 2],
         ),
+        rrb.TextLogView(name="events", contents=[f"{root}/events" for root in roots]),
+        row_shares=[4, 1],
+        name="flight",
+    )
+    onboard = {p.name: p for p in onboard_plots(sensor_columns)}
+    views = [rrb.TimeSeriesView(name=title, contents=plots(name, "onboard"), plot_legend=crowded)
+             for name, title in (("imu_gyro", "gyroscope [rad/s, IMU frame]"),
+                                 ("imu_accel", "accelerometer, specific force [m/s², IMU frame]"),
+                                 ("estimate_position", "position, estimated and true [m]"),
+                                 ("estimate_position_error", "position estimate's error and its 1σ [m]"),
+                                 ("estimate_attitude_error_deg", "attitude estimate's error and its 1σ [deg]"))
+             if name in onboard]
+    layout = rrb.Tabs(flight, rrb.Grid(*views, name="onboard")) if views else flight
+    return rrb.Blueprint(
+        layout,
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
@@ -168,7 +256,7 @@ class Recording:
             raise ValueError(f"plot_rate must be positive (Hz) or None, got {plot_rate!r}")
         self.plot_rate = plot_rate
         self.stream = rr.RecordingStream("hexarotor", recording_id=f"{scenario.name}-{'-'.join(allocations)}")
-        default = blueprint(self.allocations)
+        default = blueprint(self.allocations, tuple(getattr(scenario.sensors, "log_columns", ())))
         if path is not None:
             self.stream.save(path, default_blueprint=default)
         elif spawn:
@@ -208,9 +296,11 @@ class Recording:
             points[i] = value[:3]
         log("/world/reference_path", rr.LineStrips3D([points], colors=(200, 200, 200), radii=0.004), static=True)
 
-    def run(self, allocation: str, model: mujoco.MjModel, control_rate: float) -> "RunRecorder":
-        """The log sink that records one run into its subtree."""
-        return RunRecorder(self, allocation, model, control_rate)
+    def run(self, allocation: str, model: mujoco.MjModel, control_rate: float,
+            sensor_columns: Sequence[str] = ()) -> "RunRecorder":
+        """The log sink that records one run into its subtree (`sensor_columns`: its log's onboard columns,
+        `Simulation.layout.sensor_columns`)."""
+        return RunRecorder(self, allocation, model, control_rate, sensor_columns)
 
     def close(self) -> None:
         """Flush and close the stream (idempotent). Raises RecordingError if a viewer could not be reached."""
@@ -235,7 +325,8 @@ class Recording:
 class RunRecorder:
     """A LogSink streaming one run: time series at the control rate, 3D at ≈POSE_RATE, events as text."""
 
-    def __init__(self, recording: Recording, allocation: str, model: mujoco.MjModel, control_rate: float) -> None:
+    def __init__(self, recording: Recording, allocation: str, model: mujoco.MjModel, control_rate: float,
+                 sensor_columns: Sequence[str] = ()) -> None:
         self.stream = recording.stream
         self.root = run_root(allocation)
         self.label = allocation if len(recording.allocations) > 1 else ""
@@ -247,7 +338,8 @@ class RunRecorder:
         self._last_point: np.ndarray | None = None
         self._last_time = 0.0
         self._rotor_positions, self._rotor_axes = rotor_frames(model)
-        self.plots = plots(len(self._rotor_positions), bool(read_vehicle(model).rotor_physics.speed_rotors.any()))
+        self.plots = (*plots(len(self._rotor_positions), bool(read_vehicle(model).rotor_physics.speed_rotors.any())),
+                      *onboard_plots(sensor_columns))
         self._static(model)
 
     def _static(self, model: mujoco.MjModel) -> None:
@@ -278,7 +370,7 @@ class RunRecorder:
             log(path, archetype, static=True)
         for plot in self.plots:
             names = [f"{self.label}: {s}" if self.label else s for s in plot.series]
-            log(f"{self.root}/plots/{plot.name}", rr.SeriesLines(names=names), static=True)
+            log(f"{self.root}/{plot.group}/{plot.name}", rr.SeriesLines(names=names), static=True)
 
     def add(self, chunk: LogChunk) -> None:
         """Stream one chunk (all of it; the 3D part decimated)."""
@@ -288,11 +380,20 @@ class RunRecorder:
         send = self.stream.send_columns
         # every plot_stride-th control step of the run, across chunks (a slice: a view, no copy at full rate)
         kept = slice((-self._rows_seen) % self.plot_stride, rows, self.plot_stride)
-        if len(range(rows)[kept]):
-            times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[kept]))
-            for plot in self.plots:
+        times = rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[kept]))
+        for plot in self.plots:
+            if plot.sampled:  # the steps where the sensor released a reading (NaN elsewhere), at its own rate
+                values = plot.values(chunk)
+                released = np.isfinite(values[:, 0])
+                if released.any():
+                    send(f"{self.root}/{plot.group}/{plot.name}",
+                         indexes=[rr.TimeColumn(TIMELINE, duration=sim_time(chunk.time[released]))],
+                         columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values[released],
+                                                                                  dtype=np.float64)))
+            elif len(range(rows)[kept]):
                 values = np.ascontiguousarray(plot.values(chunk)[kept], dtype=np.float64)
-                send(f"{self.root}/plots/{plot.name}", indexes=[times], columns=rr.Scalars.columns(scalars=values))
+                send(f"{self.root}/{plot.group}/{plot.name}", indexes=[times],
+                     columns=rr.Scalars.columns(scalars=values))
         first = (-self._rows_seen) % self.stride
         picked = np.arange(first, rows, self.stride)
         self._rows_seen += rows
