@@ -3,8 +3,10 @@ flat float64 parameters (and, for an allocator, the initial state) it reads.
 
 Stage signatures (all arrays float64; p = the plug-in's parameter row, s = its state row):
 
-    controller:  f(measured[12], rotation[3, 3], reference[33], p, wrench_out[6], xi_out[6], errors_out) -> V₀
-    allocation:  f(wrench[6], xi[6], dt, p, s, effectiveness[N], measured[12], thrust_out[N], estimate_out[N]) -> None
+    controller:  f(measured[12], rotation[3, 3], reference[33], p, wrench_out[6], xi_out[6], errors_out
+                   [, rotor_speeds[N + 2]]) -> V₀
+    allocation:  f(wrench[6], xi[6], dt, p, s, effectiveness[N], measured[12], thrust_out[N], estimate_out[N]
+                   [, rotor_speeds[N + 2]]) -> None
                  energy(p, s, effectiveness[N]) -> (1/2δ) tr(Θ̃ᵀΛΘ̃) or 0, for the log's full Lyapunov function
     position reference:  f(t, p, out[9]) -> None       (value, rate, acceleration)
     attitude reference:  f(t, p, out[24]) -> None      (η, η̇, η̈, then R (9), Ω, Ω̇:
@@ -17,12 +19,20 @@ it is 16 long: [12:15] the IMU's specific force at the centre of mass (m/s², bo
 1 where the sensor model gives it (the onboard suite with its filter), else 0. N is the
 vehicle's rotor count: a kernel reads it from the length of `thrust_out`.
 
+A controller or allocator that asks for rotor-speed feedback takes one argument more, `rotor_speeds` (the engine
+reads the kernel's signature): N speeds (rad/s), then their source and age (s), hexarotor.physics.rotors
+(FEEDBACK_NONE, FEEDBACK_ESC or FEEDBACK_TRUE; the indices `rotor_speeds[N]` and `[N + 1]`). With the onboard
+suite they are its ESC telemetry's last reading, held between readings and aged; none without ESC telemetry. With
+a sensor model of the state alone (`gaussian`, `realistic`) they are the rotors' true speeds. A thrust-lag rotor
+has none (NaN).
+
 Parameter rows with sections (`RowLayout`): the row starts with a header of k + 1 numbers, the start of each of its
 k named sections and the end of the last; `section(p, i)` is section i's view. The rotor count and the wrench
 dimension then never share a stride, and a kernel that extends another's row (rls and fdi extend the constrained
 allocation's) appends sections instead of computing absolute offsets.
 """
 
+import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -50,6 +60,12 @@ class KernelSpec:
         functions = [self.function] + ([self.energy] if self.energy is not None else [])
         python = [getattr(f, "py_func", f) for f in functions]
         return tuple((f.__module__, f.__qualname__) for f in python)
+
+    @property
+    def arguments(self) -> int:
+        """How many arguments `function` takes: its stage's, or one more for a kernel that asks for the rotor-speed
+        feedback (see the module's docstring)."""
+        return len(inspect.signature(getattr(self.function, "py_func", self.function)).parameters)
 
     @property
     def compiled(self) -> bool:

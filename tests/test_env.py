@@ -247,3 +247,31 @@ def test_an_episode_ends_where_the_engine_crashes(tmp_path) -> None:
         timestep = environment.step(np.zeros(6))
     assert environment.task.crashed and len(heights) == result.steps
     np.testing.assert_allclose(heights, keep.log.position[:, 2], rtol=0.0, atol=1e-12)
+
+
+def test_the_environment_flies_the_onboard_suite_and_its_filter_as_hexarotor_run_does(tmp_path) -> None:
+    """The x500 on its IMU, motion capture and ESC telemetry (noise off: the draws of the environment and of the
+    engine differ), through the error-state Kalman filter: the correction action with zeros is the engine's own
+    flight, the observation is the filter's estimate, and the task holds the ESC telemetry's rotor-speed feedback."""
+    text = (Path(__file__).parent.parent / "scenarios" / "x500_hover_onboard.toml").read_text()
+    text = text.replace("duration = 10.0", "duration = 1.0").replace(
+        "latency = 0.005", "latency = 0.005\nposition_noise_std = 0.0\nattitude_noise_std_deg = 0.0").replace(
+        'part = "icm42688p"', 'part = "ideal"') + "[sensors.esc]\nupdate_rate = 200.0\nnoise_std = 0.0\n"
+    path = tmp_path / "onboard.toml"
+    path.write_text(text)
+    logged = engine_log(load_scenario(str(path)))
+    environment = hexarotor_env.load(str(path), action="correction", seed=0)
+    timestep, observed, true, feedback = environment.reset(), [], [], []
+    while not timestep.last():
+        observed.append(timestep.observation["position"])
+        true.append(environment.task.true_state[0:3].copy())
+        feedback.append(environment.task.rotor_speeds.copy())
+        timestep = environment.step(np.zeros(4))
+    estimate = np.column_stack([logged.column(f"estimate_{a}")[:, 0] for a in "xyz"])
+    np.testing.assert_allclose(np.array(true), logged.position, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(np.array(observed), estimate, rtol=0.0, atol=1e-9)
+    assert np.abs(logged.position[-1] - logged.position[0]).max() > 0.1  # it flies towards its set point
+    readings = logged.column("rotor_speed_measured_1")[:, 0]
+    released = np.flatnonzero(np.isfinite(readings))
+    np.testing.assert_allclose(np.array(feedback)[released, 0], readings[released], rtol=1e-12)
+    assert np.all(np.array(feedback)[released[0]:, 4] == 1.0)  # FEEDBACK_ESC

@@ -75,12 +75,16 @@ def _peak_wrench(simulation, duration: float) -> np.ndarray:
     """The feedforward wrench of the reference where it demands the most force: the controller's W_des at zero
     tracking error (the state on the reference), over PEAK_SAMPLES instants of the flight."""
     from hexarotor.controllers.state_layout import REF_BODY_RATE, REF_ROTATION, REFERENCE_SIZE
+    from hexarotor.engine.layout import MEASURED_SIZE
+    from hexarotor.physics.rotors import FEEDBACK_EXTRAS
 
     controller = simulation.controller.kernel()
     position, attitude = simulation.position_reference.kernel(), simulation.attitude_reference.kernel()
     reference = np.zeros(REFERENCE_SIZE)
-    state = np.zeros(12)
+    state = np.zeros(MEASURED_SIZE)  # (no specific force measured: its flag 0)
     wrench, xi, errors = np.zeros(6), np.zeros(6), np.zeros(controller_errors(simulation))
+    # a controller that asks for the rotor-speed feedback gets none (FEEDBACK_NONE)
+    asked = (np.zeros(simulation.vehicle.rotor_count + FEEDBACK_EXTRAS),)[:controller.arguments - 7]
     best, best_force = np.zeros(6), -1.0
     for t in np.linspace(0.0, duration, PEAK_SAMPLES):
         position.function(float(t), position.parameters, reference[0:9])
@@ -89,7 +93,7 @@ def _peak_wrench(simulation, duration: float) -> np.ndarray:
         state[6:9] = reference[9:12]
         state[9:12] = reference[REF_BODY_RATE]
         rotation = reference[REF_ROTATION].reshape(3, 3)
-        controller.function(state, rotation, reference, controller.parameters, wrench, xi, errors)
+        controller.function(state, rotation, reference, controller.parameters, wrench, xi, errors, *asked)
         force = float(np.linalg.norm(wrench[:3]))
         if force > best_force:
             best, best_force = wrench.copy(), force

@@ -38,6 +38,7 @@ import numpy as np
 
 from hexarotor.physics.actuation import apply_thrust as _apply_thrust
 from hexarotor.physics.rotors import delivered_mean as _delivered_mean
+from hexarotor.physics.rotors import speed_feedback as _speed_feedback
 from hexarotor.physics.rotors import rotor_control_step as _rotor_control_step
 from hexarotor.physics.rotors import rotor_physics_step as _rotor_physics_step
 from hexarotor.controllers.kinematics import rotation_from_euler as _rotation_from_euler
@@ -51,7 +52,7 @@ from hexarotor.engine.layout import (
     L_V0, L_WIDTH, L_WRENCH, L_WRENCH_DESIRED, MASK, OFFSETS, PENDING, POSITION_BLOCK, POSITION_KIND, ROTOR_BLOCK,
     S_ENERGY, S_MEASURED, S_OFFSETS, S_ROTATION, S_V0, S_XI, SENSOR_BLOCK, SENSOR_KIND, SENSOR_LOG, SINGULAR,
     STATE_BLOCK,
-    STEPS_DONE, STEPS_TOTAL, DISTURBANCE_SIZE,
+    STEPS_DONE, STEPS_TOTAL, DISTURBANCE_SIZE, FEEDBACK_EXTRAS,
 )
 from hexarotor.physics.ground import G_DISARMED, G_IMPACT_SPEED, G_NEAR, GE_CRASHED, GE_NONE
 from hexarotor.physics.ground import ground_step as _ground_step
@@ -69,12 +70,15 @@ rotor_control_step = _nrt_free(_rotor_control_step)
 rotor_physics_step = _nrt_free(_rotor_physics_step)
 rotation_from_euler = _nrt_free(_rotation_from_euler)
 sense = _nrt_free(_sense)
+speed_feedback = _nrt_free(_speed_feedback)
 {imports}
 
 #: The rotor count N of this module's batches.
 N = {rotors}
 DISTURBANCE_AT = S_OFFSETS + N  # the disturbance wrench and the wind in the scratch section
 COMMAND_AT = DISTURBANCE_AT + DISTURBANCE_SIZE  # the clipped commands the rotor stage reads
+FEEDBACK_AT = COMMAND_AT + N  # the rotor-speed feedback for the plug-ins that ask for it
+FEEDBACK_SIZE = N + FEEDBACK_EXTRAS
 THRUST_MIN_AT, THRUST_MAX_AT, LIMIT_AT = 6 * N, 7 * N, 8 * N  # in the constants section, after B (6×N)
 CONSTS = 8 * N + 1
 # The rotor stage's row (hexarotor.physics.rotors): its body terms, its motor-fault section.
@@ -149,6 +153,7 @@ def step_batch(k, t, dt, ints, work, layout, qpos, qvel, ctrl, xfrc, qfrc, chunk
         rotation = r[scratch_at + S_ROTATION:scratch_at + S_ROTATION + 9].reshape((3, 3))
         xi = r[scratch_at + S_XI:scratch_at + S_XI + 6]
         true_state = r[state_at:state_at + 12]
+        feedback = r[scratch_at + FEEDBACK_AT:scratch_at + FEEDBACK_AT + FEEDBACK_SIZE]
         cos_theta = sense(qpos[v], qvel[v], true_state)
         if cos_theta < 0.0:
             iv[ACTIVE] = 0
@@ -409,17 +414,47 @@ def _dispatch(kinds: list[str], call: str, indent: str = "        ") -> str:
     return "\n".join(lines)
 
 
-def _sensor_dispatch(kernels: list[tuple[tuple[str, str], ...]]) -> str:
-    """The sensor stage's if-chain: a kernel of five arguments also gets the rotor stage's row (the onboard
-    suite's ESC telemetry reads the rotor speeds from it), one of four (the original signature) does not."""
+def _arguments(names: tuple[tuple[str, str], ...]) -> int:
+    """How many arguments a plug-in's kernel (its first function) takes."""
+    module, name = names[0]
+    function = getattr(importlib.import_module(module), name)
+    return len(inspect.signature(getattr(function, "py_func", function)).parameters)
+
+
+def _asking_dispatch(stage: str, kernels: list[tuple[tuple[str, str], ...]], call: str, base: int,
+                     asked: str) -> str:
+    """A stage's if-chain (`call` has {f} for the kernel's local name, {extra} for what it asks for): a kernel of
+    `base` arguments gets its stage's, one of `base` + 1 asks for `asked` too (the rotor-speed feedback)."""
     lines = []
     for i, names in enumerate(kernels):
-        module, name = names[0]
-        function = getattr(importlib.import_module(module), name)
-        arguments = len(inspect.signature(getattr(function, "py_func", function)).parameters)
-        extra = ", rotor_row" if arguments == 5 else ""
+        arguments = _arguments(names)
+        if arguments not in (base, base + 1):
+            module, name = names[0]
+            raise TypeError(f"the {stage} kernel {module}.{name} takes {arguments} arguments: {base} are its "
+                            f"stage's (hexarotor.controllers.kernel), {base + 1} with the rotor-speed feedback")
         lines.append(f"        {'if' if i == 0 else 'elif'} kind == {i}:")
-        lines.append(f"            sensors_{i}(true_state, noise[v, slot], p, measured{extra})")
+        extra = f", {asked}" if arguments == base + 1 else ""
+        lines.append(f"            {call.format(f=f'{stage}_{i}', extra=extra)}")
+    return "\n".join(lines)
+
+
+def _sensor_dispatch(kernels: list[tuple[tuple[str, str], ...]]) -> str:
+    """The sensor stage's if-chain: a kernel of six arguments also gets the rotor stage's row and the rotor-speed
+    feedback to write (the onboard suite: its ESC telemetry); after one of four (the original signature: a model
+    of the state alone) the feedback is the rotors' true speeds."""
+    lines = []
+    for i, names in enumerate(kernels):
+        arguments = _arguments(names)
+        if arguments not in (4, 6):
+            module, name = names[0]
+            raise TypeError(f"the sensor kernel {module}.{name} takes {arguments} arguments: 4 (the state's model) "
+                            "or 6 (with the rotor row and the rotor-speed feedback it writes)")
+        lines.append(f"        {'if' if i == 0 else 'elif'} kind == {i}:")
+        if arguments == 6:
+            lines.append(f"            sensors_{i}(true_state, noise[v, slot], p, measured, rotor_row, feedback)")
+        else:
+            lines.append(f"            sensors_{i}(true_state, noise[v, slot], p, measured)")
+            lines.append("            speed_feedback(rotor_row, feedback)")
     return "\n".join(lines)
 
 
@@ -518,11 +553,13 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
                                     "{f}(t, p, position_reference)"),
         attitude_dispatch=_dispatch([f"attitude_{i}" for i in range(len(stages["attitude"]))],
                                     "{f}(t, p, attitude_reference)"),
-        controller_dispatch=_dispatch([f"controller_{i}" for i in range(len(stages["controller"]))],
-                                      "v0 = {f}(measured, rotation, r[reference_all:reference_all + 33], p, wrench, "
-                                      "xi, errors)"),
-        allocation_dispatch=_dispatch(
-            allocation, "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate)"),
+        controller_dispatch=_asking_dispatch(
+            "controller", stages["controller"],
+            "v0 = {f}(measured, rotation, r[reference_all:reference_all + 33], p, wrench, xi, errors{extra})", 7,
+            "feedback"),
+        allocation_dispatch=_asking_dispatch(
+            "allocation", stages["allocation"],
+            "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate{extra})", 9, "feedback"),
         energy_dispatch=_dispatch([f"{a}_energy" for a in allocation],
                                   "energy = {f}(p, astate, effectiveness)"),
         sensor_dispatch=_sensor_dispatch(stages["sensors"]),

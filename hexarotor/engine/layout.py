@@ -10,6 +10,8 @@ side of the engine reads the same ones. `WorkLayout` checks that no two sections
 import itertools
 from dataclasses import dataclass, field
 
+from hexarotor.physics.rotors import FEEDBACK_EXTRAS
+
 # The integer row: one int64 each, then the actuator ids from IDS (N of them).
 ACTIVE, PENDING, STEPS_DONE, STEPS_TOTAL, MASK, SINGULAR = range(6)
 CONTROLLER_KIND, ALLOCATION_KIND, POSITION_KIND, ATTITUDE_KIND = 6, 7, 8, 9
@@ -72,9 +74,18 @@ def scratch_command(rotors: int) -> int:
     return scratch_disturbance(rotors) + DISTURBANCE_SIZE
 
 
+# The rotor-speed feedback a controller or allocator may ask for (hexarotor.controllers.kernel): N speeds, then
+# FEEDBACK_EXTRAS (its source and age), hexarotor.physics.rotors.speed_feedback.
+
+
+def scratch_feedback(rotors: int) -> int:
+    """Offset of the rotor-speed feedback (N + FEEDBACK_EXTRAS) in the scratch section."""
+    return scratch_command(rotors) + rotors
+
+
 def scratch_size(rotors: int) -> int:
     """Floats of the scratch section."""
-    return scratch_command(rotors) + rotors
+    return scratch_feedback(rotors) + rotors + FEEDBACK_EXTRAS
 
 
 # The constants section of work[v], from layout[L_CONSTS]: B (6×N, row-major), T_min (N), T_max (N), divergence

@@ -33,7 +33,7 @@ from hexarotor.campaign.runs import sample_fault
 from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.controllers.state_layout import REFERENCE_SIZE, STATE_SIZE
 from hexarotor.engine.flight import rotor_row, vehicle_ground_row
-from hexarotor.engine.layout import DISTURBANCE_SIZE
+from hexarotor.engine.layout import DISTURBANCE_SIZE, MEASURED_SIZE
 from hexarotor.faults.schedule import FaultSchedule
 from hexarotor.io.toml_text import dumps
 from hexarotor.physics.actuation import apply_thrust
@@ -42,10 +42,12 @@ from hexarotor.physics.ground import G_DISARMED, G_NEAR, GE_CRASHED, ground_step
 from hexarotor.physics.rotors import (
     B_EXTRAS,
     F_OFF,
+    FEEDBACK_EXTRAS,
     body_at,
     faults_at,
     rotor_control_step,
     rotor_physics_step,
+    speed_feedback,
     state_at,
 )
 from hexarotor.physics.state import euler_from_quaternion, sense, write_initial_state
@@ -161,7 +163,8 @@ class HexarotorTask(base.Task):
         }
         self.body = -1
         self.reference = np.zeros(REFERENCE_SIZE)
-        self.measured = np.zeros(STATE_SIZE)
+        self.measured = np.zeros(MEASURED_SIZE)  # the state, then the IMU's specific force and its flag
+        self.rotor_speeds = np.zeros(vehicle.rotor_count + FEEDBACK_EXTRAS)  # for the plug-ins that ask for it
         self.true_state = np.zeros(STATE_SIZE)  # sensed after each step (and at the start), read before the next
         self.rotors = vehicle.rotor_count
         self.thrust_command = np.zeros(self.rotors)
@@ -237,9 +240,13 @@ class HexarotorTask(base.Task):
         """The measured state and the references at the current control step."""
         t = self.step_count * self.dt
         self.true_state = physics.state()
-        sensors = self.simulation.sensors
-        self._kernels["sensors"].function(self.true_state, self._draws(sensors.draws), self._rows["sensors"],
-                                          self.measured)
+        sensors, kernel = self.simulation.sensors, self._kernels["sensors"]
+        if kernel.arguments == 6:  # the onboard suite: its ESC telemetry writes the rotor-speed feedback
+            kernel.function(self.true_state, self._draws(sensors.draws), self._rows["sensors"], self.measured,
+                            self._rotor_row, self.rotor_speeds)
+        else:
+            kernel.function(self.true_state, self._draws(sensors.draws), self._rows["sensors"], self.measured)
+            speed_feedback(self._rotor_row, self.rotor_speeds)
         self._kernels["position"].function(t, self._rows["position"], self.reference[0:9])
         self._kernels["attitude"].function(t, self._rows["attitude"], self.reference[9:REFERENCE_SIZE])
 
@@ -288,10 +295,12 @@ class HexarotorTask(base.Task):
         controller, allocator = self._kernels["controller"], self._kernels["allocator"]
         wrench, xi = np.empty(6), np.empty(6)
         errors = np.empty(sum(width for _, width in self.simulation.controller.error_fields))
-        controller.function(measured, rotation, self.reference, self._rows["controller"], wrench, xi, errors)
+        asked = (self.rotor_speeds,)  # for a kernel that asks for the rotor-speed feedback
+        controller.function(measured, rotation, self.reference, self._rows["controller"], wrench, xi, errors,
+                            *asked[:controller.arguments - 7])
         thrust, estimate = np.empty(self.rotors), np.empty(self.rotors)
         allocator.function(wrench, xi, self.dt, self._rows["allocator"], self._allocator_state, self.effectiveness,
-                           measured, thrust, estimate)
+                           measured, thrust, estimate, *asked[:allocator.arguments - 9])
         return thrust
 
     def after_step(self, physics: HexarotorPhysics) -> None:

@@ -49,6 +49,13 @@ from numba import njit
 MOTORS = ("thrust_lag", "speed")
 THRUST_LAG, SPEED = 0, 1
 
+#: The rotor-speed feedback a controller or allocator may ask for (hexarotor.controllers.kernel): N speeds (rad/s),
+#: then where they come from (FEEDBACK_NONE; FEEDBACK_ESC: the onboard suite's ESC telemetry, the last reading
+#: held; FEEDBACK_TRUE: the rotors' own speeds, for the sensor models that hand over the true state), then their
+#: age (s: how long ago the held reading was sampled; 0 for the true speeds).
+FEEDBACK_EXTRAS = 2
+FEEDBACK_NONE, FEEDBACK_ESC, FEEDBACK_TRUE = 0.0, 1.0, 2.0
+
 # Per-rotor parameters, each N wide, from the start of the row (offset = field · N).
 (P_KIND, P_TAU_UP, P_TAU_DOWN, P_KT, P_SPEED_MIN, P_SPEED_MAX, P_INERTIA, P_DRAG, P_ROLL, P_RADIUS, P_TORQUE,
  P_CTRL_MIN, P_CTRL_MAX, P_FORCE_MIN, P_FORCE_MAX, P_A_UP, P_M1_UP, P_M2_UP, P_A_DOWN, P_M1_DOWN, P_M2_DOWN,
@@ -294,6 +301,24 @@ def rotor_physics_step(row: np.ndarray, command: np.ndarray, effectiveness: np.n
         qfrc[3] = r00 * tx + r10 * ty + r20 * tz + mx
         qfrc[4] = r01 * tx + r11 * ty + r21 * tz + my
         qfrc[5] = r02 * tx + r12 * ty + r22 * tz + mz
+
+
+@njit(cache=True, _nrt=False)
+def speed_feedback(row: np.ndarray, feedback: np.ndarray) -> None:
+    """The rotors' true speeds as the rotor-speed feedback (hexarotor.engine.layout: N speeds in rad/s, NaN for a
+    thrust-lag rotor, then the source, FEEDBACK_TRUE when a rotor has a speed and FEEDBACK_NONE when none has,
+    and the age, 0), for the sensor models that hand the controllers the true state."""
+    n = feedback.shape[0] - FEEDBACK_EXTRAS
+    state = state_at(n)
+    source = FEEDBACK_NONE
+    for i in range(n):
+        if row[P_KIND * n + i] == SPEED:
+            feedback[i] = row[state + i]
+            source = FEEDBACK_TRUE
+        else:
+            feedback[i] = math.nan
+    feedback[n] = source
+    feedback[n + 1] = 0.0
 
 
 @njit(cache=True, _nrt=False)

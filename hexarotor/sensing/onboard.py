@@ -58,7 +58,18 @@ from hexarotor.estimation.quaternion import (
     rotation_of_quaternion,
     rotation_vector_between,
 )
-from hexarotor.physics.rotors import F_IMBALANCE, MOTOR_FAULTS, P_KIND, P_SPIN, SPEED, faults_at, geometry_at, state_at
+from hexarotor.physics.rotors import (
+    F_IMBALANCE,
+    FEEDBACK_ESC,
+    FEEDBACK_NONE,
+    MOTOR_FAULTS,
+    P_KIND,
+    P_SPIN,
+    SPEED,
+    faults_at,
+    geometry_at,
+    state_at,
+)
 from hexarotor.physics.state import euler_from_quaternion
 from hexarotor.sensing.faults import FAULTY_SENSORS, SensorFault
 from hexarotor.sensing.faults import MODES as FAULT_MODES
@@ -401,9 +412,11 @@ def _due(own: np.ndarray, k: int) -> bool:
 
 @njit(cache=True, _nrt=False)
 def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, measured_out: np.ndarray,
-                   rotor_row: np.ndarray) -> None:
+                   rotor_row: np.ndarray, feedback_out: np.ndarray) -> None:
     """One control step of the suite: sample the due sensors, release the readings whose latency has passed (into
-    the log section, NaN elsewhere), run the estimator, write the state the controllers see."""
+    the log section, NaN elsewhere), run the estimator, write the state the controllers see and the rotor-speed
+    feedback the plug-ins that ask for it get (hexarotor.physics.rotors: the ESC telemetry's last reading, held,
+    with its age; none without ESC telemetry)."""
     header = section(p, S_HEADER)
     log = section(p, S_LOG)
     scratch = section(p, S_SCRATCH)
@@ -437,12 +450,33 @@ def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, mea
         if out[0] == 1.0:
             released[s] = 1.0
             _log_reading(s, out[1:], log[int(own[D_LOG]):], work)
+    _speed_feedback(section(p, 1 + ESC), n, k, dt, released[ESC] == 1.0, feedback_out)
     if header[H_ESTIMATOR] == 0.0:
         for i in range(12):
             measured_out[i] = true_state[i]
     else:
         _estimate(p, k, dt, true_state, quaternion, released, measured_out, work)
     header[H_COUNTER] = k + 1
+
+
+@njit(cache=True, _nrt=False)
+def _speed_feedback(own: np.ndarray, n: int, k: int, dt: float, released: bool, feedback: np.ndarray) -> None:
+    """The rotor-speed feedback from the ESC telemetry (`own`, its section) at step k: the reading released now
+    (sampled `latency` steps ago), else the last one held, one step older; FEEDBACK_NONE (zeros) until the first
+    reading and without ESC telemetry."""
+    if released:
+        values = _ring_slot(own, (k + 1) % int(own[D_SLOTS]), n)
+        for i in range(n):
+            feedback[i] = values[1 + i]
+        feedback[n] = FEEDBACK_ESC
+        feedback[n + 1] = own[D_LATENCY] * dt
+    elif feedback[n] == FEEDBACK_ESC:
+        feedback[n + 1] += dt
+    else:
+        for i in range(n):
+            feedback[i] = 0.0
+        feedback[n] = FEEDBACK_NONE
+        feedback[n + 1] = 0.0
 
 
 @njit(cache=True, inline="always")
