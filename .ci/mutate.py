@@ -10,7 +10,9 @@ Usage (from anywhere, with the project's virtual environment):
 Each mutant replaces one exact piece of source text (which must occur exactly once, so the list cannot silently
 go stale) in a copy of the tree, then runs the tests named as its likely killers first and, if they all pass, the
 whole suite (without the wheel test, which cannot see a copy). A mutant is *killed* when a test fails, *survives*
-when every test passes. It is not part of CI: the full list takes about an hour on 2 cores.
+when every test passes. It is not part of CI: the full list takes about an hour on 2 cores. The PX4 mutants need
+the PX4 logs (tests/test_px4_replay.py): the copy of the tree has no ../shared beside it, so set HEXAROTOR_DATA to
+the folder holding rflymad/ (e.g. HEXAROTOR_DATA=../shared/data), or those tests skip and the mutants survive.
 """
 
 import os
@@ -413,6 +415,37 @@ MUTANTS = (
            "        values = _ring_slot(own, (k + 1) % int(own[D_SLOTS]), n)\n",
            "        values = _ring_slot(own, k % int(own[D_SLOTS]), n)\n",
            ("test_rotor_speed_feedback.py",), "the feedback is the reading sampled now, not the one released"),
+    Mutant("px4_rate_i_without_k", "controllers/px4/rate_control.py",
+           '        gains[G_I + i] = k * parameters[f"MC_{axis}_I"]',
+           '        gains[G_I + i] = parameters[f"MC_{axis}_I"]',
+           ("test_px4_replay.py",), "PX4's K form: I not scaled by MC_*RATE_K"),
+    Mutant("px4_rate_i_factor_dropped", "controllers/px4/rate_control.py",
+           "        factor = max(0.0, 1.0 - factor * factor)\n", "        factor = 1.0\n",
+           ("test_px4_replay.py",), "the integrator without its 400°/s factor"),
+    Mutant("px4_rate_derivative_sign", "controllers/px4/rate_control.py",
+           "+ integral[i] - gains[G_D + i] * angular_acceleration[i]",
+           "+ integral[i] + gains[G_D + i] * angular_acceleration[i]",
+           ("test_px4_replay.py",), "D on +ω̇"),
+    Mutant("px4_yaw_gain_not_divided", "controllers/px4/attitude_control.py",
+           "        row[A_GAIN + 2] /= weight\n", "        row[A_GAIN + 2] *= 1.0\n",
+           ("test_px4_replay.py",), "the yaw gain not compensated for the yaw weight"),
+    Mutant("px4_yaw_weight_ignored", "controllers/px4/attitude_control.py",
+           "math.cos(weight * math.acos(m0))", "math.cos(math.acos(m0))",
+           ("test_px4_replay.py",), "the yaw error not weighted (cos part)"),
+    Mutant("px4_thrust_model_not_inverted", "controllers/px4/mixer.py",
+           "        if f > 0.0:  # thrust", "        if f > 9.0:  # thrust",
+           ("test_px4_replay.py",), "THR_MDL_FAC ignored"),
+    Mutant("px4_pwm_not_truncated", "controllers/px4/mixer.py",
+           "        pwm_out[i] = math.floor(min(max(value, pwm_min), pwm_max))",
+           "        pwm_out[i] = min(max(value, pwm_min), pwm_max)",
+           ("test_px4_replay.py",), "PWM kept fractional (PX4 truncates to a uint16_t)"),
+    Mutant("px4_airmode_off_raises_thrust", "controllers/px4/mixer.py",
+           "        _minimize_saturation(vector, outputs, saturation, 0.0, 1.0, True)  # only reduce thrust",
+           "        _minimize_saturation(vector, outputs, saturation, 0.0, 1.0, False)  # only reduce thrust",
+           ("test_px4_replay.py",), "without airmode the mixer may raise thrust"),
+    Mutant("px4_replay_integrator_not_synced", "hexarotor/px4/replay.py",
+           "            j = synced[k]\n", "            started = True\n            continue\n",
+           ("test_px4_replay.py",), "the replay ignores rate_ctrl_status"),
     Mutant("worker_parent_taken_late", "hexarotor/campaign/shards.py",
            "    parent = os.getppid() if parent is None else parent\n", "    parent = os.getppid()\n",
            ("test_campaign_processes.py",), "a worker that starts after its campaign died takes init for its parent"),

@@ -316,11 +316,16 @@ def _options():
 
     from hexarotor.cli.main import _parser
 
-    commands = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
-    for name, sub in commands.choices.items():
-        for action in sub._actions:
-            if not isinstance(action, argparse._HelpAction):
-                yield name, action
+    def walk(parser, prefix):
+        commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        for name, sub in commands.choices.items():
+            for action in sub._actions:
+                if isinstance(action, argparse._SubParsersAction):  # a command of commands (`px4 replay`)
+                    yield from walk(sub, f"{prefix}{name} ")
+                if not isinstance(action, argparse._HelpAction):
+                    yield f"{prefix}{name}", action
+
+    yield from walk(_parser(), "")
 
 
 def test_every_option_states_its_default_and_every_argument_has_help() -> None:

@@ -712,7 +712,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.batch_threads is not None and not 1 <= args.batch_threads <= 1024:
         raise UsageError(f"--batch-threads: must be 1 to 1024, got {args.batch_threads}")
     scenario = args.scenario or ("circle" if args.vehicle else "circle_fault")
-    result = benchmark(scenario, args.allocation, args.duration, args.repeats, recording=not args.no_record,
+    # a named scenario flies its own allocation; the default ones the adaptive law (as the figures in the README)
+    allocation = args.allocation or (None if args.scenario else "adaptive")
+    result = benchmark(scenario, allocation, args.duration, args.repeats, recording=not args.no_record,
                        batch_size=args.batch_size, batch_threads=args.batch_threads, vehicle=args.vehicle)
     if args.json:
         print(json_text(result.to_json()))
@@ -856,8 +858,8 @@ def _parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="closed-loop cost as a ratio to raw mj_step")
     bench.add_argument("--scenario", help="the scenario flown (default: circle_fault; with --vehicle: circle, whose "
                                           "lack of faults fits any rotor count)")
-    bench.add_argument("--allocation", default="adaptive", choices=ALLOCATORS,
-                       help="the allocation flown (default: adaptive)")
+    bench.add_argument("--allocation", choices=ALLOCATORS,
+                       help="the allocation flown (default: the scenario's own with --scenario, else adaptive)")
     _vehicle_option(bench)
     bench.add_argument("--duration", type=float, help="simulated seconds per measurement (default: the scenario's)")
     bench.add_argument("--repeats", type=int, default=5,
@@ -871,9 +873,11 @@ def _parser() -> argparse.ArgumentParser:
 
     from hexarotor.cli.campaign import add_parser
     from hexarotor.cli.inspect import add_parser as add_inspection
+    from hexarotor.cli.px4 import add_parser as add_px4
 
     add_parser(commands)
     add_inspection(commands)
+    add_px4(commands)
     _state_flag_defaults(parser)
     return parser
 

@@ -109,7 +109,7 @@ def _batch_figures(scenario, size: int, threads: int, duration: float, repeats: 
 
 
 def benchmark(
-    scenario_name: str = "circle_fault", allocation: str = "adaptive", duration: float | None = None,
+    scenario_name: str = "circle_fault", allocation: str | None = "adaptive", duration: float | None = None,
     repeats: int = 3, recording: bool = True, batch_size: int = 256, batch_threads: int | None = None,
     batch_duration: float = 1.0, vehicle: str | None = None,
 ) -> BenchmarkResult:
@@ -117,8 +117,11 @@ def benchmark(
     the same length, interleaved; with `recording`, also as many runs recorded to a temporary .rrd file; with
     `batch_size` > 0, a batch of that many copies flown for `batch_duration` s on `batch_threads` threads
     (default: the machine's cores) against the open-loop Batch.step of the same size and threads. `vehicle`: an
-    airframe flown instead of the scenario's."""
-    scenario = load_scenario(scenario_name, vehicle=vehicle).with_allocation(allocation)
+    airframe flown instead of the scenario's; `allocation` None: the scenario's own."""
+    scenario = load_scenario(scenario_name, vehicle=vehicle)
+    if allocation is not None:  # None: the scenario's own
+        scenario = scenario.with_allocation(allocation)
+    allocation = scenario.allocation
     if duration is not None:
         scenario = scenario.with_duration(duration)
     build_simulation(scenario.with_duration(2.0 / scenario.control_rate)).run()  # compile/load the kernels first

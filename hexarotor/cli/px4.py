@@ -1,0 +1,109 @@
+"""`hexarotor px4 replay FILE.ulg`: the testbed's PX4 loops fed PX4's logged inputs, against PX4's logged outputs
+(hexarotor.px4.replay)."""
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+
+from hexarotor.errors import UsageError
+from hexarotor.io.json_text import json_text
+from hexarotor.io.outputs import check_output_file
+
+EXIT_OK, EXIT_TARGET_MISSED = 0, 1
+
+
+def add_parser(commands) -> None:
+    """The `px4` command and its `replay` subcommand."""
+    px4 = commands.add_parser("px4", help="PX4's own loops checked against PX4's flight logs (see `px4 replay -h`)")
+    actions = px4.add_subparsers(dest="px4_command", required=True, metavar="{replay}",
+                                 help="replay: the loops against a flight log")
+    replay = actions.add_parser(
+        "replay", help="replay PX4's rate, attitude and mixer loops on a ULog's logged inputs and compare each with "
+                       "PX4's logged output, sample by sample")
+    replay.add_argument("log", help="a PX4 flight log (.ulg) with the loops' topics at full rate")
+    replay.add_argument("--loop", action="append", choices=("rate", "attitude", "mixer"),
+                        help="a loop to replay (repeat for several; default: all three)")
+    replay.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    replay.add_argument("--out", metavar="FILE.parquet",
+                        help="write every sample, logged and replayed (columns: docs/px4.md; default: none)")
+    replay.add_argument("--force", action="store_true", help="replace --out if it exists")
+    replay.set_defaults(handler=cmd_replay)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Replay, print the comparison, write the samples; exit 1 when a loop misses the target on a full-rate log."""
+    from hexarotor.px4.replay import LOOPS, TARGET_EXCLUDED, TARGET_RMS_RELATIVE, replay
+
+    out = None
+    if args.out is not None:
+        if not args.out.endswith(".parquet"):
+            raise UsageError(f"--out: {args.out}: must end in .parquet")
+        out = check_output_file(args.out, "--out", args.force)
+    loops = tuple(dict.fromkeys(args.loop)) if args.loop else LOOPS
+    results, parameters = replay(args.log, loops)
+    report = {"log": str(args.log), "target": {"rms_relative": TARGET_RMS_RELATIVE, "excluded": TARGET_EXCLUDED},
+              "loops": {name: result.metrics() for name, result in results.items()},
+              "parameters": parameters.provenance()}
+    missed = [f"{name} {axis}" for name, metrics in report["loops"].items() for axis, values in
+              metrics["axes"].items() if not values["rms_relative"] <= TARGET_RMS_RELATIVE]
+    missed += [f"{name} excluded" for name, metrics in report["loops"].items()
+               if metrics["excluded_fraction"] > TARGET_EXCLUDED]
+    report["meets_target"] = not missed
+    if out is not None:
+        _write_samples(results, out)
+    if args.json:
+        print(json_text(report))
+    else:
+        _print(report)
+        if out is not None:
+            print(f"samples: {out}")
+    return EXIT_OK if not missed else EXIT_TARGET_MISSED
+
+
+def _print(report: dict) -> None:
+    print(f"{report['log']}: each loop's output replayed from its logged inputs")
+    for name, metrics in report["loops"].items():
+        reasons = "; ".join(f"{why}: {count}" for why, count in metrics["excluded_reasons"].items()) or "none"
+        print(f"  {name:8s} {metrics['samples']} samples, {100 * metrics['excluded_fraction']:.1f} % excluded "
+              f"({reasons})")
+        for axis, values in metrics["axes"].items():
+            relative = values["rms_relative"]
+            shown = "n/a" if not math.isfinite(relative) else f"{relative:.4f}"
+            print(f"    {axis:6s} rms {values['rms']:.3g}  max {values['max']:.3g}  rms/σ {shown}")
+    target = report["target"]
+    verdict = "met" if report["meets_target"] else "missed"
+    print(f"target (rms/σ ≤ {target['rms_relative']} on every axis, ≤ {100 * target['excluded']:.0f} % excluded): "
+          f"{verdict}")
+
+
+def _write_samples(results: dict, path: Path) -> None:
+    """One Parquet file: per loop its time, logged_/replayed_ columns per axis and excluded_ (the loops' sample
+    times differ: each loop's columns are its own, padded with nulls to the longest)."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = max(len(r.time) for r in results.values())
+    columns: dict[str, pa.Array] = {}
+
+    def padded(values: np.ndarray, kind) -> pa.Array:
+        mask = np.arange(rows) >= len(values)
+        full = np.zeros(rows, dtype=values.dtype)
+        full[: len(values)] = values
+        return pa.array(full, type=kind, mask=mask)
+
+    first = True
+    for name, result in results.items():
+        columns["time" if first else f"time_{name}"] = padded(result.time, pa.float64())
+        for i, axis in enumerate(result.axes):
+            columns[f"logged_{name}_{axis}"] = padded(result.logged[:, i], pa.float64())
+            columns[f"replayed_{name}_{axis}"] = padded(result.replayed[:, i], pa.float64())
+        columns[f"excluded_{name}"] = padded(result.excluded, pa.bool_())
+        first = False
+    metadata = {"hexarotor": json.dumps({name: r.metrics() for name, r in results.items()})}
+    table = pa.table(columns).replace_schema_metadata(metadata)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    pq.write_table(table, partial)
+    os.replace(partial, path)
