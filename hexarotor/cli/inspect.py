@@ -2,6 +2,7 @@
 of its flights side by side), both without a display."""
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 from hexarotor.errors import UsageError
@@ -23,7 +24,10 @@ def add_parser(commands) -> None:
 
     plot = commands.add_parser("plot", help="PNG figures of the flights of a recording or a time-series log, side "
                                             "by side: position, error, attitude, thrust, effectiveness")
-    plot.add_argument("file", help="a Rerun recording (.rrd) or a time-series log (.parquet, `run --log`)")
+    plot.add_argument("file", nargs="+", help="a Rerun recording (.rrd) or a time-series log (.parquet: `run --log`, "
+                                              "`log import`); several: their flights together")
+    plot.add_argument("--overlay", action="store_true", help="draw every flight on the same axes instead of one "
+                                                             "column each")
     plot.add_argument("--out", metavar="DIR",
                       help="folder for the figures (default: FILE's name without its suffix + '-figures', beside it)")
     plot.add_argument("--force", action="store_true", help="replace figures that exist in the folder")
@@ -90,17 +94,25 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from hexarotor.io.flight_figures import FIGURES, write_figures
     from hexarotor.io.recording_reader import RecordingReader, flights_of_recording, flights_of_timeseries
 
-    source = Path(args.file)
-    if args.file.endswith(".rrd"):
-        flights = flights_of_recording(RecordingReader(source))
-    elif args.file.endswith(".parquet"):
-        flights = flights_of_timeseries(source)
-    else:
-        raise UsageError(f"{args.file}: give a recording (.rrd) or a time-series log (.parquet)")
-    if not flights or all(flight.time.size == 0 for flight in flights):
-        raise UsageError(f"{args.file}: holds no flight with time series, so there is nothing to plot (a flight "
-                         "that ended before its first control step, or a recording interrupted before its first "
-                         "chunk?)")
+    flights, origins = [], []
+    for given in args.file:
+        if given.endswith(".rrd"):
+            found = flights_of_recording(RecordingReader(Path(given)))
+        elif given.endswith(".parquet"):
+            found = flights_of_timeseries(Path(given))
+        else:
+            raise UsageError(f"{given}: give a recording (.rrd) or a time-series log (.parquet)")
+        if not found or all(flight.time.size == 0 for flight in found):
+            raise UsageError(f"{given}: holds no flight with time series, so there is nothing to plot (a flight "
+                             "that ended before its first control step, or a recording interrupted before its "
+                             "first chunk?)")
+        flights += found
+        origins += [Path(given).stem] * len(found)
+    names = [flight.name for flight in flights]
+    for i, flight in enumerate(flights):  # the same run name in two files: say which file
+        if names.count(flight.name) > 1:
+            flights[i] = replace(flight, name=f"{flight.name} ({origins[i]})")
+    source = Path(args.file[0])
     if args.out is not None and not args.out.strip():
         raise UsageError("--out: an empty name; give a folder (or leave --out out for the default beside FILE)")
     folder = Path(args.out) if args.out else source.with_name(source.name.rsplit(".", 1)[0] + "-figures")
@@ -118,7 +130,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise UsageError(f"--out: cannot create {folder}: {error.strerror or error}") from None
-    paths = write_figures(flights, folder, f"{source.name}: {', '.join(f.name for f in flights)}")
+    shown = ", ".join(Path(f).name for f in args.file)
+    paths = write_figures(flights, folder, f"{shown}: {', '.join(f.name for f in flights)}", overlay=args.overlay)
     print(f"{len(paths)} figures of {len(flights)} flight(s) in {folder}:")
     for path in paths:
         print(f"  {path}")

@@ -32,6 +32,44 @@ def add_parser(commands) -> None:
     replay.set_defaults(handler=cmd_replay)
 
 
+def add_log_parser(commands) -> None:
+    """The `log` command and its `import` subcommand."""
+    log = commands.add_parser("log", help="flight logs from elsewhere in the testbed's schema (see `log import -h`)")
+    actions = log.add_subparsers(dest="log_command", required=True, metavar="{import}",
+                                 help="import: a PX4 ULog as a time-series log")
+    imported = actions.add_parser("import", help="write a PX4 flight log (.ulg) as a Parquet time-series log in "
+                                                 "the testbed's columns (docs/timeseries.md, docs/px4.md)")
+    imported.add_argument("log", help="a PX4 flight log (.ulg)")
+    imported.add_argument("--out", metavar="FILE.parquet", required=True,
+                          help="the Parquet file to write (required: no default)")
+    imported.add_argument("--rotors", type=int, help="the airframe's rotor count (default: CA_ROTOR_COUNT, else "
+                                                     "the mixer SYS_AUTOSTART names)")
+    imported.add_argument("--force", action="store_true", help="replace --out if it exists")
+    imported.set_defaults(handler=cmd_log_import)
+
+
+def cmd_log_import(args: argparse.Namespace) -> int:
+    """Import a ULog; print what was written."""
+    from hexarotor.px4.log_import import import_ulog
+    from hexarotor.px4.parameters import read_parameters
+    from hexarotor.px4.replay import mixer_of
+
+    if not args.out.endswith(".parquet"):
+        raise UsageError(f"--out: {args.out}: must end in .parquet")
+    out = check_output_file(args.out, "--out", args.force)
+    if args.rotors is not None:
+        if not 1 <= args.rotors <= 64:
+            raise UsageError(f"--rotors: must be 1 to 64, got {args.rotors}")
+        rotors = args.rotors
+    else:
+        parameters = read_parameters(args.log)
+        count = int(parameters.values.get("CA_ROTOR_COUNT", 0))
+        rotors = count if count > 0 else len(mixer_of(parameters, args.log)[1]) // 4
+    rows = import_ulog(args.log, out, rotors)
+    print(f"{out}: {rows} rows of {args.log} ({rotors} rotors; PX4's frames turned to the testbed's)")
+    return EXIT_OK
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     """Replay, print the comparison, write the samples; exit 1 when a loop misses the target on a full-rate log."""
     from hexarotor.px4.replay import LOOPS, TARGET_EXCLUDED, TARGET_RMS_RELATIVE, replay

@@ -14,14 +14,24 @@ AXES = ("x", "y", "z")
 ANGLES = ("roll", "pitch", "yaw")
 
 
-def write_figures(flights: list[FlightSeries], folder: Path, title: str) -> list[Path]:
-    """Write FIGURES into `folder` (which must exist) for `flights`; returns their paths."""
+def write_figures(flights: list[FlightSeries], folder: Path, title: str, overlay: bool = False) -> list[Path]:
+    """Write FIGURES into `folder` (which must exist) for `flights`, one column each or, with `overlay`, all on
+    the same axes (each line named by its flight); returns their paths."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    columns = len(flights)
+    columns = 1 if overlay else len(flights)
+
+    def at(col: int) -> int:
+        return 0 if overlay else col
+
+    def named(flight: FlightSeries, label: str) -> str:
+        return f"{flight.name}: {label}" if overlay else label
+
+    def title_of(flight: FlightSeries) -> str:
+        return "overlaid" if overlay else flight.name
     width = max(5.5, 4.2 * columns)
     paths = []
 
@@ -42,45 +52,48 @@ def write_figures(flights: list[FlightSeries], folder: Path, title: str) -> list
         for col, flight in enumerate(flights):
             value, reference = getattr(flight, values), getattr(flight, references)
             for row, label in enumerate(labels):
-                ax = axes[row, col]
-                ax.plot(flight.time, value[:, row], label=label)
-                ax.plot(flight.time, reference[:, row], "--", color="grey", label=f"{label} ref")
+                ax = axes[row, at(col)]
+                line, = ax.plot(flight.time, value[:, row], label=named(flight, label))
+                ax.plot(flight.time, reference[:, row], "--", color="grey" if not overlay else line.get_color(),
+                        label=named(flight, f"{label} ref"))
                 ax.set(ylabel=f"{label} [{unit}]")
                 if row == 0:
-                    ax.set_title(flight.name)
+                    ax.set_title(title_of(flight))
                     ax.legend(loc="upper right", fontsize="small")
-            axes[-1, col].set(xlabel="time [s]")
+            axes[-1, at(col)].set(xlabel="time [s]")
         save(figure, name)
 
     three_rows("position", "reference_position", AXES, "m", "position.png")
 
     figure, axes = grid(1, 3.0)
     for col, flight in enumerate(flights):
-        ax = axes[0, col]
-        ax.plot(flight.time, flight.position_error * 1e3)
-        ax.set(title=flight.name, xlabel="time [s]", ylabel="‖p_ref − p‖ [mm]")
+        ax = axes[0, at(col)]
+        ax.plot(flight.time, flight.position_error * 1e3, label=flight.name)
+        ax.set(title=title_of(flight), xlabel="time [s]", ylabel="‖p_ref − p‖ [mm]")
+        if overlay:
+            ax.legend(loc="upper right", fontsize="small")
     save(figure, "position_error.png")
 
     three_rows("attitude_deg", "reference_attitude_deg", ANGLES, "deg", "attitude.png")
 
     figure, axes = grid(1, 3.4)
     for col, flight in enumerate(flights):
-        ax = axes[0, col]
+        ax = axes[0, at(col)]
         for i in range(flight.thrust_delivered.shape[1]):
-            ax.plot(flight.time, flight.thrust_delivered[:, i], label=f"rotor {i + 1}")
-        ax.set(title=flight.name, xlabel="time [s]", ylabel="delivered thrust [N]")
+            ax.plot(flight.time, flight.thrust_delivered[:, i], label=named(flight, f"rotor {i + 1}"))
+        ax.set(title=title_of(flight), xlabel="time [s]", ylabel="delivered thrust [N]")
         ax.legend(loc="upper right", fontsize="x-small", ncol=2)
     save(figure, "thrust.png")
 
     figure, axes = grid(1, 3.4)
     for col, flight in enumerate(flights):
-        ax = axes[0, col]
+        ax = axes[0, at(col)]
         for i in range(flight.effectiveness.shape[1]):
-            line, = ax.plot(flight.time, flight.effectiveness[:, i], label=f"Λ{i + 1}")
+            line, = ax.plot(flight.time, flight.effectiveness[:, i], label=named(flight, f"Λ{i + 1}"))
             if np.any(np.isfinite(flight.effectiveness_estimate[:, i])):
                 ax.plot(flight.time, flight.effectiveness_estimate[:, i], "--", color=line.get_color(),
-                        label=f"Λ̂{i + 1}")
-        ax.set(title=flight.name, xlabel="time [s]", ylabel="effectiveness (true —, estimated --)")
+                        label=named(flight, f"Λ̂{i + 1}"))
+        ax.set(title=title_of(flight), xlabel="time [s]", ylabel="effectiveness (true —, estimated --)")
         ax.legend(loc="lower left", fontsize="x-small", ncol=2)
     save(figure, "effectiveness.png")
     return paths
