@@ -10,6 +10,12 @@ S = 0.707107  # PX4's generated table rounds √½ to six digits
 GEOMETRIES = {
     "quad_x": ((-S, S, 1.0, 1.0), (S, -S, 1.0, 1.0), (S, S, -1.0, 1.0), (-S, -S, -1.0, 1.0)),
 }
+#: Mixer geometry → each rotor's position (FRD, in units of the arm length), thrust axis (FRD) and spin, PX4's
+#: motor order, and the drag-torque ratio Cm: src/lib/mixer/MultirotorMixer/geometries/<name>.toml.
+POSITIONS = {
+    "quad_x": {"cm": 0.05, "rotors": (((S, S, 0.0), (0.0, 0.0, -1.0), "ccw"), ((-S, -S, 0.0), (0.0, 0.0, -1.0), "ccw"),
+                                       ((S, -S, 0.0), (0.0, 0.0, -1.0), "cw"), ((-S, S, 0.0), (0.0, 0.0, -1.0), "cw"))},
+}
 #: SYS_AUTOSTART → the mixer its airframe file sets (ROMFS/px4fmu_common/init.d/airframes, v1.12.3).
 AUTOSTART_MIXERS = {
     3010: "quad_x",  # Quadrotor x (the SITL airframe, ROMFS/px4fmu_common/init.d-posix/airframes)

@@ -873,13 +873,14 @@ def _parser() -> argparse.ArgumentParser:
 
     from hexarotor.cli.campaign import add_parser
     from hexarotor.cli.inspect import add_parser as add_inspection
-    from hexarotor.cli.px4 import add_log_parser
+    from hexarotor.cli.px4 import add_airframe_parser, add_log_parser
     from hexarotor.cli.px4 import add_parser as add_px4
 
     add_parser(commands)
     add_inspection(commands)
     add_px4(commands)
     add_log_parser(commands)
+    add_airframe_parser(commands)
     _state_flag_defaults(parser)
     return parser
 

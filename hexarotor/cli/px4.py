@@ -70,6 +70,60 @@ def cmd_log_import(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def add_airframe_parser(commands) -> None:
+    """The `airframe` command and its `from-px4` subcommand."""
+    airframe = commands.add_parser("airframe", help="airframe files from elsewhere (see `airframe from-px4 -h`)")
+    actions = airframe.add_subparsers(dest="airframe_command", required=True, metavar="{from-px4}",
+                                      help="from-px4: a rotor table from a PX4 vehicle's parameters")
+    convert = actions.add_parser(
+        "from-px4", help="write a rotor table (models/README.md) from a PX4 .params file or ULog: CA_ROTOR* "
+                         "(PX4 v1.13+) or the mixer SYS_AUTOSTART names (v1.12)")
+    convert.add_argument("parameters", help="a QGroundControl .params file or a PX4 flight log (.ulg)")
+    convert.add_argument("--mass", type=float, required=True, help="the vehicle's mass, kg (required: no default)")
+    convert.add_argument("--inertia", type=float, nargs=3, required=True, metavar=("IXX", "IYY", "IZZ"),
+                         help="principal moments of inertia, kg·m², body axes (required: no default)")
+    convert.add_argument("--thrust-max", type=float,
+                         help="each rotor's full thrust, N (default: CA_ROTORi_CT; needed for a v1.12 log)")
+    convert.add_argument("--arm-length", type=float,
+                         help="hub to centre, m (only for a v1.12 log's mixer geometry; default: none)")
+    convert.add_argument("--time-constant", type=float, help="the motors' first-order lag, s (default: 0.02)")
+    convert.add_argument("--name", help="the airframe's name (default: the output file's, else the input's)")
+    convert.add_argument("--out", metavar="FILE.toml", help="where to write it (default: print it)")
+    convert.add_argument("--force", action="store_true", help="replace --out if it exists")
+    convert.set_defaults(handler=cmd_airframe_from_px4)
+
+
+def cmd_airframe_from_px4(args: argparse.Namespace) -> int:
+    """Convert, check by loading it as an airframe, write or print."""
+    from hexarotor.px4.airframe import airframe_from_px4
+    from hexarotor.px4.parameters import read_parameters
+    from hexarotor.scenario.schema import ScenarioError
+    from hexarotor.vehicle.airframe import parse_airframe
+
+    out = None
+    if args.out is not None:
+        if not args.out.endswith(".toml"):
+            raise UsageError(f"--out: {args.out}: must end in .toml")
+        out = check_output_file(args.out, "--out", args.force)
+    name = args.name or (out.stem if out is not None else Path(args.parameters).stem)
+    text = airframe_from_px4(read_parameters(args.parameters), args.mass, tuple(args.inertia), name=name,
+                             thrust_max=args.thrust_max, arm_length=args.arm_length,
+                             time_constant=args.time_constant)
+    try:
+        parse_airframe(text, str(out or "the converted airframe"), name)
+    except ScenarioError as error:  # e.g. a geometry the testbed refuses: said before anything is written
+        raise UsageError(f"{args.parameters}: the converted airframe is not valid: {error}") from None
+    if out is None:
+        print(text, end="")
+        return EXIT_OK
+    partial = out.with_name(f".{out.name}.{os.getpid()}.partial")
+    partial.write_text(text)
+    os.replace(partial, out)
+    print(f"{out}: an airframe of {text.count('[[rotor]]')} rotors from {args.parameters} "
+          f"(fly it with --vehicle {out})")
+    return EXIT_OK
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     """Replay, print the comparison, write the samples; exit 1 when a loop misses the target on a full-rate log."""
     from hexarotor.px4.replay import LOOPS, TARGET_EXCLUDED, TARGET_RMS_RELATIVE, replay
