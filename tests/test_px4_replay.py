@@ -242,3 +242,65 @@ def test_px4_replay_refuses_what_is_not_a_log(tmp_path: Path, capsys: pytest.Cap
     assert "no such file" in capsys.readouterr().err
     assert cli.main(["px4", "replay", str(bad), "--out", str(tmp_path / "x.csv")]) == 2
     assert "must end in .parquet" in capsys.readouterr().err
+
+
+# -- the position controller's thrust and attitude setpoint --------------------------------------------------
+
+def test_the_thrust_vector_and_attitude_setpoint_known_answers() -> None:
+    from hexarotor.controllers.px4.position_control import acceleration_to_thrust, thrust_limits, thrust_to_attitude
+
+    limits = thrust_limits({"MPC_THR_MIN": 0.12, "MPC_THR_MAX": 0.9, "MPC_TILTMAX_AIR": 30.0})
+    thrust, q = np.zeros(3), np.zeros(4)
+    acceleration_to_thrust(np.zeros(3), 0.4, limits, thrust)  # hover: the hover thrust, straight up (NED: −z)
+    np.testing.assert_allclose(thrust, [0.0, 0.0, -0.4], atol=1e-15)
+    acceleration_to_thrust(np.array([20.0, 0.0, 0.0]), 0.4, limits, thrust)  # a hard push north: tilt limited
+    tilt = math.atan2(math.hypot(thrust[0], thrust[1]), -thrust[2])
+    assert tilt == pytest.approx(math.radians(30.0)) and thrust[0] > 0.0  # thrust towards the push
+    assert -thrust[2] == pytest.approx(0.4)  # the vertical part still holds the hover
+    acceleration_to_thrust(np.array([0.0, 0.0, -30.0]), 0.4, limits, thrust)  # a hard climb: MPC_THR_MAX
+    np.testing.assert_allclose(thrust, [0.0, 0.0, -0.9], atol=1e-15)
+    acceleration_to_thrust(np.array([0.0, 0.0, 30.0]), 0.4, limits, thrust)  # a hard descent: MPC_THR_MIN
+    np.testing.assert_allclose(thrust, [0.0, 0.0, -0.12], atol=1e-15)
+    collective = thrust_to_attitude(np.array([0.0, 0.0, -0.5]), 0.7, q)  # level, heading 0.7 rad
+    np.testing.assert_allclose(q, [math.cos(0.35), 0.0, 0.0, math.sin(0.35)], atol=1e-15)
+    assert collective == pytest.approx(-0.5)
+    thrust_to_attitude(np.array([0.1, -0.2, -0.5]), -0.3, q)  # the body's z axis is −thrust
+    w, x, y, z = q
+    body_z = [2 * (w * y + x * z), 2 * (y * z - w * x), w * w - x * x - y * y + z * z]
+    np.testing.assert_allclose(body_z, -np.array([0.1, -0.2, -0.5]) / np.linalg.norm([0.1, -0.2, -0.5]),
+                               atol=1e-12)
+
+
+@needs_logs
+def test_the_thrust_and_attitude_setpoints_equal_px4_s_on_its_logs() -> None:
+    """Each vehicle_local_position_setpoint sample (≈10 Hz) holds the acceleration setpoint and the thrust vector
+    PX4 made of it; the attitude setpoint PX4 published 10–21 µs later in the same run holds q_d. The thrust from
+    the acceleration (the last valid hover-thrust estimate, while flying) and q_d from the thrust and yaw equal
+    PX4's."""
+    from pyulog import ULog
+
+    from hexarotor.controllers.px4.position_control import acceleration_to_thrust, thrust_limits, thrust_to_attitude
+
+    for path in HIL:
+        log = ULog(str(path))
+        data = {d.name: d.data for d in log.data_list}
+        setpoint, attitude = data["vehicle_local_position_setpoint"], data["vehicle_attitude_setpoint"]
+        hover, landed = data["hover_thrust_estimate"], data["vehicle_land_detected"]
+        limits = thrust_limits(log.initial_parameters)
+        thrust, q, thrust_errors, attitude_errors = np.zeros(3), np.zeros(4), [], []
+        for k, t in enumerate(setpoint["timestamp"]):
+            logged = np.array([setpoint[f"thrust[{i}]"][k] for i in range(3)], dtype=float)
+            i = np.searchsorted(attitude["timestamp"], t)
+            thrust_to_attitude(logged, float(setpoint["yaw"][k]), q)
+            q_logged = np.array([attitude[f"q_d[{n}]"][i] for n in range(4)])
+            attitude_errors.append(min(np.abs(q - q_logged).max(), np.abs(q + q_logged).max()))
+            j = np.searchsorted(hover["timestamp"], t, side="right") - 1
+            valid = np.flatnonzero(hover["valid"][: j + 1]) if j >= 0 else []
+            m = np.searchsorted(landed["timestamp"], t, side="right") - 1
+            if not len(valid) or m < 0 or landed["landed"][m] or landed["maybe_landed"][m]:
+                continue
+            acceleration = np.array([setpoint[f"acceleration[{n}]"][k] for n in range(3)], dtype=float)
+            acceleration_to_thrust(acceleration, float(hover["hover_thrust"][valid[-1]]), limits, thrust)
+            thrust_errors.append(np.abs(thrust - logged).max())
+        assert len(thrust_errors) > 100 and max(attitude_errors) < 1e-6, path.name
+        assert np.median(thrust_errors) < 2e-4 and np.percentile(thrust_errors, 95) < 1e-3, path.name
