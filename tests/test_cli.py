@@ -127,7 +127,7 @@ def test_every_shipped_scenario_flies_with_the_other_controllers() -> None:
     flat = 0
     for name in shipped_scenarios():
         base = load_scenario(name)
-        if base.controller in ("geometric_cascade", "open_loop"):  # flat: the fully actuated controllers refuse it
+        if base.controller in ("geometric_cascade", "open_loop", "px4"):  # flat: the fully actuated ones refuse it
             flat += 1
             continue
         for controller in ("geometric", "impedance"):

@@ -22,6 +22,8 @@ def flown_settings(stage: str, name: str, options: dict, built: object | None) -
     if callable(derived):
         resolved = derived()
         values = {key: resolved.get(key, value) if value is None else value for key, value in values.items()}
+        # what a plug-in reports beyond its keys (px4: the mixer geometry, every PX4 parameter and its source)
+        values.update({key: value for key, value in resolved.items() if key not in values})
     return values
 
 

@@ -817,3 +817,4 @@ register(Plugin(
     },
 ))
 from hexarotor.plugins import onboard as _onboard  # noqa: E402, F401  (the onboard sensor suite)
+from hexarotor.plugins import px4 as _px4  # noqa: E402, F401  (PX4's stack)

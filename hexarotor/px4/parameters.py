@@ -20,6 +20,12 @@ DEFAULTS: dict[str, tuple[float, str]] = {
     **{name: (value, "src/modules/mc_att_control/mc_att_control_params.c") for name, value in (
         ("MC_ROLL_P", 6.5), ("MC_PITCH_P", 6.5), ("MC_YAW_P", 2.8), ("MC_YAW_WEIGHT", 0.4),
         ("MC_ROLLRATE_MAX", 220.0), ("MC_PITCHRATE_MAX", 220.0), ("MC_YAWRATE_MAX", 200.0))},
+    **{name: (value, "src/modules/mc_pos_control/mc_pos_control_params.c") for name, value in (
+        ("MPC_XY_P", 0.95), ("MPC_Z_P", 1.0), ("MPC_XY_VEL_P_ACC", 1.8), ("MPC_XY_VEL_I_ACC", 0.4),
+        ("MPC_XY_VEL_D_ACC", 0.2), ("MPC_Z_VEL_P_ACC", 4.0), ("MPC_Z_VEL_I_ACC", 2.0), ("MPC_Z_VEL_D_ACC", 0.0),
+        ("MPC_XY_VEL_MAX", 12.0), ("MPC_Z_VEL_MAX_UP", 3.0), ("MPC_Z_VEL_MAX_DN", 1.0), ("MPC_THR_MIN", 0.12),
+        ("MPC_THR_MAX", 1.0), ("MPC_THR_HOVER", 0.5), ("MPC_TILTMAX_AIR", 45.0))},
+    "IMU_DGYRO_CUTOFF": (30.0, "src/modules/sensors/vehicle_angular_velocity/imu_gyro_parameters.c"),
     "MC_AIRMODE": (0.0, "src/modules/mc_att_control/mc_att_control_params.c"),
     "THR_MDL_FAC": (0.0, "src/lib/mixer/MultirotorMixer/params.c"),
     "PWM_MAIN_MIN": (1000.0, "src/drivers/pwm_out/module.yaml"),

@@ -143,6 +143,20 @@ def initial_state(scenario: Scenario, model: mujoco.MjModel) -> InitialState:
                         on_ground=True)
 
 
+def _paired_with_px4(scenario: Scenario, controller, allocator):
+    """The px4_mixer allocation mixes the px4 controller's normalised controls, with its parameters."""
+    from hexarotor.controllers.px4.plugin_objects import Px4Controller, Px4MixerAllocator
+
+    if not isinstance(allocator, Px4MixerAllocator):
+        return allocator
+    if not isinstance(controller, Px4Controller):
+        raise ScenarioError(f"{scenario.source}: allocation.type: px4_mixer mixes the px4 controller's normalised "
+                            f"controls, and the controller is {scenario.controller}; use [controller] type = "
+                            "\"px4\", or another allocation")
+    return Px4MixerAllocator(controller.allocation_matrix, controller.thrust_max, controller.geometry,
+                             controller.parameters["THR_MDL_FAC"], int(controller.parameters["MC_AIRMODE"]))
+
+
 def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) -> Simulation:
     """A fresh Simulation for one run of `scenario`, with its own model or `model` (one compiled by
     `build_model_for` for the same vehicle, timestep and integrator: flights may share it)."""
@@ -161,6 +175,7 @@ def build_simulation(scenario: Scenario, model: mujoco.MjModel | None = None) ->
                 options_for("allocation", scenario.allocation, scenario.allocation_options), context)
     except OptionError as error:
         raise ScenarioError(f"{scenario.source}: {stage}.{error.key}: {error.reason}") from None
+    allocator = _paired_with_px4(scenario, controller, allocator)
     told = scenario.faults.told()
     if told:  # detected faults: the allocation's detector is told them (fdi's), no other can use it
         if not hasattr(allocator, "tell"):
