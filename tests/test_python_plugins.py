@@ -83,21 +83,30 @@ RNG = np.random.default_rng(3)
 
 
 def shipped_specs():
-    """Every shipped controller's and allocator's kernel, built for the thesis hexarotor and the octorotor."""
-    from hexarotor.plugins.registry import BuildContext, options_for, plugin
+    """Every shipped controller's and allocator's kernel, built for the thesis hexarotor and the octorotor, and
+    for the x500 those that fly only a PX4 mixer's geometry (px4, px4_mixer); each plug-in at least once."""
+    from hexarotor.plugins.registry import BuildContext, OptionError, options_for, plugin
     from hexarotor.vehicle import read_vehicle
     from hexarotor.vehicle.airframe import load_airframe
     from hexarotor.vehicle.model import VehicleOverrides, build_model
 
-    specs = []
-    for airframe in ("thesis_hexarotor", "tilted_octorotor"):
+    specs, built_once = [], set()
+    for airframe in ("thesis_hexarotor", "tilted_octorotor", "x500"):
         vehicle = read_vehicle(build_model(VehicleOverrides(), load_airframe(airframe)))
         context = BuildContext(vehicle, 0.001)
         for stage in ("controller", "allocation"):
             for name in plugins(stage):
-                built = plugin(stage, name).build(options_for(stage, name, {}), context)
+                if airframe == "x500" and name not in ("px4", "px4_mixer"):
+                    continue
+                try:
+                    built = plugin(stage, name).build(options_for(stage, name, {}), context)
+                except OptionError:  # a plug-in that refuses this vehicle (px4 on a hexarotor)
+                    continue
+                built_once.add((stage, name))
                 specs.append(pytest.param(stage, built.kernel(), vehicle.rotor_count,
                                           getattr(built, "error_fields", ()), id=f"{airframe}-{name}"))
+    missing = {(stage, name) for stage in ("controller", "allocation") for name in plugins(stage)} - built_once
+    assert not missing, missing
     return specs
 
 
