@@ -88,3 +88,30 @@ def test_bad_input_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture) ->
     params.write_text("1\t1\tCA_ROTOR_COUNT\t2\t6\n1\t1\tCA_ROTOR0_PX\t0.1\t9\n")
     assert cli.main(["airframe", "from-px4", str(params), "--mass", "1", "--inertia", "1", "1", "1"]) == 2
     assert "CA_ROTOR0_PY: missing" in capsys.readouterr().err
+
+
+def test_px4_s_mixer_generator_gives_px4_s_table() -> None:
+    """px_generate_mixers.py's normalisation, redone here, gives the quad_x table PX4's MultirotorMixer.cpp holds
+    (the one the replay checks against PX4's logs); its hex_x table decouples the hex_x geometry."""
+    from hexarotor.controllers.px4.geometries import GEOMETRIES, POSITIONS
+
+    s = 0.707107
+    assert GEOMETRIES["quad_x"] == ((-s, s, 1.0, 1.0), (s, -s, 1.0, 1.0), (s, s, -1.0, 1.0), (-s, -s, -1.0, 1.0))
+    rotors = POSITIONS["hex_x"]["rotors"]
+    positions, spins = np.array([r[0] for r in rotors]), np.array([1.0 if r[2] == "ccw" else -1.0 for r in rotors])
+    frd = np.vstack([-positions[:, 1], positions[:, 0], 0.05 * spins, np.ones(6)])  # roll, pitch, yaw, thrust
+    mixed = frd @ np.array(GEOMETRIES["hex_x"])
+    np.testing.assert_allclose(mixed - np.diag(np.diag(mixed)), 0.0, atol=1e-5)
+    assert np.all(np.diag(mixed) > 0.0)
+
+
+def test_a_v1_12_hexacopter_log(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    params = tmp_path / "hexa.params"
+    params.write_text("1\t1\tSYS_AUTOSTART\t6001\t6\n")
+    out = tmp_path / "hexa.toml"
+    assert cli.main(["airframe", "from-px4", str(params), "--mass", "2", "--inertia", "0.05", "0.05", "0.09",
+                     "--arm-length", "0.3", "--thrust-max", "10", "--out", str(out)]) == 0
+    capsys.readouterr()
+    airframe = load_airframe(str(out))
+    assert len(airframe.rotors) == 6 and airframe.rotors[0].position == pytest.approx((0.0, -0.3, 0.0))
+    assert airframe.rotors[0].spin == "cw"
