@@ -138,3 +138,15 @@ def test_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
         assert cli.main(["run", str(path), "--no-record", "--summary", str(tmp_path / "s.json"), "--force"]) == 2
         error = capsys.readouterr().err
         assert message in error and error.count("\n") == 1, error
+
+
+def test_model_lists_what_the_stack_reads(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    params = tmp_path / "vehicle.params"
+    params.write_text("1\t1\tMPC_XY_P\t1.2\t9\n")
+    assert cli.main(["model", "--vehicle", "x500", "--px4", str(params), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)["px4"]
+    assert report["mixer_geometry"] == "quad_x"
+    assert report["parameters"]["MPC_XY_P"] == {"value": 1.2, "from": str(params)}
+    assert report["parameters"]["MPC_Z_P"]["from"].startswith("PX4 v1.12.3 default (src/modules/mc_pos_control")
+    assert cli.main(["model", "--vehicle", "thesis_hexarotor", "--px4", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["px4"]["mixer_geometry"] is None

@@ -414,6 +414,17 @@ MODEL_OPTIONS = {"tilt_deg": "--tilt-deg", "arm_length": "--arm-length"}
 MAX_REPEATS = 1000
 
 
+def _px4_report(path: str, vehicle) -> dict:
+    """The PX4 stack's mixer geometry for this vehicle and every parameter it reads, with its source (`path`: a
+    .params file or ULog, "" for PX4 v1.12.3's defaults)."""
+    from hexarotor.controllers.px4.plugin_objects import STACK_PARAMETERS, vehicle_geometry
+    from hexarotor.px4.parameters import Px4Parameters, read_parameters
+
+    parameters = read_parameters(path) if path else Px4Parameters("PX4 v1.12.3 defaults", {})
+    parameters.table(STACK_PARAMETERS)
+    return {"mixer_geometry": vehicle_geometry(vehicle.allocation_matrix), "parameters": parameters.provenance()}
+
+
 def cmd_model(args: argparse.Namespace) -> int:
     # scipy: loaded only for this command
     from hexarotor.faults.feasibility import effectiveness_floor, level_hover_after_loss, rotor_loss_hover
@@ -486,6 +497,8 @@ def cmd_model(args: argparse.Namespace) -> int:
             matrix, weight, vehicle.thrust_min, vehicle.thrust_max)]
         if full else None,
     }
+    if args.px4 is not None:
+        report["px4"] = _px4_report(args.px4, vehicle)
     if args.json:
         print(json_text(report))
         return EXIT_OK
@@ -512,6 +525,12 @@ def cmd_model(args: argparse.Namespace) -> int:
         print("note: even the healthy vehicle cannot hover level: its hover thrust is outside the rotors' range, so "
               "the floor above is meaningless (beyond 1, or below 0 where a rotor would have to pull) and the table "
               "below is academic")
+    if args.px4 is not None:
+        px4 = report["px4"]
+        print(f"PX4 v1.12.3 stack (`[controller] type = \"px4\"`): mixer geometry "
+              f"{px4['mixer_geometry'] or 'none (this airframe does not fly a PX4 mixer)'}; the parameters it reads:")
+        for name, used in px4["parameters"].items():
+            print(f"  {name:18s} {used['value']:<10g} {used['from']}")
     if not full:
         if problem is None:
             print("(flat: level hover after a rotor loss is what the ACAI above says; the tables of static hover with "
@@ -850,6 +869,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="the ACAI on these wrench axes, a comma-separated subset of Fx, Fy, Fz, Mx, My, Mz (e.g. "
                             "Fz,Mx,My,Mz: what a fully actuated vehicle flies with as a flat one; default: the "
                             "actuated axes)")
+    model.add_argument("--px4", nargs="?", const="", metavar="FILE",
+                       help="also the PX4 stack's mixer geometry for this vehicle and every PX4 parameter it reads, "
+                            "from FILE (.params or .ulg) or, without FILE, PX4 v1.12.3's defaults, with where each "
+                            "came from (default: off)")
     model.set_defaults(handler=cmd_model)
 
     listing = commands.add_parser("list", help="list the shipped scenarios, campaigns and airframes")
