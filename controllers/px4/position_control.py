@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hexarotor.controllers.px4.attitude_control import FLT_EPSILON
+from .attitude_control import FLT_EPSILON
 
 #: PX4's CONSTANTS_ONE_G (m/s²).
 ONE_G = 9.80665
