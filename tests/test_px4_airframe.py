@@ -115,3 +115,33 @@ def test_a_v1_12_hexacopter_log(tmp_path: Path, capsys: pytest.CaptureFixture) -
     airframe = load_airframe(str(out))
     assert len(airframe.rotors) == 6 and airframe.rotors[0].position == pytest.approx((0.0, -0.3, 0.0))
     assert airframe.rotors[0].spin == "cw"
+
+
+def test_more_bad_input_found_by_a_review(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A name that would inject TOML, a fractional or negative rotor count, a zero thrust, a parameter given twice,
+    a folder for a file: each one line, exit 2, nothing written."""
+    params = params_file(tmp_path / "hexa.params")
+    common = ["airframe", "from-px4", str(params), "--mass", "1", "--inertia", "1", "1", "1"]
+    out = tmp_path / "x.toml"
+    assert cli.main([*common, "--name", 'evil" # ', "--out", str(out)]) == 2
+    assert "--name:" in capsys.readouterr().err and not out.exists()
+    for count, message in (("2.5", "must be a whole number"), ("-1", "must be a whole number"),
+                           ("0", "must be a whole number")):
+        text = params_file(tmp_path / "c.params").read_text().replace(f"CA_ROTOR_COUNT\t{len(ROTORS)}",
+                                                                      f"CA_ROTOR_COUNT\t{count}")
+        (tmp_path / "c.params").write_text(text)
+        assert cli.main(["airframe", "from-px4", str(tmp_path / "c.params"), "--mass", "1", "--inertia", "1", "1",
+                         "1"]) == 2
+        error = capsys.readouterr().err
+        assert f"CA_ROTOR_COUNT: {message}" in error and error.count("\n") == 1, error
+    text = params_file(tmp_path / "z.params").read_text().replace("CA_ROTOR0_CT\t7.0", "CA_ROTOR0_CT\t0.0")
+    (tmp_path / "z.params").write_text(text)
+    assert cli.main(["airframe", "from-px4", str(tmp_path / "z.params"), "--mass", "1", "--inertia", "1", "1",
+                     "1"]) == 2
+    assert "CA_ROTOR0_CT: must be positive" in capsys.readouterr().err
+    twice = tmp_path / "twice.params"
+    twice.write_text("1\t1\tCA_ROTOR_COUNT\t1\t6\n1\t1\tCA_ROTOR_COUNT\t2\t6\n")
+    assert cli.main(["airframe", "from-px4", str(twice), "--mass", "1", "--inertia", "1", "1", "1"]) == 2
+    assert "twice.params:2: CA_ROTOR_COUNT: given twice (first on line 1)" in capsys.readouterr().err
+    assert cli.main(["airframe", "from-px4", str(tmp_path), "--mass", "1", "--inertia", "1", "1", "1"]) == 2
+    assert "is a folder" in capsys.readouterr().err

@@ -304,3 +304,13 @@ def test_the_thrust_and_attitude_setpoints_equal_px4_s_on_its_logs() -> None:
             thrust_errors.append(np.abs(thrust - logged).max())
         assert len(thrust_errors) > 100 and max(attitude_errors) < 1e-6, path.name
         assert np.median(thrust_errors) < 2e-4 and np.percentile(thrust_errors, 95) < 1e-3, path.name
+
+
+def test_a_constant_output_replayed_exactly_is_a_match() -> None:
+    from hexarotor.px4.replay import LoopReplay
+
+    result = LoopReplay("mixer", ("1",), np.arange(3.0), np.full((3, 1), 1500.0), np.full((3, 1), 1500.0),
+                        np.zeros(3, dtype=bool))
+    assert result.metrics()["axes"]["1"]["rms_relative"] == 0.0
+    result.replayed[1, 0] = 1501.0
+    assert result.metrics()["axes"]["1"]["rms_relative"] == math.inf

@@ -150,3 +150,14 @@ def test_model_lists_what_the_stack_reads(tmp_path: Path, capsys: pytest.Capture
     assert report["parameters"]["MPC_Z_P"]["from"].startswith("PX4 v1.12.3 default (src/modules/mc_pos_control")
     assert cli.main(["model", "--vehicle", "thesis_hexarotor", "--px4", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["px4"]["mixer_geometry"] is None
+
+
+def test_loop_rates_are_bounded(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    for controller, message in (("position_rate = 0.001", "controller.position_rate:"),
+                                ("position_rate = 200.0\nattitude_rate = 100.0",
+                                 "controller.position_rate: 200 Hz is above attitude_rate")):
+        path = tmp_path / "rates.toml"
+        path.write_text(HOVER.format(duration=0.1, allocation="px4_mixer", airframe="x500", controller=controller))
+        assert cli.main(["run", str(path), "--no-record", "--summary", str(tmp_path / "s.json"), "--force"]) == 2
+        error = capsys.readouterr().err
+        assert message in error and error.count("\n") == 1, error

@@ -5,6 +5,7 @@ import argparse
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 from hexarotor.errors import UsageError
@@ -56,6 +57,8 @@ def cmd_log_import(args: argparse.Namespace) -> int:
 
     if not args.out.endswith(".parquet"):
         raise UsageError(f"--out: {args.out}: must end in .parquet")
+    if not args.log.endswith(".ulg"):
+        raise UsageError(f"{args.log}: give a PX4 flight log (.ulg)")
     out = check_output_file(args.out, "--out", args.force)
     if args.rotors is not None:
         if not 1 <= args.rotors <= 64:
@@ -105,14 +108,18 @@ def cmd_airframe_from_px4(args: argparse.Namespace) -> int:
         if not args.out.endswith(".toml"):
             raise UsageError(f"--out: {args.out}: must end in .toml")
         out = check_output_file(args.out, "--out", args.force)
-    name = args.name or (out.stem if out is not None else Path(args.parameters).stem)
+    if args.name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", args.name):
+        raise UsageError(f"--name: {args.name[:40]!r}: letters, digits, '_', '-' and '.' only (1 to 64)")
+    stem = out.stem if out is not None else Path(args.parameters).stem
+    name = args.name or (re.sub(r"[^A-Za-z0-9_.-]", "_", stem)[:64] or "px4_airframe")
     text = airframe_from_px4(read_parameters(args.parameters), args.mass, tuple(args.inertia), name=name,
                              thrust_max=args.thrust_max, arm_length=args.arm_length,
                              time_constant=args.time_constant)
     try:
         parse_airframe(text, str(out or "the converted airframe"), name)
     except ScenarioError as error:  # e.g. a geometry the testbed refuses: said before anything is written
-        raise UsageError(f"{args.parameters}: the converted airframe is not valid: {error}") from None
+        raise UsageError(f"{args.parameters}: the converted airframe is not valid (check --mass, --inertia, "
+                         f"--arm-length, --thrust-max and the CA_ parameters): {error}") from None
     if out is None:
         print(text, end="")
         return EXIT_OK

@@ -44,6 +44,9 @@ def _px4(v: Mapping[str, Any], context: BuildContext) -> Px4Controller:
     for key in ("position_rate", "attitude_rate"):
         if v[key] > rate * (1 + 1e-9):
             raise OptionError(key, f"{v[key]:g} Hz is above the control rate ({rate:g} Hz)")
+    if v["position_rate"] > v["attitude_rate"]:
+        raise OptionError("position_rate", f"{v['position_rate']:g} Hz is above attitude_rate "
+                                           f"({v['attitude_rate']:g} Hz): PX4's outer loop is the slower one")
     parameters = _parameters(v["parameters"])
     values = parameters.table(STACK_PARAMETERS)
     return Px4Controller(context.vehicle.allocation_matrix, context.vehicle.thrust_max, geometry,
@@ -59,9 +62,9 @@ register(Plugin(
     {
         "parameters": Field("string", default=None, doc="a QGroundControl .params file or a .ulg log whose "
                                                         "parameters the stack flies; default: PX4 v1.12.3's"),
-        "position_rate": Field("number", default=100.0, low=0.0, low_open=True, unit="Hz",
+        "position_rate": Field("number", default=100.0, low=1.0, unit="Hz",
                                doc="the position and velocity loop's rate (mc_pos_control)"),
-        "attitude_rate": Field("number", default=250.0, low=0.0, low_open=True, unit="Hz",
+        "attitude_rate": Field("number", default=250.0, low=1.0, unit="Hz",
                                doc="the attitude loop's rate (mc_att_control); the rate loop runs at every step"),
     },
 ))

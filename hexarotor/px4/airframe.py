@@ -36,7 +36,10 @@ def airframe_from_px4(parameters: Px4Parameters, mass: float, inertia: tuple[flo
     lag = 0.02 if time_constant is None else time_constant
     if not (math.isfinite(lag) and 0.0 <= lag <= 10.0):
         raise UsageError(f"--time-constant: must be 0 to 10 s, got {lag:g}")
-    count = int(parameters.values.get("CA_ROTOR_COUNT", 0))
+    given = parameters.values.get("CA_ROTOR_COUNT")
+    if given is not None and not (float(given).is_integer() and 1 <= given <= 64):
+        raise UsageError(f"{source}: CA_ROTOR_COUNT: must be a whole number of rotors, 1 to 64, got {given:g}")
+    count = int(given or 0)
     rotors, notes = [], []
     if count > 0:
         origin = f"{source}: CA_ROTOR_COUNT = {count}, CA_ROTORi_PX/PY/PZ/AX/AY/AZ/KM/CT (FRD → FLU)"
@@ -51,8 +54,14 @@ def airframe_from_px4(parameters: Px4Parameters, mass: float, inertia: tuple[flo
                 raise UsageError(f"{source}: {name_i}: missing (CA_ROTOR_COUNT is {count})")
 
             km, ct = value("KM"), value("CT")
+            if not ct > 0.0 and thrust_max is None:
+                raise UsageError(f"{source}: CA_ROTOR{i}_CT: must be positive (the rotor's thrust at full command, "
+                                 f"N), got {ct:g}")
+            axis = (value("AX"), value("AY"), value("AZ"))
+            if not math.hypot(*axis) > 1e-9:
+                raise UsageError(f"{source}: CA_ROTOR{i}_AX/AY/AZ: the thrust axis must not be zero")
             rotors.append({"position": _flu((value("PX"), value("PY"), value("PZ"))),
-                           "axis": _flu((value("AX"), value("AY"), value("AZ"))),
+                           "axis": _flu(axis),
                            "spin": "ccw" if km > 0.0 else "cw", "torque_ratio": abs(km),
                            "thrust_max": ct if thrust_max is None else thrust_max})
         if thrust_max is not None:
@@ -81,7 +90,7 @@ def airframe_from_px4(parameters: Px4Parameters, mass: float, inertia: tuple[flo
         raise UsageError(f"--thrust-max: must be a positive number of newtons, got {thrust_max:g}")
     header = [
         f"# Written by `hexarotor airframe from-px4` from {origin}.",
-        f"# From the options, not the file (a PX4 log does not hold them): mass {mass:g} kg, inertia "
+        f"# From the options, not the file (PX4's parameters do not hold them): mass {mass:g} kg, inertia "
         f"{' '.join(f'{v:g}' for v in inertia)} kg·m², motor time constant {lag:g} s"
         + ("" if time_constant is not None else " (the testbed's default: give --time-constant)") + ".",
         *(f"# {note}." for note in notes),

@@ -66,13 +66,18 @@ def read_parameters(path: str | Path) -> Px4Parameters:
     """Parameters from a QGroundControl `.params` file (lines `vehicle component NAME value type`, `#` comments)
     or from a ULog's initial parameters. Bad input: UsageError naming the file and line."""
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise UsageError(f"{path}: is a folder; give a PX4 .params file or a .ulg log")
+    if not path.exists():
         raise UsageError(f"{path}: no such file (a PX4 .params file or a .ulg log)")
+    if not path.is_file():
+        raise UsageError(f"{path}: not a regular file (a PX4 .params file or a .ulg log)")
     if path.suffix.lower() == ".ulg":
         from hexarotor.px4.ulog import read_ulog
 
         return Px4Parameters(str(path), {k: float(v) for k, v in read_ulog(path).initial_parameters.items()})
     values: dict[str, float] = {}
+    lines: dict[str, int] = {}
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as error:
@@ -92,7 +97,9 @@ def read_parameters(path: str | Path) -> Px4Parameters:
             raise UsageError(f"{path}:{number}: {name}: the value must be a number, got {value!r}") from None
         if not math.isfinite(number_value):
             raise UsageError(f"{path}:{number}: {name}: the value must be finite, got {value!r}")
-        values[name] = number_value
+        if name in lines:
+            raise UsageError(f"{path}:{number}: {name}: given twice (first on line {lines[name]})")
+        values[name], lines[name] = number_value, number
     if not values:
         raise UsageError(f"{path}: no parameters (QGroundControl's .params format: 'vehicle component NAME "
                          "value type' per line)")

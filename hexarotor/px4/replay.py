@@ -75,7 +75,8 @@ class LoopReplay:
             spread = float(np.std(self.logged[kept, i])) if kept.any() else float("nan")
             rms = float(np.sqrt(np.mean(difference ** 2))) if kept.any() else float("nan")
             axes[axis] = {"rms": rms, "max": float(np.max(np.abs(difference))) if kept.any() else float("nan"),
-                          "rms_relative": rms / spread if spread > 0.0 else float("nan")}
+                          # a constant logged output replayed exactly is a perfect match, not an undefined one
+                          "rms_relative": rms / spread if spread > 0.0 else (0.0 if rms == 0.0 else float("inf"))}
         return {"samples": len(self.time), "excluded": int(self.excluded.sum()),
                 "excluded_fraction": float(self.excluded.mean()) if len(self.time) else 0.0,
                 "excluded_reasons": dict(self.reasons), "axes": axes}

@@ -12,8 +12,12 @@ def read_ulog(path: str | Path):
     from pyulog import ULog
 
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise UsageError(f"{path}: is a folder; give a PX4 .ulg log")
+    if not path.exists():
         raise UsageError(f"{path}: no such file (a PX4 .ulg log)")
+    if not path.is_file():
+        raise UsageError(f"{path}: not a regular file (a PX4 .ulg log)")
     try:
         return ULog(str(path))
     except Exception as error:  # pyulog raises bare exceptions of several kinds on a damaged file
