@@ -126,7 +126,7 @@ def test_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
         (HOVER.format(duration=0.1, allocation="px4_mixer", airframe="thesis_hexarotor", controller=""),
          "controller.type: needs a vehicle PX4's v1.12.3 mixers fly"),
         (HOVER.format(duration=0.1, allocation="px4_mixer", airframe="x500",
-                      controller='parameters = "absent.params"'), "controller.parameters: absent.params: no such file"),
+                      controller='parameters = "absent.params"'), "absent.params: no such file"),
         (HOVER.format(duration=0.1, allocation="px4_mixer", airframe="x500", controller="position_rate = 2000.0"),
          "controller.position_rate: 2000 Hz is above the control rate"),
         (HOVER.format(duration=0.1, allocation="px4_mixer", airframe="x500", controller="").replace(
@@ -161,3 +161,18 @@ def test_loop_rates_are_bounded(tmp_path: Path, capsys: pytest.CaptureFixture) -
         assert cli.main(["run", str(path), "--no-record", "--summary", str(tmp_path / "s.json"), "--force"]) == 2
         error = capsys.readouterr().err
         assert message in error and error.count("\n") == 1, error
+
+
+def test_a_relative_parameter_file_is_beside_the_scenario(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "vehicle"
+    folder.mkdir()
+    (folder / "mine.params").write_text("1\t1\tMPC_XY_P\t1.1\t9\n")
+    (folder / "px4.toml").write_text(HOVER.format(duration=0.05, allocation="px4_mixer", airframe="x500",
+                                                  controller='parameters = "mine.params"'))
+    monkeypatch.chdir(tmp_path)  # elsewhere than the scenario
+    summary = tmp_path / "s.json"
+    assert cli.main(["run", str(folder / "px4.toml"), "--no-record", "--summary", str(summary)]) == 0
+    capsys.readouterr()
+    used = json.loads(summary.read_text())["controller_settings"]["px4_parameters"]["MPC_XY_P"]
+    assert used == {"value": 1.1, "from": str(folder / "mine.params")}

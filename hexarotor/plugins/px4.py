@@ -31,7 +31,7 @@ def _parameters(path: str | None) -> Px4Parameters:
         return Px4Parameters("PX4 v1.12.3 defaults", {})
     if not Path(path).is_file():
         raise OptionError("parameters", f"{path}: no such file (a QGroundControl .params file or a .ulg log; a "
-                                        "relative path is taken from the working folder)")
+                                        "relative path is taken from the scenario file's folder)")
     try:
         return read_parameters(path)
     except UsageError as error:
@@ -61,7 +61,8 @@ register(Plugin(
     _px4,
     {
         "parameters": Field("string", default=None, doc="a QGroundControl .params file or a .ulg log whose "
-                                                        "parameters the stack flies; default: PX4 v1.12.3's"),
+                                                        "parameters the stack flies (relative to the scenario "
+                                                        "file's folder); default: PX4 v1.12.3's"),
         "position_rate": Field("number", default=100.0, low=1.0, unit="Hz",
                                doc="the position and velocity loop's rate (mc_pos_control)"),
         "attitude_rate": Field("number", default=250.0, low=1.0, unit="Hz",

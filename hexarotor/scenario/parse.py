@@ -321,6 +321,11 @@ def parse_scenario(
     controller, controller_options = _plugin_table(check, document, "controller",
                                                    FLAT_CONTROLLER if _flat(airframe, vehicle) else None)
     allocation, allocation_options = _plugin_table(check, document, "allocation")
+    if controller == "px4" and folder is not None and controller_options.get("parameters"):
+        # PX4's parameter file, like the airframe, is relative to the scenario file's folder
+        given = Path(controller_options["parameters"]).expanduser()
+        if not given.is_absolute():
+            controller_options = {**controller_options, "parameters": str(folder / given)}
     if controller == OPEN_LOOP and duration is None:  # (a shortened look, --duration, may end before its rows)
         last = last_control_time(v["duration"], sim["control_rate"])
         late = [t for t in controller_options.get("times", ()) if t > last + 1e-9]
