@@ -4,13 +4,12 @@
 import argparse
 import json
 import math
-import os
 import re
 from pathlib import Path
 
 from hexarotor.errors import UsageError
 from hexarotor.io.json_text import json_text
-from hexarotor.io.outputs import check_output_file
+from hexarotor.io.outputs import check_output_file, write_table_atomically, write_text_atomically
 
 EXIT_OK, EXIT_TARGET_MISSED = 0, 1
 
@@ -55,11 +54,9 @@ def cmd_log_import(args: argparse.Namespace) -> int:
     from hexarotor.px4.parameters import read_parameters
     from hexarotor.px4.replay import mixer_of
 
-    if not args.out.endswith(".parquet"):
-        raise UsageError(f"--out: {args.out}: must end in .parquet")
+    out = _output(args.out, ".parquet", args.force)
     if not args.log.endswith(".ulg"):
         raise UsageError(f"{args.log}: give a PX4 flight log (.ulg)")
-    out = check_output_file(args.out, "--out", args.force)
     if args.rotors is not None:
         if not 1 <= args.rotors <= 64:
             raise UsageError(f"--rotors: must be 1 to 64, got {args.rotors}")
@@ -96,6 +93,15 @@ def add_airframe_parser(commands) -> None:
     convert.set_defaults(handler=cmd_airframe_from_px4)
 
 
+def _output(given: str | None, suffix: str, force: bool) -> Path | None:
+    """The --out file (None when not given): ending in `suffix`, new or (with --force) a file to replace."""
+    if given is None:
+        return None
+    if not given.endswith(suffix):
+        raise UsageError(f"--out: {given}: must end in {suffix}")
+    return check_output_file(given, "--out", force)
+
+
 def cmd_airframe_from_px4(args: argparse.Namespace) -> int:
     """Convert, check by loading it as an airframe, write or print."""
     from hexarotor.px4.airframe import airframe_from_px4
@@ -103,11 +109,7 @@ def cmd_airframe_from_px4(args: argparse.Namespace) -> int:
     from hexarotor.scenario.schema import ScenarioError
     from hexarotor.vehicle.airframe import parse_airframe
 
-    out = None
-    if args.out is not None:
-        if not args.out.endswith(".toml"):
-            raise UsageError(f"--out: {args.out}: must end in .toml")
-        out = check_output_file(args.out, "--out", args.force)
+    out = _output(args.out, ".toml", args.force)
     if args.name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", args.name):
         raise UsageError(f"--name: {args.name[:40]!r}: letters, digits, '_', '-' and '.' only (1 to 64)")
     stem = out.stem if out is not None else Path(args.parameters).stem
@@ -123,9 +125,7 @@ def cmd_airframe_from_px4(args: argparse.Namespace) -> int:
     if out is None:
         print(text, end="")
         return EXIT_OK
-    partial = out.with_name(f".{out.name}.{os.getpid()}.partial")
-    partial.write_text(text)
-    os.replace(partial, out)
+    write_text_atomically(out, text)
     print(f"{out}: an airframe of {text.count('[[rotor]]')} rotors from {args.parameters} "
           f"(fly it with --vehicle {out})")
     return EXIT_OK
@@ -135,11 +135,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Replay, print the comparison, write the samples; exit 1 when a loop misses the target on a full-rate log."""
     from hexarotor.px4.replay import LOOPS, TARGET_EXCLUDED, TARGET_RMS_RELATIVE, replay
 
-    out = None
-    if args.out is not None:
-        if not args.out.endswith(".parquet"):
-            raise UsageError(f"--out: {args.out}: must end in .parquet")
-        out = check_output_file(args.out, "--out", args.force)
+    out = _output(args.out, ".parquet", args.force)
     loops = tuple(dict.fromkeys(args.loop)) if args.loop else LOOPS
     results, parameters = replay(args.log, loops)
     report = {"log": str(args.log), "target": {"rms_relative": TARGET_RMS_RELATIVE, "excluded": TARGET_EXCLUDED},
@@ -182,8 +178,6 @@ def _write_samples(results: dict, path: Path) -> None:
     times differ: each loop's columns are its own, padded with nulls to the longest)."""
     import numpy as np
     import pyarrow as pa
-    import pyarrow.parquet as pq
-
     rows = max(len(r.time) for r in results.values())
     columns: dict[str, pa.Array] = {}
 
@@ -202,7 +196,4 @@ def _write_samples(results: dict, path: Path) -> None:
         columns[f"excluded_{name}"] = padded(result.excluded, pa.bool_())
         first = False
     metadata = {"hexarotor": json.dumps({name: r.metrics() for name, r in results.items()})}
-    table = pa.table(columns).replace_schema_metadata(metadata)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    pq.write_table(table, partial)
-    os.replace(partial, path)
+    write_table_atomically(path, pa.table(columns).replace_schema_metadata(metadata))

@@ -259,6 +259,16 @@ def _umask() -> int:
     return mask
 
 
+def write_table_atomically(path: Path, table, compression: str = "snappy") -> None:
+    """Write a pyarrow Table as Parquet to `path` atomically (a temporary file renamed over it)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    buffer = pa.BufferOutputStream()
+    pq.write_table(table, buffer, compression=compression)
+    _write_bytes(path, buffer.getvalue().to_pybytes())
+
+
 def write_text_atomically(path: Path, text: str) -> None:
     """Write UTF-8 `text` to `path` atomically (a temporary file renamed over it); OSError if that fails."""
     _write_bytes(path, text.encode("utf-8"))

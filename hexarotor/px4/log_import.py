@@ -9,13 +9,14 @@ effectiveness, the wrench, the Lyapunov function) are NaN; PX4's own signals kee
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from hexarotor.errors import UsageError
-from hexarotor.px4.ulog import has_topic, read_ulog, topic
+from hexarotor.io.outputs import write_table_atomically
+from hexarotor.physics.state import euler_from_quaternion
+from hexarotor.px4.ulog import held, read_ulog, topic
 
 #: The log's own columns (after the testbed's), from PX4's topics: (column, topic, field, scale, FRD → FLU sign).
 OWN = (
@@ -46,25 +47,6 @@ STATE = (
 )
 
 
-def _held(log, name: str, field: str, at: np.ndarray, path: str) -> np.ndarray:
-    """A topic's field at times `at` (µs): its last sample at or before each (NaN before the first, or when the
-    log lacks the topic)."""
-    if not has_topic(log, name):
-        return np.full(len(at), np.nan)
-    data = topic(log, name, [field], path)
-    index = np.searchsorted(data["timestamp"], at, side="right") - 1
-    return np.where(index >= 0, data[field][np.maximum(index, 0)], np.nan)
-
-
-def euler_zyx(q: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (n × 3: roll, pitch, yaw) of unit quaternions (n × 4, w first)."""
-    w, x, y, z = q.T
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.column_stack([roll, pitch, yaw])
-
-
 def ulog_columns(path: str | Path, rotors: int) -> tuple[dict[str, np.ndarray], dict]:
     """The columns of a ULog in the testbed's schema for an airframe of `rotors` rotors, and its metadata
     (parameters, info, messages, the log's first timestamp)."""
@@ -76,17 +58,21 @@ def ulog_columns(path: str | Path, rotors: int) -> tuple[dict[str, np.ndarray], 
     if len(stamps) == 0:
         raise UsageError(f"{path}: vehicle_attitude has no samples: nothing to import")
     columns: dict[str, np.ndarray] = {"time": (stamps - stamps[0]) * 1e-6}
-    angles = euler_zyx(np.column_stack([attitude[f"q[{i}]"] for i in range(4)]))
-    held = {name: sign * _held(log, topic_name, field, stamps, where) for name, topic_name, field, sign in STATE}
+    quaternions = np.column_stack([attitude[f"q[{i}]"] for i in range(4)])
+    angles = np.empty((len(stamps), 3))
+    for row, q in enumerate(quaternions):  # the project's one quaternion → ZYX conversion
+        euler_from_quaternion(q, angles[row])
+    state = {name: sign * held(log, topic_name, field, stamps, where, absent_ok=True)
+             for name, topic_name, field, sign in STATE}
     for name in ("x", "y", "z", "vx", "vy", "vz"):
-        columns[name] = held[name]
+        columns[name] = state[name]
     columns["roll"], columns["pitch"], columns["yaw"] = angles[:, 0], -angles[:, 1], -angles[:, 2]
     for name in ("body_rate_x", "body_rate_y", "body_rate_z", "reference_x", "reference_y", "reference_z",
                  "reference_roll", "reference_pitch", "reference_yaw"):
-        columns[name] = held[name]
+        columns[name] = state[name]
     nan = np.full(len(stamps), np.nan)
     for i in range(1, rotors + 1):
-        rpm = _held(log, "esc_status", f"esc[{i - 1}].esc_rpm", stamps, where)
+        rpm = held(log, "esc_status", f"esc[{i - 1}].esc_rpm", stamps, where, absent_ok=True)
         columns[f"rotor_speed_{i}"] = rpm * (2.0 * math.pi / 60.0)
         for prefix in ("thrust_command", "thrust_delivered", "effectiveness", "effectiveness_estimate",
                        "saturated"):
@@ -96,9 +82,9 @@ def ulog_columns(path: str | Path, rotors: int) -> tuple[dict[str, np.ndarray], 
         columns[f"wrench_delivered_{axis}"] = nan
     columns["lyapunov"] = nan
     for name, topic_name, field, scale, sign in OWN:
-        columns[name] = sign * scale * _held(log, topic_name, field, stamps, where)
+        columns[name] = sign * scale * held(log, topic_name, field, stamps, where, absent_ok=True)
     for i in range(1, rotors + 1):
-        columns[f"pwm_{i}"] = _held(log, "actuator_outputs", f"output[{i - 1}]", stamps, where)
+        columns[f"pwm_{i}"] = held(log, "actuator_outputs", f"output[{i - 1}]", stamps, where, absent_ok=True)
     metadata = {"source": "ulog", "file": path.name, "log_start_us": int(stamps[0]),
                 "parameters": {k: float(v) for k, v in log.initial_parameters.items()},
                 "info": {k: (v if isinstance(v, (int, float, str)) else str(v)) for k, v in log.msg_info_dict.items()},
@@ -109,15 +95,10 @@ def ulog_columns(path: str | Path, rotors: int) -> tuple[dict[str, np.ndarray], 
 
 
 def import_ulog(path: str | Path, out: Path, rotors: int) -> int:
-    """Write the ULog at `path` as a Parquet time-series log at `out` (written under a temporary name, then
-    renamed); returns the rows written."""
+    """Write the ULog at `path` as a Parquet time-series log at `out` (atomically); returns the rows written."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     columns, metadata = ulog_columns(path, rotors)
     table = pa.table({name: pa.array(values, type=pa.float64()) for name, values in columns.items()})
-    table = table.replace_schema_metadata({"hexarotor": json.dumps(metadata)})
-    partial = out.with_name(f".{out.name}.{os.getpid()}.partial")
-    pq.write_table(table, partial, compression="zstd")
-    os.replace(partial, out)
+    write_table_atomically(out, table.replace_schema_metadata({"hexarotor": json.dumps(metadata)}), "zstd")
     return table.num_rows

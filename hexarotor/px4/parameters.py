@@ -65,16 +65,10 @@ class Px4Parameters:
 def read_parameters(path: str | Path) -> Px4Parameters:
     """Parameters from a QGroundControl `.params` file (lines `vehicle component NAME value type`, `#` comments)
     or from a ULog's initial parameters. Bad input: UsageError naming the file and line."""
-    path = Path(path)
-    if path.is_dir():
-        raise UsageError(f"{path}: is a folder; give a PX4 .params file or a .ulg log")
-    if not path.exists():
-        raise UsageError(f"{path}: no such file (a PX4 .params file or a .ulg log)")
-    if not path.is_file():
-        raise UsageError(f"{path}: not a regular file (a PX4 .params file or a .ulg log)")
-    if path.suffix.lower() == ".ulg":
-        from hexarotor.px4.ulog import read_ulog
+    from hexarotor.px4.ulog import existing_file, read_ulog
 
+    path = existing_file(path, "a PX4 .params file or a .ulg log")
+    if path.suffix.lower() == ".ulg":
         return Px4Parameters(str(path), {k: float(v) for k, v in read_ulog(path).initial_parameters.items()})
     values: dict[str, float] = {}
     lines: dict[str, int] = {}

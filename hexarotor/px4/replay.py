@@ -29,8 +29,9 @@ from hexarotor.controllers.px4.geometries import AUTOSTART_MIXERS, mixer_rows
 from hexarotor.controllers.px4.mixer import SATURATION_SIZE, mix, pwm_outputs
 from hexarotor.controllers.px4.rate_control import DT_MAX, loop_dt, rate_control_update, rate_gains
 from hexarotor.errors import UsageError
+from hexarotor.estimation.quaternion import quaternion_product
 from hexarotor.px4.parameters import Px4Parameters
-from hexarotor.px4.ulog import has_topic, read_ulog, topic
+from hexarotor.px4.ulog import has_topic, held, latest, read_ulog, topic
 
 LOOPS = ("rate", "attitude", "mixer")
 AXES = ("roll", "pitch", "yaw")
@@ -82,16 +83,11 @@ class LoopReplay:
                 "excluded_reasons": dict(self.reasons), "axes": axes}
 
 
-def _latest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Index of the last sample of `times` at or before each of `at` (−1: none yet)."""
-    return np.searchsorted(times, at, side="right") - 1
-
-
-def _state_at(log, name: str, field_name: str, at: np.ndarray, path: str, before: float) -> np.ndarray:
-    """A topic's field held from its samples at times `at` (`before` where it has none yet)."""
-    data = topic(log, name, [field_name], path)
-    index = _latest(data["timestamp"], at)
-    return np.where(index >= 0, data[field_name][np.maximum(index, 0)], before)
+def _same_sample(times: np.ndarray, at: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Whether `times[index]` (an index from searchsorted) is exactly each of `at`."""
+    if len(times) == 0:
+        return np.zeros(len(at), dtype=bool)
+    return (index < len(times)) & (times[np.minimum(index, len(times) - 1)] == at)
 
 
 def replay_rate(log, parameters: Px4Parameters, path: str = "", mixer_rotors: np.ndarray | None = None,
@@ -109,18 +105,15 @@ def replay_rate(log, parameters: Px4Parameters, path: str = "", mixer_rotors: np
     sample = out["timestamp_sample"]
     rate_index = np.searchsorted(rates["timestamp_sample"], sample)
     accel_index = np.searchsorted(accel["timestamp_sample"], sample)
-    setpoint_index = _latest(setpoint["timestamp"], out["timestamp"])
+    setpoint_index = latest(setpoint["timestamp"], out["timestamp"])
     logged = np.column_stack([out[f"control[{i}]"] for i in range(3)])
     result = LoopReplay("rate", AXES, out["timestamp"] * 1e-6, logged, np.full((n, 3), np.nan),
                         np.zeros(n, dtype=bool))
-    matched = ((rate_index < len(rates["timestamp"]))
-               & (rates["timestamp_sample"][np.minimum(rate_index, len(rate_index) and len(rates["timestamp"]) - 1)]
-                  == sample)
-               & (accel_index < len(accel["timestamp"]))
-               & (accel["timestamp_sample"][np.minimum(accel_index, len(accel["timestamp"]) - 1)] == sample))
-    landed = (_state_at(log, "vehicle_land_detected", "landed", out["timestamp"], path, 1.0)
-              + _state_at(log, "vehicle_land_detected", "maybe_landed", out["timestamp"], path, 1.0)) > 0.0
-    armed = _state_at(log, "actuator_armed", "armed", out["timestamp"], path, 0.0) > 0.0
+    matched = (_same_sample(rates["timestamp_sample"], sample, rate_index)
+               & _same_sample(accel["timestamp_sample"], sample, accel_index))
+    landed = (held(log, "vehicle_land_detected", "landed", out["timestamp"], path, 1.0)
+              + held(log, "vehicle_land_detected", "maybe_landed", out["timestamp"], path, 1.0)) > 0.0
+    armed = held(log, "actuator_armed", "armed", out["timestamp"], path, 0.0) > 0.0
     # each integrator sample belongs to the run whose output follows it (published just before it)
     owner = np.searchsorted(out["timestamp"], status["timestamp"], side="left")
     synced = np.full(n, -1)
@@ -181,8 +174,8 @@ def replay_attitude(log, parameters: Px4Parameters, path: str = "") -> LoopRepla
     setpoint = topic(log, "vehicle_attitude_setpoint", [f"q_d[{i}]" for i in range(4)] + ["yaw_sp_move_rate"],
                      path)
     n = len(out["timestamp"])
-    at = _latest(attitude["timestamp"], out["timestamp"])
-    sp = _latest(setpoint["timestamp"], out["timestamp"])
+    at = latest(attitude["timestamp"], out["timestamp"])
+    sp = latest(setpoint["timestamp"], out["timestamp"])
     logged = np.column_stack([out[a] for a in AXES])
     result = LoopReplay("attitude", AXES, out["timestamp"] * 1e-6, logged, np.full((n, 3), np.nan),
                         np.zeros(n, dtype=bool))
@@ -198,25 +191,19 @@ def replay_attitude(log, parameters: Px4Parameters, path: str = "") -> LoopRepla
         q = np.array([attitude[f"q[{i}]"][at[k]] for i in range(4)])
         qd = np.array([setpoint[f"q_d[{i}]"][sp[k]] for i in range(4)])
         for r in resets[(attitude["timestamp"][resets] > setpoint["timestamp"][sp[k]]) & (resets <= at[k])]:
-            qd = _quaternion_product(deltas[r], qd)
+            turned = np.empty(4)
+            quaternion_product(deltas[r], qd, turned)
+            qd = turned
         attitude_control_update(q, qd, setpoint["yaw_sp_move_rate"][sp[k]], gains, rates)
         result.replayed[k] = rates
     result.exclude((at < 0) | (sp < 0), "no attitude or attitude setpoint yet")
-    enabled = _state_at(log, "vehicle_control_mode", "flag_control_attitude_enabled", out["timestamp"], path, 0.0)
-    armed = _state_at(log, "actuator_armed", "armed", out["timestamp"], path, 0.0)
+    enabled = held(log, "vehicle_control_mode", "flag_control_attitude_enabled", out["timestamp"], path, 0.0)
+    armed = held(log, "actuator_armed", "armed", out["timestamp"], path, 0.0)
     result.exclude((enabled == 0.0) | (armed == 0.0), "the attitude loop was off (disarmed, or its mode)")
     gap = np.zeros(n, dtype=bool)
     gap[1:] = np.diff(out["timestamp"]) * 1e-6 > DT_MAX
     result.exclude(gap, "a gap in the log (longer than PX4's 20 ms bound on dt)")
     return result
-
-
-def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a b of (w, x, y, z) quaternions."""
-    return np.array([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-                     a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-                     a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-                     a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
 
 
 def mixer_of(parameters: Px4Parameters, path: str = "") -> tuple[str, np.ndarray]:
@@ -247,7 +234,7 @@ def replay_mixer(log, parameters: Px4Parameters, path: str = "") -> LoopReplay:
     out = topic(log, "actuator_outputs", [f"output[{i}]" for i in range(count)], path)
     controls = topic(log, "actuator_controls_0", [f"control[{i}]" for i in range(4)], path)
     n = len(out["timestamp"])
-    index = _latest(controls["timestamp"], out["timestamp"])
+    index = latest(controls["timestamp"], out["timestamp"])
     logged = np.column_stack([out[f"output[{i}]"] for i in range(count)])
     result = LoopReplay("mixer", tuple(str(i + 1) for i in range(count)), out["timestamp"] * 1e-6, logged,
                         np.full((n, count), np.nan), np.zeros(n, dtype=bool))
@@ -260,7 +247,7 @@ def replay_mixer(log, parameters: Px4Parameters, path: str = "") -> LoopReplay:
         pwm_outputs(outputs, low, high, pwm)
         result.replayed[k] = pwm
     result.exclude(index < 0, "no actuator controls yet")
-    armed = _state_at(log, "actuator_armed", "armed", out["timestamp"], path, 0.0)
+    armed = held(log, "actuator_armed", "armed", out["timestamp"], path, 0.0)
     result.exclude(armed == 0.0, "disarmed")
     return result
 

@@ -7,17 +7,24 @@ import numpy as np
 from hexarotor.errors import UsageError
 
 
+def existing_file(path: str | Path, what: str) -> Path:
+    """`path` as a Path if it is a regular file; else UsageError saying whether it is a folder, absent or special
+    (`what`: the file that was asked for, e.g. "a PX4 .ulg log")."""
+    path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"{path}: is a folder; give {what}")
+    if not path.exists():
+        raise UsageError(f"{path}: no such file ({what})")
+    if not path.is_file():
+        raise UsageError(f"{path}: not a regular file ({what})")
+    return path
+
+
 def read_ulog(path: str | Path):
     """The pyulog.ULog of a file (UsageError for one that is not a readable ULog)."""
     from pyulog import ULog
 
-    path = Path(path)
-    if path.is_dir():
-        raise UsageError(f"{path}: is a folder; give a PX4 .ulg log")
-    if not path.exists():
-        raise UsageError(f"{path}: no such file (a PX4 .ulg log)")
-    if not path.is_file():
-        raise UsageError(f"{path}: not a regular file (a PX4 .ulg log)")
+    path = existing_file(path, "a PX4 .ulg log")
     try:
         return ULog(str(path))
     except Exception as error:  # pyulog raises bare exceptions of several kinds on a damaged file
@@ -40,3 +47,19 @@ def topic(log, name: str, fields: list[str], path: str = "", instance: int = 0) 
 def has_topic(log, name: str, instance: int = 0) -> bool:
     """Whether the log holds the topic."""
     return any(d.name == name and d.multi_id == instance for d in log.data_list)
+
+
+def latest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Index of the last sample of `times` at or before each of `at` (−1: none yet)."""
+    return np.searchsorted(times, at, side="right") - 1
+
+
+def held(log, name: str, field: str, at: np.ndarray, path: str = "", before: float = np.nan,
+         absent_ok: bool = False) -> np.ndarray:
+    """A topic's field at times `at` (µs): its last sample at or before each, `before` where it has none yet.
+    `absent_ok`: NaN throughout when the log lacks the topic (else UsageError naming it)."""
+    if absent_ok and not has_topic(log, name):
+        return np.full(len(at), np.nan)
+    data = topic(log, name, [field], path)
+    index = latest(data["timestamp"], at)
+    return np.where(index >= 0, data[field][np.maximum(index, 0)], before)
