@@ -33,12 +33,21 @@ allocation's) appends sections instead of computing absolute offsets.
 """
 
 import inspect
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numba import njit
+
+#: The arguments of a controller's and of an allocator's kernel (one more: it asks for the rotor-speed feedback).
+CONTROLLER_ARGUMENTS, ALLOCATION_ARGUMENTS = 7, 9
+
+
+def argument_count(function: Any) -> int:
+    """How many arguments a kernel (a numba dispatcher or a plain function) takes."""
+    return len(inspect.signature(getattr(function, "py_func", function)).parameters)
 
 
 @dataclass(frozen=True)
@@ -65,13 +74,20 @@ class KernelSpec:
     def arguments(self) -> int:
         """How many arguments `function` takes: its stage's, or one more for a kernel that asks for the rotor-speed
         feedback (see the module's docstring)."""
-        return len(inspect.signature(getattr(self.function, "py_func", self.function)).parameters)
+        return argument_count(self.function)
 
     @property
     def compiled(self) -> bool:
         """True when every function is a numba kernel."""
         functions = [self.function] + ([self.energy] if self.energy is not None else [])
         return all(hasattr(f, "py_func") for f in functions)
+
+
+@njit(cache=True, _nrt=False)
+def due(k: int, increment: float) -> bool:
+    """Whether a task of rate f runs at control step k, `increment` = f Δt: ⌊k f Δt⌋ moved on (always at step 0).
+    A rate that does not divide the control rate keeps its mean (300 Hz at 1 kHz: 300 runs a second)."""
+    return k == 0 or math.floor(k * increment + 1e-9) > math.floor((k - 1) * increment + 1e-9)
 
 
 @njit(cache=True, inline="always")

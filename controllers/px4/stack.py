@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernel import RowLayout, section
+from ..kernel import RowLayout, due, section
 from .attitude_control import attitude_control_update
 from .mixer import SATURATION_SIZE, mix
 from .position_control import position_velocity_control, quaternion_of_rotation, thrust_to_attitude
@@ -55,11 +55,6 @@ def lowpass_coefficients(sample_rate: float, cutoff: float) -> np.ndarray:
                      (1.0 - 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm) / c])
 
 
-@njit(cache=True, inline="always")
-def _due(k: int, increment: float) -> bool:
-    return k == 0 or math.floor(k * increment + 1e-9) > math.floor((k - 1) * increment + 1e-9)
-
-
 @njit(cache=True, _nrt=False)
 def px4_kernel(measured: np.ndarray, rotation: np.ndarray, reference: np.ndarray, p: np.ndarray,
                wrench_out: np.ndarray, xi_out: np.ndarray, errors_out: np.ndarray) -> float:
@@ -83,7 +78,7 @@ def px4_kernel(measured: np.ndarray, rotation: np.ndarray, reference: np.ndarray
             s[S_VEL_PREV + i] = velocity[i]
             s[S_OMEGA_PREV + i] = omega[i]
         s[S_STARTED] = 1.0
-    if first or _due(k, settings[T_POSITION]):
+    if first or due(k, settings[T_POSITION]):
         elapsed = dt * max(1.0, k - s[S_LAST_POSITION]) if not first else dt
         derivative, setpoint = scratch[13:16], scratch[16:25]
         for i in range(3):
@@ -100,7 +95,7 @@ def px4_kernel(measured: np.ndarray, rotation: np.ndarray, reference: np.ndarray
         s[S_COLLECTIVE] = -thrust_to_attitude(thrust, -reference[11], s[S_QD:S_QD + 4])
         s[S_YAWSPEED] = -reference[14]
         s[S_LAST_POSITION] = k
-    if first or _due(k, settings[T_ATTITUDE]):
+    if first or due(k, settings[T_ATTITUDE]):
         attitude_control_update(q, s[S_QD:S_QD + 4], s[S_YAWSPEED], attitude_gains, s[S_RATES_SP:S_RATES_SP + 3])
     alpha = scratch[34:37]
     for i in range(3):  # d/dt of the body rate through LowPassFilter2p (direct form II)

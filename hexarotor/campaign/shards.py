@@ -74,6 +74,7 @@ _PEAKS: dict[Any, Any] = {}
 def _peak_wrench(simulation, duration: float) -> np.ndarray:
     """The feedforward wrench of the reference where it demands the most force: the controller's W_des at zero
     tracking error (the state on the reference), over PEAK_SAMPLES instants of the flight."""
+    from hexarotor.controllers.kernel import CONTROLLER_ARGUMENTS
     from hexarotor.controllers.state_layout import REF_BODY_RATE, REF_ROTATION, REFERENCE_SIZE
     from hexarotor.engine.layout import MEASURED_SIZE
     from hexarotor.physics.rotors import FEEDBACK_EXTRAS
@@ -84,7 +85,7 @@ def _peak_wrench(simulation, duration: float) -> np.ndarray:
     state = np.zeros(MEASURED_SIZE)  # (no specific force measured: its flag 0)
     wrench, xi, errors = np.zeros(6), np.zeros(6), np.zeros(controller_errors(simulation))
     # a controller that asks for the rotor-speed feedback gets none (FEEDBACK_NONE)
-    asked = (np.zeros(simulation.vehicle.rotor_count + FEEDBACK_EXTRAS),)[:controller.arguments - 7]
+    asked = (np.zeros(simulation.vehicle.rotor_count + FEEDBACK_EXTRAS),)[:controller.arguments - CONTROLLER_ARGUMENTS]
     best, best_force = np.zeros(6), -1.0
     for t in np.linspace(0.0, duration, PEAK_SAMPLES):
         position.function(float(t), position.parameters, reference[0:9])

@@ -8,7 +8,6 @@ numba freezes them as constants); the rotor count N is a constant of the module 
 import hashlib
 import importlib
 import importlib.util
-import inspect
 import os
 import sys
 import tempfile
@@ -16,6 +15,7 @@ from pathlib import Path
 
 import mujoco
 
+from hexarotor.controllers.kernel import ALLOCATION_ARGUMENTS, CONTROLLER_ARGUMENTS, argument_count
 from hexarotor.physics.state import SINGULARITY_COS_THETA
 
 # Event codes written by the kernel: (vehicle, step, code, rotor, value).
@@ -415,10 +415,15 @@ def _dispatch(kinds: list[str], call: str, indent: str = "        ") -> str:
 
 
 def _arguments(names: tuple[tuple[str, str], ...]) -> int:
-    """How many arguments a plug-in's kernel (its first function) takes."""
+    """How many arguments a plug-in's kernel (its first function, by module and name) takes."""
     module, name = names[0]
-    function = getattr(importlib.import_module(module), name)
-    return len(inspect.signature(getattr(function, "py_func", function)).parameters)
+    return argument_count(getattr(importlib.import_module(module), name))
+
+
+def _asks_for_feedback(stages: dict[str, list[tuple[tuple[str, str], ...]]]) -> bool:
+    """Whether a controller or allocation kernel of the batch takes the rotor-speed feedback."""
+    return (any(_arguments(k) == CONTROLLER_ARGUMENTS + 1 for k in stages["controller"])
+            or any(_arguments(k) == ALLOCATION_ARGUMENTS + 1 for k in stages["allocation"]))
 
 
 def _asking_dispatch(stage: str, kernels: list[tuple[tuple[str, str], ...]], call: str, base: int,
@@ -438,10 +443,11 @@ def _asking_dispatch(stage: str, kernels: list[tuple[tuple[str, str], ...]], cal
     return "\n".join(lines)
 
 
-def _sensor_dispatch(kernels: list[tuple[tuple[str, str], ...]]) -> str:
+def _sensor_dispatch(kernels: list[tuple[tuple[str, str], ...]], feedback_asked: bool) -> str:
     """The sensor stage's if-chain: a kernel of six arguments also gets the rotor stage's row and the rotor-speed
     feedback to write (the onboard suite: its ESC telemetry); after one of four (the original signature: a model
-    of the state alone) the feedback is the rotors' true speeds."""
+    of the state alone) the feedback is the rotors' true speeds, when a kernel of the batch reads it
+    (`feedback_asked`: else nothing reads it and it is not written)."""
     lines = []
     for i, names in enumerate(kernels):
         arguments = _arguments(names)
@@ -454,7 +460,8 @@ def _sensor_dispatch(kernels: list[tuple[tuple[str, str], ...]]) -> str:
             lines.append(f"            sensors_{i}(true_state, noise[v, slot], p, measured, rotor_row, feedback)")
         else:
             lines.append(f"            sensors_{i}(true_state, noise[v, slot], p, measured)")
-            lines.append("            speed_feedback(rotor_row, feedback)")
+            if feedback_asked:
+                lines.append("            speed_feedback(rotor_row, feedback)")
     return "\n".join(lines)
 
 
@@ -555,14 +562,15 @@ def generated_source(stages: dict[str, list[tuple[tuple[str, str], ...]]], rotor
                                     "{f}(t, p, attitude_reference)"),
         controller_dispatch=_asking_dispatch(
             "controller", stages["controller"],
-            "v0 = {f}(measured, rotation, r[reference_all:reference_all + 33], p, wrench, xi, errors{extra})", 7,
-            "feedback"),
+            "v0 = {f}(measured, rotation, r[reference_all:reference_all + 33], p, wrench, xi, errors{extra})",
+            CONTROLLER_ARGUMENTS, "feedback"),
         allocation_dispatch=_asking_dispatch(
             "allocation", stages["allocation"],
-            "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate{extra})", 9, "feedback"),
+            "{f}(wrench, xi, dt, p, astate, effectiveness, measured, command, estimate{extra})", ALLOCATION_ARGUMENTS,
+            "feedback"),
         energy_dispatch=_dispatch([f"{a}_energy" for a in allocation],
                                   "energy = {f}(p, astate, effectiveness)"),
-        sensor_dispatch=_sensor_dispatch(stages["sensors"]),
+        sensor_dispatch=_sensor_dispatch(stages["sensors"], _asks_for_feedback(stages)),
         fault_dispatch=_dispatch([f"faults_{i}" for i in range(len(stages["faults"]))],
                                  "{f}(t, p, effectiveness, offset, motor)"),
         disturbance_dispatch=_dispatch([f"disturbance_{i}" for i in range(len(stages["disturbance"]))],

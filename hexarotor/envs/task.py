@@ -30,6 +30,7 @@ from dm_env import specs
 from hexarotor.campaign.file import FaultDistribution
 from hexarotor.campaign.load import load_campaign
 from hexarotor.campaign.runs import sample_fault
+from hexarotor.controllers.kernel import ALLOCATION_ARGUMENTS, CONTROLLER_ARGUMENTS
 from hexarotor.controllers.kinematics import rotation_from_euler
 from hexarotor.controllers.state_layout import REFERENCE_SIZE, STATE_SIZE
 from hexarotor.engine.flight import rotor_row, vehicle_ground_row
@@ -297,10 +298,10 @@ class HexarotorTask(base.Task):
         errors = np.empty(sum(width for _, width in self.simulation.controller.error_fields))
         asked = (self.rotor_speeds,)  # for a kernel that asks for the rotor-speed feedback
         controller.function(measured, rotation, self.reference, self._rows["controller"], wrench, xi, errors,
-                            *asked[:controller.arguments - 7])
+                            *asked[:controller.arguments - CONTROLLER_ARGUMENTS])
         thrust, estimate = np.empty(self.rotors), np.empty(self.rotors)
         allocator.function(wrench, xi, self.dt, self._rows["allocator"], self._allocator_state, self.effectiveness,
-                           measured, thrust, estimate, *asked[:allocator.arguments - 9])
+                           measured, thrust, estimate, *asked[:allocator.arguments - ALLOCATION_ARGUMENTS])
         return thrust
 
     def after_step(self, physics: HexarotorPhysics) -> None:

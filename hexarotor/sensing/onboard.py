@@ -26,7 +26,7 @@ from statistics import NormalDist
 import numpy as np
 from numba import njit
 
-from hexarotor.controllers.kernel import KernelSpec, RowLayout, section
+from hexarotor.controllers.kernel import KernelSpec, RowLayout, due, section
 from hexarotor.estimation.ekf import (
     DBA,
     DBG,
@@ -402,15 +402,6 @@ class OnboardSensors:
 
 
 @njit(cache=True, _nrt=False)
-def _due(own: np.ndarray, k: int) -> bool:
-    """Whether the sensor samples at control step k: ⌊k f Δt⌋ moved on (always at step 0)."""
-    if k == 0:
-        return True
-    increment = own[D_INCREMENT]
-    return math.floor(k * increment + 1e-9) > math.floor((k - 1) * increment + 1e-9)
-
-
-@njit(cache=True, _nrt=False)
 def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, measured_out: np.ndarray,
                    rotor_row: np.ndarray, feedback_out: np.ndarray) -> None:
     """One control step of the suite: sample the due sensors, release the readings whose latency has passed (into
@@ -441,7 +432,7 @@ def onboard_kernel(true_state: np.ndarray, draws: np.ndarray, p: np.ndarray, mea
         slots = int(own[D_SLOTS])
         head = _ring_slot(own, k % slots, width)
         head[0] = 0.0
-        if _due(own, k):
+        if due(k, own[D_INCREMENT]):  # the sensor samples now
             d = draws[int(own[D_DRAWS]):]
             if _sample(s, own, k, dt, true_state, rotation, quaternion, d, rotor_row, head[1:], work, n):
                 head[0] = 0.0 if _faulty(p, s, k * dt, head[1:], draws) else 1.0
